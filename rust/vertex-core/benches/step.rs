@@ -1,0 +1,41 @@
+//! Throughput of one step: 4096-cell periodic tissue, motility noise and T1 detection on,
+//! on one and two threads, beside a deterministic step without T1 (the baseline).
+//! Vertex-steps/s = n_vertices / (time per step); criterion reports elements/s.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use vertex_core::{
+    mesh::Mesh,
+    model::Model,
+    motility::Field,
+    sim::{SimConfig, Simulation},
+};
+
+fn tissue(threads: usize, motility: f64, t1: f64) -> Simulation {
+    let mesh = Mesh::hexagonal(64, 64, true).expect("mesh");
+    let model = Model::new(1.0, 1.0, 0.5, -3.6).expect("model"); // p0 = 3.6
+    let cfg = SimConfig { motility: Field::Uniform(motility), t1_length: t1, threads: Some(threads), seed: 1, ..SimConfig::default() };
+    let mut sim = Simulation::new(mesh, model, cfg).expect("sim");
+    sim.run_steps(200).expect("warm-up"); // leave the perfect lattice
+    sim
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("step_4096_cells");
+    for (name, threads, motility, t1) in [
+        ("noise_t1_1thread", 1, 0.01, 0.02),
+        ("noise_t1_2threads", 2, 0.01, 0.02),
+        ("deterministic_no_t1_1thread", 1, 0.0, 0.0),
+    ] {
+        let mut sim = tissue(threads, motility, t1);
+        g.throughput(Throughput::Elements(sim.mesh().n_vertices() as u64));
+        g.bench_function(name, |b| b.iter(|| sim.run_steps(1).expect("step")));
+    }
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(4));
+    targets = bench
+}
+criterion_main!(benches);

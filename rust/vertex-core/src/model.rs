@@ -1,0 +1,142 @@
+//! Energy, forces and stress of `U = Σ_c λ (A_c − A0)² + β P_c² + γ P_c`.
+
+use crate::error::{Result, check};
+use crate::geometry::{Mat2, Vec2};
+use crate::mesh::Mesh;
+
+/// Mechanical parameters (dimensionless: length √A0, energy λ A0², time η/(λ A0)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Model {
+    /// Area modulus λ.
+    pub lam: f64,
+    /// Preferred area A0.
+    pub a0: f64,
+    /// Contractility β (> 0 for a perimeter modulus, ≥ 0 allowed).
+    pub beta: f64,
+    /// Line tension γ (negative: adhesion dominates).
+    pub gamma: f64,
+}
+
+/// Per-cell result of [`cell_corner_forces`].
+#[derive(Debug, Clone, Copy)]
+pub struct CellGeometry {
+    /// Signed area.
+    pub area: f64,
+    /// Perimeter.
+    pub perimeter: f64,
+    /// Shortest edge length.
+    pub min_edge: f64,
+}
+
+impl Model {
+    /// Checked parameters: `λ > 0`, `A0 > 0`, `β ≥ 0`, all finite.
+    pub fn new(lam: f64, a0: f64, beta: f64, gamma: f64) -> Result<Self> {
+        check("lam", lam, lam > 0.0, "positive")?;
+        check("A0", a0, a0 > 0.0, "positive")?;
+        check("beta", beta, beta >= 0.0, "non-negative")?;
+        check("gamma", gamma, true, "finite")?;
+        Ok(Self { lam, a0, beta, gamma })
+    }
+
+    /// Preferred shape index `p0 = −γ / (2β √A0)` (infinite if β = 0).
+    #[must_use]
+    pub fn p0(&self) -> f64 {
+        -self.gamma / (2.0 * self.beta * self.a0.sqrt())
+    }
+
+    /// Energy of one cell.
+    #[inline]
+    #[must_use]
+    pub fn cell_energy(&self, area: f64, perimeter: f64) -> f64 {
+        self.lam * (area - self.a0).powi(2) + self.beta * perimeter * perimeter + self.gamma * perimeter
+    }
+
+    /// Total energy `U`.
+    #[must_use]
+    pub fn energy(&self, mesh: &Mesh) -> f64 {
+        (0..mesh.n_cells()).map(|c| self.cell_energy(mesh.signed_area(c), mesh.perimeter(c))).sum()
+    }
+
+    /// Forces `−∇_v U` on every vertex (slot order). A reference implementation, serial;
+    /// the simulation's parallel kernel evaluates the same [`cell_corner_forces`].
+    #[must_use]
+    pub fn forces(&self, mesh: &Mesh) -> Vec<Vec2> {
+        let mut f = vec![Vec2::zeros(); mesh.n_vertices()];
+        let mut corner = Vec::new();
+        for (c, ring) in mesh.cells().iter().enumerate() {
+            let r = mesh.ring_positions(c);
+            corner.resize(ring.len(), Vec2::zeros());
+            cell_corner_forces(self, &r, &mut corner);
+            for (&v, fc) in ring.iter().zip(&corner) {
+                f[v as usize] += fc;
+            }
+        }
+        f
+    }
+
+    /// Stress of one cell, `σ_c = (1/A_c) ∂U_c/∂ε = 2λ(A_c − A0) I + ((2βP_c + γ)/A_c) Σ_e l_e ⊗ l_e / |l_e|`,
+    /// the sum over the cell's own edges, each once. Tensile positive.
+    #[must_use]
+    pub fn cell_stress(&self, mesh: &Mesh, c: usize) -> Mat2 {
+        let r = mesh.ring_positions(c);
+        let (a, p) = (crate::geometry::signed_area(&r), mesh.perimeter(c));
+        let n = r.len();
+        let mut t = Mat2::zeros();
+        for i in 0..n {
+            let l = r[(i + 1) % n] - r[i];
+            t += l * l.transpose() / l.norm();
+        }
+        Mat2::identity() * (2.0 * self.lam * (a - self.a0)) + t * ((2.0 * self.beta * p + self.gamma) / a)
+    }
+
+    /// Tissue (virial) stress `σ = (1/A) ∂U/∂ε = Σ_c A_c σ_c / A`, with `A` the box area if
+    /// periodic and the total cell area if free.
+    #[must_use]
+    pub fn stress(&self, mesh: &Mesh) -> Mat2 {
+        let mut s = Mat2::zeros();
+        let mut area = 0.0;
+        for c in 0..mesh.n_cells() {
+            let a = mesh.signed_area(c);
+            s += self.cell_stress(mesh, c) * a;
+            area += a;
+        }
+        let a = mesh.periodic_box().map_or(area, |b| b.area());
+        s / a
+    }
+}
+
+/// Geometry of a cell from its unwrapped ring `r`, and the force each of its corners
+/// receives from this cell's energy, written to `out` (same order as `r`):
+/// `F_i = −2λ(A − A0) ∂A/∂r_i − (2βP + γ) ∂P/∂r_i`, with
+/// `∂A/∂r_i = ½ (y_{i+1} − y_{i−1}, x_{i−1} − x_{i+1})` and `∂P/∂r_i = û_{i−1,i} − û_{i,i+1}`.
+/// A zero-length edge contributes no perimeter force.
+#[inline]
+pub fn cell_corner_forces(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGeometry {
+    let n = r.len();
+    let mut area2 = 0.0;
+    let mut perimeter = 0.0;
+    let mut min_edge = f64::INFINITY;
+    // Unit vectors of edges i → i+1 are stored temporarily in `out`.
+    for i in 0..n {
+        let j = if i + 1 == n { 0 } else { i + 1 };
+        let e = r[j] - r[i];
+        let l = e.norm();
+        area2 += r[i].perp(&r[j]);
+        perimeter += l;
+        min_edge = min_edge.min(l);
+        out[i] = if l > 0.0 { e / l } else { Vec2::zeros() };
+    }
+    let area = 0.5 * area2;
+    let ka = -model.lam * (area - model.a0); // −2λ(A−A0) · ½
+    let kp = -(2.0 * model.beta * perimeter + model.gamma);
+    let mut u_prev = out[n - 1];
+    for i in 0..n {
+        let u_next = out[i];
+        let (p, q) = (r[if i == 0 { n - 1 } else { i - 1 }], r[if i + 1 == n { 0 } else { i + 1 }]);
+        let da = Vec2::new(q.y - p.y, p.x - q.x);
+        let f = da * ka + (u_prev - u_next) * kp;
+        u_prev = u_next;
+        out[i] = f;
+    }
+    CellGeometry { area, perimeter, min_edge }
+}

@@ -1,0 +1,695 @@
+//! The simulation: the step loop, its parallel kernel, noise keying, topology and counters.
+//!
+//! One step (Euler–Maruyama), in this order:
+//!
+//! ```text
+//! for each cell (parallel):   geometry A_c, P_c; corner forces −∂U_c/∂r; flag short edges,
+//!                              small triangles; stop if a cell is inverted or non-finite
+//! for each vertex (parallel): F_v = Σ corner forces (fixed order) + body force
+//!                              r_v += dt F_v / η + sqrt(2 M_v dt / η) ξ,  ξ ~ N(0, I) keyed by
+//!                              (seed, step, vertex id); clamped vertices stay; wrap into box
+//! stop if any position is non-finite (the state stays at the last valid step)
+//! T1 on flagged edges still shorter than t1_length, sorted by stable vertex ids
+//! T2 on flagged triangles still smaller than t2_area, sorted by stable cell id
+//! step += 1
+//! ```
+//!
+//! Heun (stochastic predictor–corrector, same noise in both stages):
+//! `r* = r + dt F(r)/η + ξ`, `r' = r + dt (F(r) + F(r*)) / (2η) + ξ`.
+
+use std::collections::{HashMap, HashSet};
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use crate::error::{Error, Result, check, invalid};
+use crate::geometry::{PeriodicBox, Plane, Space, Vec2};
+use crate::mesh::Mesh;
+use crate::model::{Model, cell_corner_forces};
+use crate::motility::{Field, Frame};
+use crate::rng::{StepKey, Stream};
+use crate::topology::{apply_t1, apply_t2};
+
+/// Time integrators.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Integrator {
+    /// Euler–Maruyama: one force evaluation per step, strong order 1/2 (1 without noise).
+    #[default]
+    Euler,
+    /// Stochastic Heun: two force evaluations per step, deterministic order 2.
+    Heun,
+}
+
+impl Integrator {
+    /// Parse a name (`"euler"`, `"heun"`).
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "euler" => Ok(Self::Euler),
+            "heun" => Ok(Self::Heun),
+            "implicit" => Err(invalid("integrator", "\"implicit\" is not available yet; use \"euler\" or \"heun\"")),
+            other => Err(invalid("integrator", format!("unknown integrator {other:?}; choose \"euler\" or \"heun\""))),
+        }
+    }
+}
+
+/// A body force `f(r, t) = f0 sin(k0 y + phase) x̂ Θ(t)`, with `Θ = 1` during the first
+/// `tau_on` of every period `tau_on + tau_off` after `t_start`, else 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PulsedShearForce {
+    /// Amplitude (force per vertex).
+    pub f0: f64,
+    /// Wavenumber.
+    pub k0: f64,
+    /// Phase.
+    pub phase: f64,
+    /// Duration of each on-phase (> 0).
+    pub tau_on: f64,
+    /// Duration of each off-phase (≥ 0; 0 means always on).
+    pub tau_off: f64,
+    /// Time of the first pulse.
+    pub t_start: f64,
+}
+
+impl PulsedShearForce {
+    /// Checked parameters.
+    pub fn new(f0: f64, k0: f64, phase: f64, tau_on: f64, tau_off: f64, t_start: f64) -> Result<Self> {
+        check("f0", f0, true, "finite")?;
+        check("k0", k0, true, "finite")?;
+        check("phase", phase, true, "finite")?;
+        check("tau_on", tau_on, tau_on > 0.0, "positive")?;
+        check("tau_off", tau_off, tau_off >= 0.0, "non-negative")?;
+        check("t_start", t_start, true, "finite")?;
+        Ok(Self { f0, k0, phase, tau_on, tau_off, t_start })
+    }
+
+    /// `Θ(t)`.
+    #[must_use]
+    pub fn is_on(&self, t: f64) -> bool {
+        t >= self.t_start && (t - self.t_start).rem_euclid(self.tau_on + self.tau_off) < self.tau_on
+    }
+}
+
+/// Settings of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimConfig {
+    /// Time step (> 0).
+    pub dt: f64,
+    /// Friction η (> 0).
+    pub eta: f64,
+    /// Motility field.
+    pub motility: Field,
+    /// Frame of the motility field.
+    pub frame: Frame,
+    /// Seed of the noise.
+    pub seed: u64,
+    /// Edges shorter than this undergo T1 (0 disables T1).
+    pub t1_length: f64,
+    /// A new T1 edge gets length `t1_reset_factor · t1_length` (> 1: hysteresis).
+    pub t1_reset_factor: f64,
+    /// Triangles smaller than this undergo T2 (0 disables T2).
+    pub t2_area: f64,
+    /// Worker threads (`None`: all cores).
+    pub threads: Option<usize>,
+    /// Integrator.
+    pub integrator: Integrator,
+    /// Check every mesh invariant after every step (slow; for debugging).
+    pub validate_every_step: bool,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            dt: 2.5e-3,
+            eta: 1.0,
+            motility: Field::Uniform(0.0),
+            frame: Frame::Material,
+            seed: 0,
+            t1_length: 0.02,
+            t1_reset_factor: 1.5,
+            t2_area: 0.05,
+            threads: None,
+            integrator: Integrator::Euler,
+            validate_every_step: false,
+        }
+    }
+}
+
+/// A topology event.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Event {
+    /// T1 on the edge between two vertices (stable ids); `boundary` if it touched the free boundary.
+    T1 {
+        /// Step.
+        step: u64,
+        /// Vertex ids.
+        vertices: (u64, u64),
+        /// Whether an end point was on the free boundary.
+        boundary: bool,
+    },
+    /// T2 removal of a cell (stable id); its vertices merged into `new_vertex`.
+    T2 {
+        /// Step.
+        step: u64,
+        /// Removed cell id.
+        cell: u64,
+        /// Id of the merged vertex.
+        new_vertex: u64,
+    },
+}
+
+/// Event counters.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// T1 transitions applied.
+    pub t1: u64,
+    /// Of which touched the free boundary.
+    pub t1_boundary: u64,
+    /// T1 attempts refused (counted each step an edge is tried).
+    pub t1_rejected: u64,
+    /// T2 transitions applied.
+    pub t2: u64,
+    /// T2 attempts refused.
+    pub t2_rejected: u64,
+}
+
+/// Compiled flat arrays for the hot loop, rebuilt after each topology change.
+#[derive(Debug, Default)]
+struct Kernel {
+    cell_off: Vec<usize>,
+    cell_vtx: Vec<u32>,
+    vtx_off: Vec<usize>,
+    vtx_corner: Vec<u32>,
+    corner: Vec<Vec2>,
+    chunks: Vec<(usize, usize)>,
+    /// Noise amplitude sqrt(2 M dt / η) per vertex (empty: no noise, or lab frame).
+    amp: Vec<f64>,
+    clamped: Vec<bool>,
+    external: Vec<Vec2>,
+    force1: Vec<Vec2>,
+    predictor: Vec<Vec2>,
+    trial: Vec<Vec2>,
+}
+
+const CELL_CHUNK: usize = 256;
+const VERTEX_CHUNK: usize = 512;
+
+#[derive(Debug, Default)]
+struct CellScan {
+    inverted: Option<(usize, f64)>,
+    t1: Vec<u32>,
+    t2: Vec<u32>,
+}
+
+/// An active vertex simulation.
+#[derive(Debug)]
+pub struct Simulation {
+    mesh: Mesh,
+    model: Model,
+    cfg: SimConfig,
+    step: u64,
+    counters: Counters,
+    events: Vec<Event>,
+    clamped: HashSet<u64>,
+    external: HashMap<u64, Vec2>,
+    body: Option<PulsedShearForce>,
+    cell_motility: HashMap<u64, f64>,
+    kernel: Kernel,
+    pool: Arc<rayon::ThreadPool>,
+}
+
+impl Simulation {
+    /// Set up a run; checks every setting.
+    pub fn new(mesh: Mesh, model: Model, cfg: SimConfig) -> Result<Self> {
+        check("dt", cfg.dt, cfg.dt > 0.0, "positive")?;
+        check("eta", cfg.eta, cfg.eta > 0.0, "positive")?;
+        check("t1_length", cfg.t1_length, cfg.t1_length >= 0.0, "≥ 0 (0 disables T1)")?;
+        check("t1_reset_factor", cfg.t1_reset_factor, cfg.t1_reset_factor > 1.0, "> 1 so a new edge starts longer than the threshold")?;
+        check("t2_area", cfg.t2_area, cfg.t2_area >= 0.0, "≥ 0 (0 disables T2)")?;
+        if cfg.t1_length > 0.0 {
+            let typical = (mesh.n_cells() as f64).recip() * (0..mesh.n_cells()).map(|c| mesh.perimeter(c) / mesh.cells()[c].len() as f64).sum::<f64>();
+            if cfg.t1_length * cfg.t1_reset_factor >= typical {
+                return Err(invalid(
+                    "t1_length",
+                    format!("{} times t1_reset_factor is not below the mean edge length {typical:.3}; use a threshold well below it", cfg.t1_length),
+                ));
+            }
+        }
+        if cfg.t2_area >= model.a0 {
+            return Err(invalid("t2_area", format!("{} is not below A0 = {}; use a small fraction of A0", cfg.t2_area, model.a0)));
+        }
+        cfg.motility.validate(cfg.frame)?;
+        if let Some(0) = cfg.threads {
+            return Err(invalid("threads", "must be ≥ 1 (or None for all cores)"));
+        }
+        let mut builder = rayon::ThreadPoolBuilder::new();
+        if let Some(n) = cfg.threads {
+            builder = builder.num_threads(n);
+        }
+        let pool = Arc::new(builder.build().map_err(|e| invalid("threads", e.to_string()))?);
+        let cell_motility = match &cfg.motility {
+            Field::PerCell(values) => {
+                if let Some(id) = mesh.cell_ids().iter().find(|id| !values.contains_key(id)) {
+                    return Err(invalid("motility", format!("no motility given for cell {id}")));
+                }
+                values.clone()
+            }
+            f => (0..mesh.n_cells()).map(|c| (mesh.cell_ids()[c], f.at(mesh.centroid(c)).unwrap_or(0.0))).collect(),
+        };
+        let mut sim = Self {
+            mesh,
+            model,
+            cfg,
+            step: 0,
+            counters: Counters::default(),
+            events: Vec::new(),
+            clamped: HashSet::new(),
+            external: HashMap::new(),
+            body: None,
+            cell_motility,
+            kernel: Kernel::default(),
+            pool,
+        };
+        sim.compile();
+        Ok(sim)
+    }
+
+    /// The mesh now.
+    #[must_use]
+    pub fn mesh(&self) -> &Mesh {
+        &self.mesh
+    }
+    /// The model.
+    #[must_use]
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+    /// The settings.
+    #[must_use]
+    pub fn config(&self) -> &SimConfig {
+        &self.cfg
+    }
+    /// Steps taken.
+    #[must_use]
+    pub fn step(&self) -> u64 {
+        self.step
+    }
+    /// Simulated time `step · dt`.
+    #[must_use]
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.cfg.dt
+    }
+    /// Event counters.
+    #[must_use]
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+    /// Events since the last call (and forget them).
+    pub fn take_events(&mut self) -> Vec<Event> {
+        std::mem::take(&mut self.events)
+    }
+    /// Motility of each cell (slot order), as used in the material frame.
+    #[must_use]
+    pub fn cell_motilities(&self) -> Vec<f64> {
+        self.mesh.cell_ids().iter().map(|id| self.cell_motility.get(id).copied().unwrap_or(0.0)).collect()
+    }
+
+    /// Restart from a saved state: a mesh with its stable ids, the step and the counters.
+    pub fn restore(&mut self, mesh: Mesh, step: u64, counters: Counters) -> Result<()> {
+        if mesh.cell_ids().iter().any(|id| !self.cell_motility.contains_key(id)) && self.cfg.frame == Frame::Material {
+            return Err(invalid("mesh", "the restored mesh has cells this simulation has no motility for"));
+        }
+        self.mesh = mesh;
+        self.step = step;
+        self.counters = counters;
+        self.compile();
+        Ok(())
+    }
+
+    /// Hold the vertices with these stable ids fixed (replaces any previous set). Clamped
+    /// vertices take part in no T1 or T2.
+    pub fn set_clamped(&mut self, ids: &[u64]) -> Result<()> {
+        let known: HashSet<u64> = self.mesh.vertex_ids().iter().copied().collect();
+        if let Some(id) = ids.iter().find(|id| !known.contains(id)) {
+            return Err(invalid("clamped", format!("no vertex with id {id}")));
+        }
+        self.clamped = ids.iter().copied().collect();
+        self.compile();
+        Ok(())
+    }
+
+    /// Constant external forces on vertices by stable id (replaces any previous set).
+    pub fn set_external_forces(&mut self, forces: &[(u64, Vec2)]) -> Result<()> {
+        let known: HashSet<u64> = self.mesh.vertex_ids().iter().copied().collect();
+        for (id, f) in forces {
+            if !known.contains(id) {
+                return Err(invalid("forces", format!("no vertex with id {id}")));
+            }
+            if !(f.x.is_finite() && f.y.is_finite()) {
+                return Err(invalid("forces", format!("force on vertex {id} is not finite")));
+            }
+        }
+        self.external = forces.iter().copied().collect();
+        self.compile();
+        Ok(())
+    }
+
+    /// Set or remove the pulsed sinusoidal body force.
+    pub fn set_body_force(&mut self, body: Option<PulsedShearForce>) {
+        self.body = body;
+    }
+
+    /// Move vertices (e.g. an affine strain applied by a protocol). Topology is unchanged;
+    /// the result must be a valid mesh.
+    pub fn set_positions(&mut self, positions: &[Vec2]) -> Result<()> {
+        let mut trial = self.mesh.clone();
+        trial.set_positions(positions)?;
+        trial.validate().map_err(|e| invalid("vertices", e.to_string()))?;
+        self.mesh = trial;
+        self.compile();
+        Ok(())
+    }
+
+    /// Change the periodic box (e.g. shear it); positions follow affinely if `affine`.
+    pub fn set_box(&mut self, new: PeriodicBox, affine: bool) -> Result<()> {
+        self.mesh.set_box(new, affine)?;
+        self.compile();
+        Ok(())
+    }
+
+    fn compile(&mut self) {
+        let m = &self.mesh;
+        let k = &mut self.kernel;
+        k.cell_off.clear();
+        k.cell_vtx.clear();
+        k.cell_off.push(0);
+        for ring in m.cells() {
+            k.cell_vtx.extend_from_slice(ring);
+            k.cell_off.push(k.cell_vtx.len());
+        }
+        let nv = m.n_vertices();
+        let mut counts = vec![0usize; nv + 1];
+        for &v in &k.cell_vtx {
+            counts[v as usize + 1] += 1;
+        }
+        for i in 0..nv {
+            counts[i + 1] += counts[i];
+        }
+        k.vtx_off = counts.clone();
+        k.vtx_corner = vec![0; k.cell_vtx.len()];
+        for (corner, &v) in k.cell_vtx.iter().enumerate() {
+            let slot = &mut counts[v as usize];
+            k.vtx_corner[*slot] = corner as u32;
+            *slot += 1;
+        }
+        k.corner = vec![Vec2::zeros(); k.cell_vtx.len()];
+        k.chunks = (0..m.n_cells()).step_by(CELL_CHUNK).map(|s| (s, (s + CELL_CHUNK).min(m.n_cells()))).collect();
+        let noise = !self.cfg.motility.is_zero();
+        k.amp = if noise && self.cfg.frame == Frame::Material {
+            let scale = 2.0 * self.cfg.dt / self.cfg.eta;
+            (0..nv)
+                .map(|v| {
+                    let cs = m.vertex_cells(v);
+                    let mean = cs.iter().map(|&c| self.cell_motility.get(&m.cell_ids()[c as usize]).copied().unwrap_or(0.0)).sum::<f64>() / cs.len() as f64;
+                    (scale * mean).sqrt()
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        k.clamped = if self.clamped.is_empty() { Vec::new() } else { m.vertex_ids().iter().map(|id| self.clamped.contains(id)).collect() };
+        k.external = if self.external.is_empty() {
+            Vec::new()
+        } else {
+            m.vertex_ids().iter().map(|id| self.external.get(id).copied().unwrap_or_else(Vec2::zeros)).collect()
+        };
+        for buf in [&mut k.force1, &mut k.predictor, &mut k.trial] {
+            buf.clear();
+            buf.resize(nv, Vec2::zeros());
+        }
+    }
+
+    /// Advance `n` steps. On a divergence the state is that of the last valid step.
+    pub fn run_steps(&mut self, n: u64) -> Result<()> {
+        let pool = Arc::clone(&self.pool);
+        pool.install(|| {
+            for _ in 0..n {
+                match self.mesh.periodic_box() {
+                    None => self.step_once(Plane)?,
+                    Some(b) => self.step_once(b)?,
+                }
+            }
+            Ok(())
+        })
+    }
+
+    fn diverged(&self, what: String) -> Error {
+        Error::Diverged { step: self.step, time: self.time(), what }
+    }
+
+    /// Cell pass: corner forces at `pos`, plus the scan for inverted cells and candidates.
+    fn cell_pass<S: Space>(space: S, model: &Model, k: &mut Kernel, pos: &[Vec2], t1: f64, t2: f64) -> CellScan {
+        let mut slices = Vec::with_capacity(k.chunks.len());
+        let mut rest = k.corner.as_mut_slice();
+        for &(s, e) in &k.chunks {
+            let (head, tail) = rest.split_at_mut(k.cell_off[e] - k.cell_off[s]);
+            slices.push(head);
+            rest = tail;
+        }
+        let (cell_off, cell_vtx) = (&k.cell_off, &k.cell_vtx);
+        let scans: Vec<CellScan> = k
+            .chunks
+            .par_iter()
+            .zip(slices)
+            .map(|(&(s, e), out)| {
+                let mut scan = CellScan::default();
+                let mut ring = Vec::with_capacity(16);
+                let base = cell_off[s];
+                for c in s..e {
+                    let vs = &cell_vtx[cell_off[c]..cell_off[c + 1]];
+                    ring.clear();
+                    let mut r = pos[vs[0] as usize];
+                    ring.push(r);
+                    for w in vs.windows(2) {
+                        r += space.delta(pos[w[0] as usize], pos[w[1] as usize]);
+                        ring.push(r);
+                    }
+                    let g = cell_corner_forces(model, &ring, &mut out[cell_off[c] - base..cell_off[c + 1] - base]);
+                    if !(g.area > 0.0) && scan.inverted.is_none() {
+                        scan.inverted = Some((c, g.area));
+                    }
+                    if g.min_edge < t1 {
+                        scan.t1.push(c as u32);
+                    }
+                    if vs.len() == 3 && g.area < t2 {
+                        scan.t2.push(c as u32);
+                    }
+                }
+                scan
+            })
+            .collect();
+        let mut all = CellScan::default();
+        for s in scans {
+            all.inverted = all.inverted.or(s.inverted);
+            all.t1.extend(s.t1);
+            all.t2.extend(s.t2);
+        }
+        all
+    }
+
+    fn step_once<S: Space>(&mut self, space: S) -> Result<()> {
+        let t = self.time();
+        let body = self.body.filter(|b| b.is_on(t));
+        let scan = Self::cell_pass(space, &self.model, &mut self.kernel, self.mesh.positions(), self.cfg.t1_length, self.cfg.t2_area);
+        if let Some((c, a)) = scan.inverted {
+            return Err(self.diverged(format!("cell {} is inverted or degenerate (area {a:.3e})", self.mesh.cell_ids()[c])));
+        }
+        let lab = (self.cfg.frame == Frame::Lab && !self.cfg.motility.is_zero()).then_some(&self.cfg.motility);
+        let ctx = VertexCtx {
+            key: StepKey::new(self.cfg.seed, self.step, Stream::VertexNoise),
+            dt: self.cfg.dt,
+            eta: self.cfg.eta,
+            body,
+            lab,
+            ids: self.mesh.vertex_ids(),
+        };
+        let k = &mut self.kernel;
+        let pos = self.mesh.pos.as_slice();
+        let bad = match self.cfg.integrator {
+            Integrator::Euler => {
+                let (vo, vc, corner, amp, clamped, ext) = (&k.vtx_off, &k.vtx_corner, &k.corner, &k.amp, &k.clamped, &k.external);
+                par_vertices(&mut k.trial, |v| ctx.advance(space, pos[v], gather(vo, vc, corner, ext, ctx.body, pos, v), v, amp, clamped))
+            }
+            Integrator::Heun => {
+                let (vo, vc, corner, ext) = (&k.vtx_off, &k.vtx_corner, &k.corner, &k.external);
+                k.force1.par_iter_mut().enumerate().for_each(|(v, f)| *f = gather(vo, vc, corner, ext, ctx.body, pos, v));
+                let (force1, amp, clamped) = (&k.force1, &k.amp, &k.clamped);
+                let predictor_bad = par_vertices(&mut k.predictor, |v| ctx.advance(space, pos[v], force1[v], v, amp, clamped));
+                if predictor_bad.is_none() {
+                    let predictor = std::mem::take(&mut k.predictor);
+                    let scan2 = Self::cell_pass(space, &self.model, k, &predictor, 0.0, 0.0);
+                    if let Some((c, a)) = scan2.inverted {
+                        k.predictor = predictor;
+                        let id = self.mesh.cell_ids()[c];
+                        return Err(self.diverged(format!("cell {id} inverts in the predictor stage (area {a:.3e}); reduce dt")));
+                    }
+                    let (vo, vc, corner, amp, clamped, ext, force1) = (&k.vtx_off, &k.vtx_corner, &k.corner, &k.amp, &k.clamped, &k.external, &k.force1);
+                    let bad = par_vertices(&mut k.trial, |v| {
+                        let f2 = gather(vo, vc, corner, ext, ctx.body, &predictor, v);
+                        ctx.advance(space, pos[v], (force1[v] + f2) * 0.5, v, amp, clamped)
+                    });
+                    k.predictor = predictor;
+                    bad
+                } else {
+                    predictor_bad
+                }
+            }
+        };
+        if let Some(v) = bad {
+            let id = self.mesh.vertex_ids()[v];
+            return Err(self.diverged(format!("vertex {id} moved to a non-finite position; reduce dt or the forces")));
+        }
+        std::mem::swap(&mut self.mesh.pos, &mut self.kernel.trial);
+        let changed = self.topology(&scan);
+        self.step += 1;
+        if changed {
+            self.compile();
+        }
+        if self.cfg.validate_every_step {
+            self.mesh.validate().map_err(|e| self.diverged(e.to_string()))?;
+        }
+        Ok(())
+    }
+
+    /// T1 and T2 on the flagged candidates, in sorted stable-id order. Returns whether the mesh changed.
+    fn topology(&mut self, scan: &CellScan) -> bool {
+        let mut changed = false;
+        if self.cfg.t1_length > 0.0 && !scan.t1.is_empty() {
+            let ids = self.mesh.vertex_ids();
+            let mut edges: Vec<((u64, u64), (u32, u32))> = Vec::new();
+            for &c in &scan.t1 {
+                let ring = &self.mesh.cells()[c as usize];
+                let n = ring.len();
+                for i in 0..n {
+                    let (a, b) = (ring[i], ring[(i + 1) % n]);
+                    if self.mesh.delta(a as usize, b as usize).norm() < self.cfg.t1_length {
+                        let (ia, ib) = (ids[a as usize], ids[b as usize]);
+                        edges.push(if ia < ib { ((ia, ib), (a, b)) } else { ((ib, ia), (b, a)) });
+                    }
+                }
+            }
+            edges.sort_unstable();
+            edges.dedup();
+            let new_length = self.cfg.t1_length * self.cfg.t1_reset_factor;
+            for ((ia, ib), (a, b)) in edges {
+                if self.clamped.contains(&ia) || self.clamped.contains(&ib) {
+                    continue;
+                }
+                // An earlier T1 this step may have moved or reconnected these vertices.
+                if !self.mesh.neighbours(a).contains(&b) || self.mesh.delta(a as usize, b as usize).norm() >= self.cfg.t1_length {
+                    continue;
+                }
+                let boundary = self.mesh.space.is_none() && (self.mesh.is_boundary_vertex(a) || self.mesh.is_boundary_vertex(b));
+                match apply_t1(&mut self.mesh, a, b, new_length) {
+                    Ok(()) => {
+                        changed = true;
+                        self.counters.t1 += 1;
+                        self.counters.t1_boundary += u64::from(boundary);
+                        self.events.push(Event::T1 { step: self.step, vertices: (ia, ib), boundary });
+                    }
+                    Err(_) => self.counters.t1_rejected += 1,
+                }
+            }
+        }
+        if self.cfg.t2_area > 0.0 && !scan.t2.is_empty() {
+            let mut cells: Vec<u64> = scan.t2.iter().map(|&c| self.mesh.cell_ids()[c as usize]).collect();
+            cells.sort_unstable();
+            for id in cells {
+                let Some(c) = self.mesh.cell_ids().iter().position(|&x| x == id) else { continue };
+                let ring = &self.mesh.cells()[c];
+                if ring.len() != 3 || self.mesh.signed_area(c) >= self.cfg.t2_area || ring.iter().any(|&v| self.clamped.contains(&self.mesh.vertex_ids()[v as usize])) {
+                    continue;
+                }
+                match apply_t2(&mut self.mesh, c) {
+                    Ok(()) => {
+                        changed = true;
+                        self.counters.t2 += 1;
+                        let new_vertex = self.mesh.next_vertex_id - 1;
+                        self.events.push(Event::T2 { step: self.step, cell: id, new_vertex });
+                        self.cell_motility.remove(&id);
+                    }
+                    Err(_) => self.counters.t2_rejected += 1,
+                }
+            }
+        }
+        changed
+    }
+}
+
+/// Everything a vertex update needs besides its force.
+struct VertexCtx<'a> {
+    key: StepKey,
+    dt: f64,
+    eta: f64,
+    body: Option<PulsedShearForce>,
+    lab: Option<&'a Field>,
+    ids: &'a [u64],
+}
+
+impl VertexCtx<'_> {
+    /// `r + dt f / η + sqrt(2 M dt / η) ξ`, wrapped; clamped vertices stay.
+    #[inline]
+    fn advance<S: Space>(&self, space: S, r: Vec2, f: Vec2, v: usize, amp: &[f64], clamped: &[bool]) -> Vec2 {
+        if !clamped.is_empty() && clamped[v] {
+            return r;
+        }
+        let mut dr = f * (self.dt / self.eta);
+        let a = match self.lab {
+            Some(field) => (2.0 * field.at(r).unwrap_or(0.0) * self.dt / self.eta).sqrt(),
+            None if amp.is_empty() => 0.0,
+            None => amp[v],
+        };
+        if a > 0.0 {
+            let mut rng = self.key.rng(self.ids[v]);
+            dr += Vec2::new(rng.normal(), rng.normal()) * a;
+        }
+        space.wrap(r + dr)
+    }
+}
+
+#[inline]
+fn gather(vo: &[usize], vc: &[u32], corner: &[Vec2], ext: &[Vec2], body: Option<PulsedShearForce>, pos: &[Vec2], v: usize) -> Vec2 {
+    let mut f = Vec2::zeros();
+    for &k in &vc[vo[v]..vo[v + 1]] {
+        f += corner[k as usize];
+    }
+    if !ext.is_empty() {
+        f += ext[v];
+    }
+    if let Some(b) = body {
+        f.x += b.f0 * (b.k0 * pos[v].y + b.phase).sin();
+    }
+    f
+}
+
+/// Fill `out[v] = update(v)` in parallel; returns the first vertex with a non-finite result.
+fn par_vertices(out: &mut [Vec2], update: impl Fn(usize) -> Vec2 + Sync) -> Option<usize> {
+    out.par_chunks_mut(VERTEX_CHUNK)
+        .enumerate()
+        .map(|(ci, chunk)| {
+            let mut bad = None;
+            for (i, slot) in chunk.iter_mut().enumerate() {
+                let v = ci * VERTEX_CHUNK + i;
+                let r = update(v);
+                if !(r.x.is_finite() && r.y.is_finite()) && bad.is_none() {
+                    bad = Some(v);
+                }
+                *slot = r;
+            }
+            bad
+        })
+        .reduce(|| None, |a, b| match (a, b) {
+            (Some(x), Some(y)) => Some(x.min(y)),
+            (x, None) => x,
+            (None, y) => y,
+        })
+}

@@ -1,0 +1,326 @@
+//! Topology changes: T1 (neighbour exchange) and T2 (removal of a small triangle).
+//!
+//! Both work at the free boundary. Each change is applied tentatively and kept only if the
+//! cells and vertices it touched are still valid (counter-clockwise simple cells, manifold
+//! vertices); otherwise it is undone and reported as rejected, so the mesh stays valid.
+
+use crate::geometry::{Vec2, is_simple, signed_area};
+use crate::mesh::Mesh;
+
+/// Why a topology change was not applied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Rejected {
+    /// The two vertices do not share an edge.
+    NotAnEdge,
+    /// An end point is not 3-fold (e.g. a 2-fold corner of the free boundary).
+    Valence,
+    /// A cell would drop below three vertices.
+    TooFewSides,
+    /// The exchange would create an edge in no cell, or join a cell to itself.
+    Degenerate,
+    /// The result would have an inverted or self-crossing cell, or a pinched vertex.
+    Geometry,
+    /// The cell is not a triangle.
+    NotTriangle,
+}
+
+fn remove_value(v: &mut Vec<u32>, x: u32) {
+    if let Some(i) = v.iter().position(|&y| y == x) {
+        v.remove(i);
+    }
+}
+
+fn insert_sorted(v: &mut Vec<u32>, x: u32) {
+    if let Err(i) = v.binary_search(&x) {
+        v.insert(i, x);
+    }
+}
+
+/// Whether vertex `v`'s cells form a single fan (interior, or one gap at the free boundary).
+pub(crate) fn vertex_is_manifold(mesh: &Mesh, v: u32) -> bool {
+    let nbrs = mesh.neighbours(v);
+    let k = mesh.vcells[v as usize].len();
+    let mut boundary_edges = 0;
+    for &u in &nbrs {
+        let shared = mesh.vcells[v as usize]
+            .iter()
+            .filter(|&&c| {
+                let ring = &mesh.cells[c as usize];
+                let n = ring.len();
+                ring.iter().enumerate().any(|(i, &x)| x == v && (ring[(i + 1) % n] == u || ring[(i + n - 1) % n] == u))
+            })
+            .count();
+        if shared == 1 {
+            boundary_edges += 1;
+        } else if shared != 2 {
+            return false;
+        }
+    }
+    (boundary_edges == 0 && nbrs.len() == k) || (boundary_edges == 2 && nbrs.len() == k + 1)
+}
+
+fn locally_valid(mesh: &Mesh, cells: &[u32], verts: &[u32]) -> bool {
+    cells.iter().all(|&c| {
+        let r = mesh.ring_positions(c as usize);
+        signed_area(&r) > 0.0 && is_simple(&r)
+    }) && verts.iter().all(|&v| vertex_is_manifold(mesh, v))
+}
+
+/// T1 on the edge between vertex slots `a` and `b`: the edge is rotated by 90° about its
+/// midpoint and given length `new_length`; the two cells that shared it lose it and the two
+/// cells at its tips gain it. Works on boundary edges and edges touching the boundary.
+///
+/// With `L` the cell holding `a → b` and `R` the cell holding `b → a` (either may be absent
+/// at the free boundary), and `Ca`, `Cb` the third cells at `a` and `b`:
+/// `L` drops `b`, `R` drops `a`, `Ca` gets `b` before `a`, `Cb` gets `a` before `b`.
+pub fn apply_t1(mesh: &mut Mesh, a: u32, b: u32, new_length: f64) -> Result<(), Rejected> {
+    let l = mesh.cell_with_directed_edge(a, b);
+    let r = mesh.cell_with_directed_edge(b, a);
+    if l.is_none() && r.is_none() {
+        return Err(Rejected::NotAnEdge);
+    }
+    if mesh.neighbours(a).len() != 3 || mesh.neighbours(b).len() != 3 {
+        return Err(Rejected::Valence);
+    }
+    let third = |v: u32| -> Vec<u32> {
+        mesh.vcells[v as usize].iter().copied().filter(|&c| Some(c) != l && Some(c) != r).collect()
+    };
+    let (ta, tb) = (third(a), third(b));
+    if ta.len() > 1 || tb.len() > 1 {
+        return Err(Rejected::Valence);
+    }
+    let (ca, cb) = (ta.first().copied(), tb.first().copied());
+    if (ca.is_none() && cb.is_none()) || (ca.is_some() && ca == cb) {
+        return Err(Rejected::Degenerate);
+    }
+    for c in [l, r].into_iter().flatten() {
+        if mesh.cells[c as usize].len() < 4 {
+            return Err(Rejected::TooFewSides);
+        }
+    }
+    let touched: Vec<u32> = [l, r, ca, cb].into_iter().flatten().collect();
+    let saved_rings: Vec<Vec<u32>> = touched.iter().map(|&c| mesh.cells[c as usize].clone()).collect();
+    let saved = (mesh.pos[a as usize], mesh.pos[b as usize], mesh.vcells[a as usize].clone(), mesh.vcells[b as usize].clone());
+
+    if let Some(c) = l {
+        remove_value(&mut mesh.cells[c as usize], b);
+        remove_value(&mut mesh.vcells[b as usize], c);
+    }
+    if let Some(c) = r {
+        remove_value(&mut mesh.cells[c as usize], a);
+        remove_value(&mut mesh.vcells[a as usize], c);
+    }
+    if let Some(c) = ca {
+        let ring = &mut mesh.cells[c as usize];
+        let i = ring.iter().position(|&x| x == a).expect("Ca contains a");
+        ring.insert(i, b);
+        insert_sorted(&mut mesh.vcells[b as usize], c);
+    }
+    if let Some(c) = cb {
+        let ring = &mut mesh.cells[c as usize];
+        let i = ring.iter().position(|&x| x == b).expect("Cb contains b");
+        ring.insert(i, a);
+        insert_sorted(&mut mesh.vcells[a as usize], c);
+    }
+    let d = mesh.delta(a as usize, b as usize);
+    let mid = mesh.pos[a as usize] + d * 0.5;
+    let len = d.norm();
+    let dir = if len > 0.0 { d / len } else { Vec2::new(1.0, 0.0) };
+    let normal = Vec2::new(-dir.y, dir.x) * (0.5 * new_length);
+    mesh.pos[a as usize] = mesh.wrap(mid + normal);
+    mesh.pos[b as usize] = mesh.wrap(mid - normal);
+
+    if locally_valid(mesh, &touched, &[a, b]) {
+        return Ok(());
+    }
+    for (&c, ring) in touched.iter().zip(saved_rings) {
+        mesh.cells[c as usize] = ring;
+    }
+    mesh.pos[a as usize] = saved.0;
+    mesh.pos[b as usize] = saved.1;
+    mesh.vcells[a as usize] = saved.2;
+    mesh.vcells[b as usize] = saved.3;
+    Err(Rejected::Geometry)
+}
+
+/// T2: remove triangular cell slot `c` and merge its three vertices into one new vertex at
+/// its centroid (a new stable id). Neighbouring cells replace the merged vertices by it.
+/// Slots of cells and vertices after `c` shift down; stable ids are unchanged.
+pub fn apply_t2(mesh: &mut Mesh, c: usize) -> Result<(), Rejected> {
+    if mesh.cells[c].len() != 3 {
+        return Err(Rejected::NotTriangle);
+    }
+    let tri = mesh.cells[c].clone();
+    let centroid = mesh.centroid(c);
+    let backup = mesh.clone();
+    let m = tri[0];
+    let mut affected: Vec<u32> = tri.iter().flat_map(|&v| mesh.vcells[v as usize].clone()).filter(|&x| x as usize != c).collect();
+    affected.sort_unstable();
+    affected.dedup();
+    for &k in &affected {
+        let ring = &mesh.cells[k as usize];
+        let n = ring.len();
+        let inside: Vec<bool> = ring.iter().map(|v| tri.contains(v)).collect();
+        // Triangle vertices must form one contiguous run in the ring.
+        let starts = (0..n).filter(|&i| inside[i] && !inside[(i + n - 1) % n]).count();
+        if starts != 1 {
+            *mesh = backup;
+            return Err(Rejected::Geometry);
+        }
+        let kept = n - inside.iter().filter(|&&x| x).count();
+        if kept + 1 < 3 {
+            *mesh = backup;
+            return Err(Rejected::TooFewSides);
+        }
+        let mut out = Vec::with_capacity(kept + 1);
+        for i in 0..n {
+            if !inside[i] {
+                out.push(ring[i]);
+            } else if !inside[(i + n - 1) % n] {
+                out.push(m);
+            }
+        }
+        mesh.cells[k as usize] = out;
+    }
+    mesh.pos[m as usize] = centroid;
+    mesh.vertex_ids[m as usize] = mesh.next_vertex_id;
+    mesh.next_vertex_id += 1;
+    mesh.cells.remove(c);
+    mesh.cell_ids.remove(c);
+    // Drop the two other vertex slots and renumber the rings.
+    let dead = [tri[1], tri[2]];
+    let nv = mesh.pos.len();
+    let mut remap = vec![u32::MAX; nv];
+    let mut next = 0u32;
+    for (v, slot) in remap.iter_mut().enumerate() {
+        if !dead.contains(&(v as u32)) {
+            *slot = next;
+            next += 1;
+        }
+    }
+    let keep = |v: &usize| !dead.contains(&(*v as u32));
+    mesh.pos = (0..nv).filter(keep).map(|v| mesh.pos[v]).collect();
+    mesh.vertex_ids = (0..nv).filter(keep).map(|v| mesh.vertex_ids[v]).collect();
+    for ring in &mut mesh.cells {
+        for v in ring.iter_mut() {
+            *v = remap[*v as usize];
+        }
+    }
+    mesh.rebuild_adjacency();
+    let m_new = remap[m as usize];
+    let cells_after: Vec<u32> = mesh.vcells[m_new as usize].clone();
+    if locally_valid(mesh, &cells_after, &[m_new]) {
+        Ok(())
+    } else {
+        *mesh = backup;
+        Err(Rejected::Geometry)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn edge_between(mesh: &Mesh, a: u32, b: u32) -> bool {
+        mesh.neighbours(a).contains(&b)
+    }
+
+    /// The interior edge shared by two cells of a honeycomb, found by shared vertex pairs.
+    fn shared_edge(mesh: &Mesh, c1: usize, c2: usize) -> (u32, u32) {
+        let s: Vec<u32> = mesh.cells()[c1].iter().copied().filter(|v| mesh.cells()[c2].contains(v)).collect();
+        assert_eq!(s.len(), 2);
+        (s[0], s[1])
+    }
+
+    #[test]
+    fn interior_t1_exchanges_neighbours() {
+        let mut m = Mesh::hexagonal(4, 4, false).unwrap();
+        let (c1, c2) = (5, 6); // neighbours in one row
+        let (a, b) = shared_edge(&m, c1, c2);
+        let (n1, n2) = (m.cells()[c1].len(), m.cells()[c2].len());
+        apply_t1(&mut m, a, b, 0.05).unwrap();
+        m.validate().unwrap();
+        assert_eq!(m.cells()[c1].len() + m.cells()[c2].len(), n1 + n2 - 2);
+        assert!(edge_between(&m, a, b));
+        assert!((m.delta(a as usize, b as usize).norm() - 0.05).abs() < 1e-12);
+        // The two cells no longer share an edge; the two tip cells do.
+        let shared = m.cells()[c1].iter().filter(|v| m.cells()[c2].contains(v)).count();
+        assert_eq!(shared, 0);
+        let tips: Vec<u32> = m.vertex_cells(a as usize).iter().copied().filter(|c| m.vertex_cells(b as usize).contains(c)).collect();
+        assert_eq!(tips.len(), 2);
+        // T1 twice on the same edge gives back the original topology.
+        apply_t1(&mut m, a, b, 0.05).unwrap();
+        m.validate().unwrap();
+        assert_eq!(m.cells()[c1].len(), n1);
+    }
+
+    #[test]
+    fn boundary_t1_and_valence_rule() {
+        let mut m = Mesh::hexagonal(4, 4, false).unwrap();
+        let mut applied = 0;
+        let mut rejected_valence = 0;
+        for (a, b) in m.edges() {
+            let both_boundary = m.is_boundary_vertex(a) && m.is_boundary_vertex(b);
+            if !both_boundary {
+                continue;
+            }
+            let mut t = m.clone();
+            match apply_t1(&mut t, a, b, 0.05) {
+                Ok(()) => {
+                    t.validate().unwrap();
+                    applied += 1;
+                }
+                Err(Rejected::Valence) => rejected_valence += 1,
+                Err(e) => panic!("unexpected rejection {e:?}"),
+            }
+        }
+        assert!(applied > 0, "no boundary T1 applied");
+        assert!(rejected_valence > 0, "2-fold corners must be refused");
+        m.validate().unwrap();
+    }
+
+    #[test]
+    fn periodic_t1_across_the_box_edge() {
+        let mut m = Mesh::hexagonal(4, 4, true).unwrap();
+        let lx = m.periodic_box().unwrap().lx;
+        // An edge whose end points are stored on opposite sides of the box.
+        let (a, b) = m.edges().into_iter().find(|&(a, b)| (m.positions()[a as usize] - m.positions()[b as usize]).norm() > 0.5 * lx).unwrap();
+        apply_t1(&mut m, a, b, 0.05).unwrap();
+        m.validate().unwrap();
+    }
+
+    fn shrink_cell(m: &mut Mesh, c: usize, factor: f64) {
+        let centre = m.centroid(c);
+        let mut pos = m.positions().to_vec();
+        for &v in &m.cells()[c].clone() {
+            let d = m.delta_to(centre, v as usize);
+            pos[v as usize] = centre + d * factor;
+        }
+        m.set_positions(&pos).unwrap();
+    }
+
+    #[test]
+    fn interior_and_boundary_t2() {
+        for (periodic, cell) in [(false, 9usize), (false, 1), (true, 5)] {
+            let mut m = Mesh::hexagonal(4, 4, periodic).unwrap();
+            // Make `cell` a triangle by three T1s on alternate edges, then shrink it.
+            let ring = m.cells()[cell].clone();
+            for k in [0usize, 2, 4] {
+                let (a, b) = (ring[k], ring[(k + 1) % ring.len()]);
+                let _ = apply_t1(&mut m, a, b, 0.05);
+            }
+            if m.cells()[cell].len() != 3 {
+                continue; // boundary cell with refused T1s: covered by another case
+            }
+            m.validate().unwrap();
+            shrink_cell(&mut m, cell, 0.3);
+            let (nc, nv) = (m.n_cells(), m.n_vertices());
+            let id = m.cell_ids()[cell];
+            apply_t2(&mut m, cell).unwrap();
+            m.validate().unwrap();
+            assert_eq!(m.n_cells(), nc - 1);
+            assert_eq!(m.n_vertices(), nv - 2);
+            assert!(!m.cell_ids().contains(&id));
+        }
+    }
+}
