@@ -1,0 +1,228 @@
+r"""Overdamped active vertex dynamics, run by the Rust core.
+
+.. math:: \eta\, \dot{\mathbf r}_v = -\nabla_v U + \boldsymbol\xi_v + \mathbf f_\mathrm{ext},
+   \qquad \langle \xi_{v\alpha}(t)\, \xi_{v'\beta}(t') \rangle
+   = 2 \mathcal M(\mathbf r)\, \eta\, \delta_{vv'} \delta_{\alpha\beta} \delta(t - t').
+"""
+
+from __future__ import annotations
+
+import math
+import secrets
+from collections.abc import Callable, Iterable
+from typing import Any
+
+import numpy as np
+
+from activevertex import _core
+from activevertex._checks import finite, points
+from activevertex.model import Model
+from activevertex.motility import Field, as_field
+from activevertex.tissue import Tissue
+
+INTEGRATORS = ("euler", "heun")
+FRAMES = ("material", "lab")
+
+
+class Simulation:
+    """A run of the active vertex model.
+
+    Step order (each step, all in Rust; Python only between chunks)::
+
+        for each cell (parallel):   A_c, P_c, corner forces −∂U_c/∂r; flag short edges and
+                                    small triangles; stop if a cell is inverted
+        for each vertex (parallel): F_v = Σ corner forces (fixed order) + body force
+                                    r_v += dt F_v / η + sqrt(2 M_v dt / η) ξ_v   (Euler–Maruyama)
+                                    ξ_v from a counter-based generator keyed by (seed, step, id)
+                                    clamped vertices stay; wrap into the box
+        stop if any position is non-finite (state = last valid step)
+        T1 on flagged edges shorter than t1_length (sorted by stable vertex ids)
+        T2 on flagged triangles smaller than t2_area (sorted by stable cell id)
+
+    Parameters
+    ----------
+    tissue : Tissue
+        Initial state (copied).
+    model : Model
+        Mechanics and friction η.
+    dt : float
+        Time step (default 2.5e-3, the study's).
+    motility : float or motility field
+        ``M`` (energy units; an effective temperature). A number means uniform.
+    integrator : {"euler", "heun"}
+        Euler–Maruyama, or stochastic Heun (two force evaluations, same noise).
+    seed : int or None
+        Noise seed; ``None`` draws one from the OS and stores it in :attr:`seed`.
+    t1_length : float
+        Edges shorter than this undergo T1 (0 disables T1). Default 0.04 (edge of a unit
+        hexagon: 0.62).
+    t1_reset_factor : float
+        A new edge gets length ``t1_reset_factor · t1_length`` (> 1: hysteresis).
+    t2_area : float
+        Triangular cells smaller than this are removed by T2 (0 disables T2).
+    threads : int or None
+        Worker threads (None: all cores). Results do not depend on it.
+    frame : {"material", "lab"}
+        Whether motility moves with the cells or stays in space (see ``activevertex.motility``).
+    validate : bool
+        Check every mesh invariant after every step (slow; for debugging).
+
+    Examples
+    --------
+    >>> import activevertex as av
+    >>> sim = av.Simulation(av.Tissue.hexagonal(6, 6), av.Model(), motility=0.01, seed=1)
+    >>> sim.run(1.0)
+    >>> sim.step, sim.time
+    (400, 1.0)
+    """
+
+    def __init__(self, tissue: Tissue, model: Model, dt: float = 2.5e-3, motility: Any = 0.0,
+                 integrator: str = "euler", seed: int | None = 0, t1_length: float = 0.04,
+                 t2_area: float = 0.05, threads: int | None = None, *, frame: str = "material",
+                 t1_reset_factor: float = 1.5, validate: bool = False) -> None:
+        if not isinstance(tissue, Tissue):
+            raise TypeError(f"tissue must be a Tissue, got {type(tissue).__name__}")
+        if not isinstance(model, Model):
+            raise TypeError(f"model must be a Model, got {type(model).__name__}")
+        if integrator not in INTEGRATORS:
+            hint = " (the implicit integrator is not available yet)" if integrator == "implicit" else ""
+            raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}{hint}")
+        if frame not in FRAMES:
+            raise ValueError(f"frame must be one of {FRAMES}, got {frame!r}")
+        if seed is None:
+            seed = secrets.randbits(63)
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
+            raise ValueError(f"seed must be an integer in [0, 2**64), got {seed!r}")
+        if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
+                                    or threads < 1):
+            raise ValueError(f"threads must be a positive integer or None, got {threads!r}")
+        self.model = model
+        self.dt = finite("dt", dt, positive=True)
+        self.motility: Field = as_field(motility)
+        self.integrator = integrator
+        self.seed = int(seed)
+        self.frame = frame
+        self.threads = threads
+        self.t1_length = finite("t1_length", t1_length, nonneg=True)
+        self.t2_area = finite("t2_area", t2_area, nonneg=True)
+        self.t1_reset_factor = finite("t1_reset_factor", t1_reset_factor, positive=True)
+        self._initial = tissue
+        self._sim = _core.Simulation(
+            tissue._mesh, model._core, dt=self.dt, eta=model.eta, motility=self.motility.to_core(),
+            frame=frame, seed=self.seed, t1_length=self.t1_length, t1_reset_factor=self.t1_reset_factor,
+            t2_area=self.t2_area, threads=threads, integrator=integrator, validate=bool(validate))
+
+    # ---- running --------------------------------------------------------------------------
+    def steps_for(self, duration: float) -> int:
+        """Number of steps in ``duration``; it must be a whole number of ``dt`` (to 1e-9)."""
+        duration = finite("duration", duration, nonneg=True)
+        n = round(duration / self.dt)
+        if abs(n * self.dt - duration) > 1e-9 * max(1.0, duration):
+            raise ValueError(f"duration {duration} is not a whole number of steps dt = {self.dt}; "
+                             f"use a multiple of dt, e.g. {n * self.dt}")
+        return n
+
+    def run(self, duration: float, *, callback: Callable[[Simulation], None] | None = None,
+            chunk: int = 2000) -> None:
+        """Advance by ``duration`` (time units). The loop runs in Rust without the GIL, in
+        chunks of ``chunk`` steps; Ctrl-C stops it between chunks, and ``callback(self)`` (if
+        given) runs after each chunk. A divergence raises ``SimulationDivergedError`` and the
+        state stays at the last valid step."""
+        n = self.steps_for(duration)
+        while n > 0:
+            k = min(n, chunk)
+            self._sim.run_steps(k, chunk=k)
+            n -= k
+            if callback is not None:
+                callback(self)
+
+    def run_steps(self, steps: int) -> None:
+        """Advance by a whole number of steps."""
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
+            raise ValueError(f"steps must be a non-negative integer, got {steps!r}")
+        self._sim.run_steps(int(steps))
+
+    # ---- state ----------------------------------------------------------------------------
+    @property
+    def tissue(self) -> Tissue:
+        """A snapshot of the current tissue."""
+        return Tissue(self._sim.mesh())
+
+    @property
+    def time(self) -> float:
+        """Simulated time ``step · dt``."""
+        return float(self._sim.time)
+
+    @property
+    def step(self) -> int:
+        """Steps taken."""
+        return int(self._sim.step)
+
+    @property
+    def counters(self) -> dict[str, int]:
+        """T1/T2 counts: applied (``t1``, of which ``t1_boundary``; ``t2``) and refused."""
+        return dict(self._sim.counters)
+
+    @property
+    def t1_count(self) -> int:
+        """T1 transitions so far."""
+        return int(self._sim.counters["t1"])
+
+    @property
+    def t2_count(self) -> int:
+        """T2 transitions so far."""
+        return int(self._sim.counters["t2"])
+
+    def take_events(self) -> np.ndarray:
+        """Topology events since the last call, an ``(n, 5)`` uint64 array of rows
+        ``(kind, step, id_a, id_b, boundary)``: kind 1 = T1 on the edge between vertices
+        ``id_a, id_b``; kind 2 = T2 of cell ``id_a`` merged into vertex ``id_b``."""
+        return self._sim.take_events()
+
+    def cell_motilities(self) -> np.ndarray:
+        """Motility carried by each cell (material frame), in the order of ``tissue.cells``."""
+        return self._sim.cell_motilities()
+
+    def energy(self) -> float:
+        """Energy of the current state."""
+        return self.model.energy(self.tissue)
+
+    def stress(self) -> np.ndarray:
+        """Virial stress of the current state, ``(2, 2)``."""
+        return self.model.stress(self.tissue)
+
+    # ---- constraints and forcing ------------------------------------------------------------
+    def clamp(self, vertex_ids: Iterable[int]) -> None:
+        """Hold these vertices (stable ids) fixed; replaces any previous set. Clamped
+        vertices take part in no T1/T2. Move them with :meth:`set_positions`."""
+        self._sim.set_clamped([int(i) for i in vertex_ids])
+
+    def set_external_forces(self, vertex_ids: Iterable[int], forces: Any) -> None:
+        """Constant external force on each listed vertex (stable ids), ``(n, 2)``."""
+        ids = [int(i) for i in vertex_ids]
+        self._sim.set_external_forces(ids, points("forces", forces, len(ids)))
+
+    def set_body_force(self, f0: float | None, k0: float = 0.0, *, phase: float = 0.0, tau_on: float = math.inf,
+                       tau_off: float = 0.0, t_start: float = 0.0) -> None:
+        """Body force ``f0 sin(k0 y + phase) x̂ Θ(t)`` per vertex; ``Θ = 1`` for the first
+        ``tau_on`` of each period ``tau_on + tau_off`` after ``t_start``. ``f0=None`` removes it."""
+        if f0 is None:
+            self._sim.set_body_force(None)
+            return
+        if tau_on == math.inf:
+            tau_on, tau_off = 1.0, 0.0
+        self._sim.set_body_force(finite("f0", f0), finite("k0", k0), finite("phase", phase),
+                                 finite("tau_on", tau_on, positive=True), finite("tau_off", tau_off, nonneg=True),
+                                 finite("t_start", t_start))
+
+    def set_positions(self, vertices: Any) -> None:
+        """Move the vertices (same topology; the result is validated)."""
+        self._sim.set_positions(points("vertices", vertices, self._sim.mesh().vertices().shape[0]))
+
+    def set_box(self, box: tuple[float, float, float], affine: bool = True) -> None:
+        """Change the periodic box ``(Lx, Ly, tilt)``; with ``affine`` vertices follow the box map."""
+        self._sim.set_box(tuple(float(x) for x in box), bool(affine))
+
+    def __repr__(self) -> str:
+        return (f"<Simulation: {self.tissue.n_cells} cells, t={self.time:g}, dt={self.dt:g}, "
+                f"motility={self.motility}, integrator={self.integrator!r}, seed={self.seed}>")

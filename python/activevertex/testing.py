@@ -1,0 +1,92 @@
+r"""Checks users can run on their own tissues and models.
+
+:func:`finite_difference_forces` and :func:`finite_difference_stress` recompute ``−∇U`` and
+:math:`(1/A)\,\partial U / \partial \varepsilon` from an independent NumPy implementation of the
+energy by central differences; :func:`check_forces` and :func:`check_stress` compare them with
+the engine's analytic values.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from activevertex.model import Model
+from activevertex.tissue import Tissue
+
+
+def _unwrapped_rings(tissue: Tissue) -> list[np.ndarray]:
+    """Each cell's ring of coordinates with consecutive vertices as minimum images."""
+    v = tissue.vertices
+    box = tissue.box
+    out = []
+    for ring in tissue.cells:
+        p = v[ring]
+        if box is not None:
+            lx, ly, tilt = box
+            d = np.diff(p, axis=0)
+            n2 = np.round(d[:, 1] / ly)
+            d[:, 0] -= n2 * tilt
+            d[:, 1] -= n2 * ly
+            d[:, 0] -= np.round(d[:, 0] / lx) * lx
+            p = np.vstack([p[:1], p[0] + np.cumsum(d, axis=0)])
+        out.append(p)
+    return out
+
+
+def _cell_energy(p: np.ndarray, model: Model) -> float:
+    q = np.roll(p, -1, axis=0)
+    area = 0.5 * np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1])
+    perim = np.sum(np.hypot(*(q - p).T))
+    return model.lam * (area - model.A0) ** 2 + model.beta * perim**2 + model.gamma * perim
+
+
+def energy(tissue: Tissue, model: Model) -> float:
+    """Energy ``U`` computed in NumPy (independent of the engine)."""
+    return float(sum(_cell_energy(p, model) for p in _unwrapped_rings(tissue)))
+
+
+def finite_difference_forces(tissue: Tissue, model: Model, h: float = 1e-6) -> np.ndarray:
+    """``−∂U/∂r_v`` by central differences, ``(Nv, 2)``; only the cells of each vertex are re-evaluated."""
+    rings = _unwrapped_rings(tissue)
+    cells = tissue.cells
+    f = np.zeros((tissue.n_vertices, 2))
+    for c, (ring, p) in enumerate(zip(cells, rings)):
+        for k, v in enumerate(ring):
+            for a in range(2):
+                plus, minus = p.copy(), p.copy()
+                plus[k, a] += h
+                minus[k, a] -= h
+                f[v, a] -= (_cell_energy(plus, model) - _cell_energy(minus, model)) / (2 * h)
+    return f
+
+
+def finite_difference_stress(tissue: Tissue, model: Model, h: float = 1e-6) -> np.ndarray:
+    r""":math:`\sigma_{ij} = (1/A)\, \partial U / \partial F_{ij}` at ``F = I`` by central differences of
+    the affine map ``r → F r``; ``A`` is the box area (periodic) or the total cell area (free)."""
+    rings = _unwrapped_rings(tissue)
+    area = tissue.box[0] * tissue.box[1] if tissue.box is not None else float(tissue.areas().sum())
+    s = np.zeros((2, 2))
+    for i in range(2):
+        for j in range(2):
+            e = np.zeros((2, 2))
+            e[i, j] = h
+            up = sum(_cell_energy(p @ (np.eye(2) + e).T, model) for p in rings)
+            dn = sum(_cell_energy(p @ (np.eye(2) - e).T, model) for p in rings)
+            s[i, j] = (up - dn) / (2 * h) / area
+    return s
+
+
+def check_forces(tissue: Tissue, model: Model, h: float = 1e-6, atol: float = 1e-6) -> float:
+    """Assert ``model.forces`` equals ``−∇U`` by finite differences; return the max error."""
+    err = float(np.max(np.abs(model.forces(tissue) - finite_difference_forces(tissue, model, h))))
+    if err > atol:
+        raise AssertionError(f"forces differ from −∇U by {err:.3e} (> {atol:.1e})")
+    return err
+
+
+def check_stress(tissue: Tissue, model: Model, h: float = 1e-6, atol: float = 1e-6) -> float:
+    """Assert ``model.stress`` equals the affine-strain derivative of ``U``; return the max error."""
+    err = float(np.max(np.abs(model.stress(tissue) - finite_difference_stress(tissue, model, h))))
+    if err > atol:
+        raise AssertionError(f"stress differs from (1/A) dU/dε by {err:.3e} (> {atol:.1e})")
+    return err
