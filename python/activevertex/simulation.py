@@ -176,7 +176,8 @@ class Simulation:
     def take_events(self) -> np.ndarray:
         """Topology events since the last call, an ``(n, 5)`` uint64 array of rows
         ``(kind, step, id_a, id_b, boundary)``: kind 1 = T1 on the edge between vertices
-        ``id_a, id_b``; kind 2 = T2 of cell ``id_a`` merged into vertex ``id_b``."""
+        ``id_a, id_b``; kind 2 = T2 of cell ``id_a`` merged into vertex ``id_b``; kind 3 =
+        2-fold free-boundary corner ``id_a`` merged into its neighbour ``id_b``."""
         return self._sim.take_events()
 
     def cell_motilities(self) -> np.ndarray:

@@ -489,6 +489,36 @@ impl Mesh {
         Ok(())
     }
 
+    /// Boundary loops of a free mesh as vertex slots, each traversed with the tissue on the
+    /// left (counter-clockwise for the outer boundary), each starting at its smallest slot.
+    #[must_use]
+    pub fn boundary_loops(&self) -> Vec<Vec<u32>> {
+        let mut directed: HashMap<(u32, u32), ()> = HashMap::new();
+        for ring in &self.cells {
+            for i in 0..ring.len() {
+                directed.insert((ring[i], ring[(i + 1) % ring.len()]), ());
+            }
+        }
+        let next: HashMap<u32, u32> = directed.keys().filter(|&&(a, b)| !directed.contains_key(&(b, a))).copied().collect();
+        let mut starts: Vec<u32> = next.keys().copied().collect();
+        starts.sort_unstable();
+        let mut seen = std::collections::HashSet::new();
+        let mut loops = Vec::new();
+        for s in starts {
+            if !seen.insert(s) {
+                continue;
+            }
+            let mut lp = vec![s];
+            let mut v = next[&s];
+            while v != s && seen.insert(v) {
+                lp.push(v);
+                v = next[&v];
+            }
+            loops.push(lp);
+        }
+        loops
+    }
+
     /// Whether vertex slot `v` lies on the free boundary.
     #[must_use]
     pub fn is_boundary_vertex(&self, v: u32) -> bool {

@@ -23,12 +23,12 @@ use std::sync::Arc;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result, check, invalid};
-use crate::geometry::{PeriodicBox, Plane, Space, Vec2};
+use crate::geometry::{PeriodicBox, Plane, Space, Vec2, segments_intersect};
 use crate::mesh::Mesh;
 use crate::model::{Model, cell_corner_forces};
 use crate::motility::{Field, Frame};
 use crate::rng::{StepKey, Stream};
-use crate::topology::{apply_t1, apply_t2};
+use crate::topology::{Rejected, apply_t1_at, apply_t2, locally_valid, merge_corner, star_edges_cross};
 
 /// Time integrators.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -146,6 +146,15 @@ pub enum Event {
         /// Whether an end point was on the free boundary.
         boundary: bool,
     },
+    /// A 2-fold boundary corner `removed` merged into its neighbour `into` (stable ids).
+    Merge {
+        /// Step.
+        step: u64,
+        /// Removed vertex id.
+        removed: u64,
+        /// Vertex it merged into.
+        into: u64,
+    },
     /// T2 removal of a cell (stable id); its vertices merged into `new_vertex`.
     T2 {
         /// Step.
@@ -162,10 +171,15 @@ pub enum Event {
 pub struct Counters {
     /// T1 transitions applied.
     pub t1: u64,
+    /// Folded edges whose T1 was refused, resolved by undoing the last move of their two
+    /// vertices (a hard-core guard against edge inversion; rare at the study's motilities).
+    pub folds_reverted: u64,
     /// Of which touched the free boundary.
     pub t1_boundary: u64,
     /// T1 attempts refused (counted each step an edge is tried).
     pub t1_rejected: u64,
+    /// 2-fold corners of the free boundary merged into a neighbour.
+    pub merges: u64,
     /// T2 transitions applied.
     pub t2: u64,
     /// T2 attempts refused.
@@ -187,6 +201,10 @@ struct Kernel {
     external: Vec<Vec2>,
     force1: Vec<Vec2>,
     predictor: Vec<Vec2>,
+    /// Whether `corner` holds the forces at the current positions.
+    fresh: bool,
+    /// Free-boundary loops (vertex slots, interior on the left).
+    boundary_loops: Vec<Vec<u32>>,
     trial: Vec<Vec2>,
 }
 
@@ -198,7 +216,51 @@ struct CellScan {
     inverted: Option<(usize, f64)>,
     t1: Vec<u32>,
     t2: Vec<u32>,
+    /// Edges that have folded over (vertex slots), in cells or along the free boundary.
+    folded: Vec<(u32, u32)>,
 }
+
+/// Edges `i → i+1` whose neighbours `i−1 → i` and `i+1 → i+2` cross: the edge has
+/// passed through zero length within one step (a local fold). The two neighbours can only
+/// cross if the path turns back at one of the edge's corners (`e_{i−1} · e_i < 0` or
+/// `e_i · e_{i+1} < 0`), which filters the test to few edges.
+fn folded_edges(r: &[Vec2], mut found: impl FnMut(usize)) {
+    let n = r.len();
+    if n < 4 {
+        return;
+    }
+    let edge = |i: usize| r[(i + 1) % n] - r[i % n];
+    let sharp = |i: usize| edge(i + n - 1).dot(&edge(i)) < 0.0;
+    let mut sharp_start = sharp(0);
+    for i in 0..n {
+        let sharp_end = sharp(i + 1);
+        if (sharp_start || sharp_end) && segments_intersect(r[(i + n - 1) % n], r[i], r[(i + 1) % n], r[(i + 2) % n]) {
+            found(i);
+        }
+        sharp_start = sharp_end;
+    }
+}
+
+/// Folds of a free-boundary loop spanning up to [`BOUNDARY_FOLD_WINDOW`] edges: boundary
+/// edges `i−1` and `i+k` cross. Reports the shortest edge in between, the one to flip.
+fn boundary_folds(r: &[Vec2], mut found: impl FnMut(usize)) {
+    let n = r.len();
+    if n < 6 {
+        return;
+    }
+    for i in 0..n {
+        let (p0, p1) = (r[(i + n - 1) % n], r[i]);
+        for k in 1..=BOUNDARY_FOLD_WINDOW.min(n - 3) {
+            if segments_intersect(p0, p1, r[(i + k) % n], r[(i + k + 1) % n]) {
+                let len = |j: usize| (r[(j + 1) % n] - r[j % n]).norm();
+                let j = (i..i + k).min_by(|&a, &b| len(a).total_cmp(&len(b))).unwrap_or(i);
+                found(j % n);
+            }
+        }
+    }
+}
+
+const BOUNDARY_FOLD_WINDOW: usize = 4;
 
 /// An active vertex simulation.
 #[derive(Debug)]
@@ -422,6 +484,8 @@ impl Simulation {
         } else {
             m.vertex_ids().iter().map(|id| self.external.get(id).copied().unwrap_or_else(Vec2::zeros)).collect()
         };
+        k.fresh = false;
+        k.boundary_loops = if m.periodic_box().is_none() { m.boundary_loops() } else { Vec::new() };
         for buf in [&mut k.force1, &mut k.predictor, &mut k.trial] {
             buf.clear();
             buf.resize(nv, Vec2::zeros());
@@ -483,6 +547,7 @@ impl Simulation {
                     if vs.len() == 3 && g.area < t2 {
                         scan.t2.push(c as u32);
                     }
+                    folded_edges(&ring, |i| scan.folded.push((vs[i], vs[(i + 1) % vs.len()])));
                 }
                 scan
             })
@@ -492,17 +557,60 @@ impl Simulation {
             all.inverted = all.inverted.or(s.inverted);
             all.t1.extend(s.t1);
             all.t2.extend(s.t2);
+            all.folded.extend(s.folded);
         }
         all
     }
 
+    /// Cell pass at the current positions into the kernel; a divergence if a cell is inverted.
+    fn scan<S: Space>(&mut self, space: S) -> Result<CellScan> {
+        let mut scan = Self::cell_pass(space, &self.model, &mut self.kernel, &self.mesh.pos, self.cfg.t1_length, self.cfg.t2_area);
+        self.kernel.fresh = true;
+        // A boundary edge can also fold against the boundary edges of the neighbouring cells.
+        let mut ring = Vec::new();
+        for lp in &self.kernel.boundary_loops {
+            ring.clear();
+            ring.extend(lp.iter().map(|&v| self.mesh.pos[v as usize]));
+            boundary_folds(&ring, |i| scan.folded.push((lp[i], lp[(i + 1) % lp.len()])));
+        }
+        if let Some((c, a)) = scan.inverted {
+            self.kernel.fresh = false;
+            return Err(self.diverged(format!("cell {} is inverted or degenerate (area {a:.3e}); reduce dt or the motility", self.mesh.cell_ids()[c])));
+        }
+        Ok(scan)
+    }
+
+    /// Topology changes for a scan, then a fresh cell pass if the mesh changed; repeated
+    /// while folds remain (a change can uncover another fold), at most a few rounds.
+    fn settle<S: Space>(&mut self, space: S, first: CellScan) -> Result<()> {
+        let mut scan = first;
+        if scan.t1.is_empty() && scan.t2.is_empty() && scan.folded.is_empty() {
+            return Ok(());
+        }
+        // Positions before this step's move, by stable id (kept for the fold guard).
+        let previous = (self.mesh.vertex_ids().to_vec(), self.kernel.trial.clone());
+        for _ in 0..8 {
+            if !self.topology(&scan, &previous)? {
+                return Ok(());
+            }
+            self.compile();
+            scan = self.scan(space)?;
+            if scan.folded.is_empty() {
+                return Ok(());
+            }
+            scan.t1.clear();
+            scan.t2.clear();
+        }
+        Err(self.diverged("folded edges remain after repeated T1s; reduce dt or the motility".into()))
+    }
+
     fn step_once<S: Space>(&mut self, space: S) -> Result<()> {
+        if !self.kernel.fresh {
+            let scan = self.scan(space)?;
+            self.settle(space, scan)?;
+        }
         let t = self.time();
         let body = self.body.filter(|b| b.is_on(t));
-        let scan = Self::cell_pass(space, &self.model, &mut self.kernel, self.mesh.positions(), self.cfg.t1_length, self.cfg.t2_area);
-        if let Some((c, a)) = scan.inverted {
-            return Err(self.diverged(format!("cell {} is inverted or degenerate (area {a:.3e})", self.mesh.cell_ids()[c])));
-        }
         let lab = (self.cfg.frame == Frame::Lab && !self.cfg.motility.is_zero()).then_some(&self.cfg.motility);
         let ctx = VertexCtx {
             key: StepKey::new(self.cfg.seed, self.step, Stream::VertexNoise),
@@ -549,11 +657,16 @@ impl Simulation {
             return Err(self.diverged(format!("vertex {id} moved to a non-finite position; reduce dt or the forces")));
         }
         std::mem::swap(&mut self.mesh.pos, &mut self.kernel.trial);
-        let changed = self.topology(&scan);
+        let scan = match self.scan(space) {
+            Ok(scan) => scan,
+            Err(e) => {
+                // Keep the last valid state.
+                std::mem::swap(&mut self.mesh.pos, &mut self.kernel.trial);
+                return Err(e);
+            }
+        };
+        self.settle(space, scan)?;
         self.step += 1;
-        if changed {
-            self.compile();
-        }
         if self.cfg.validate_every_step {
             self.mesh.validate().map_err(|e| self.diverged(e.to_string()))?;
         }
@@ -561,42 +674,137 @@ impl Simulation {
     }
 
     /// T1 and T2 on the flagged candidates, in sorted stable-id order. Returns whether the mesh changed.
-    fn topology(&mut self, scan: &CellScan) -> bool {
+    /// T1 (or a corner merge) on the edge between stable ids `e`. `Ok(changed)`; an `Err`
+    /// only for a fold that could not be resolved (ordinary refusals are counted).
+    fn t1_on(&mut self, e: (u64, u64), is_fold: bool) -> std::result::Result<bool, String> {
+        let (ia, ib) = e;
+        let slot = |id: u64| self.mesh.vertex_ids().iter().position(|&x| x == id).map(|s| s as u32);
+        let (Some(a), Some(b)) = (slot(ia), slot(ib)) else { return Ok(false) };
+        if self.clamped.contains(&ia) || self.clamped.contains(&ib) {
+            return if is_fold { Err("clamped vertices".into()) } else { Ok(false) };
+        }
+        // An earlier change this step may have moved or reconnected these vertices.
+        if !self.mesh.neighbours(a).contains(&b) || (!is_fold && self.mesh.delta(a as usize, b as usize).norm() >= self.cfg.t1_length) {
+            return Ok(false);
+        }
+        let boundary = self.mesh.space.is_none() && (self.mesh.is_boundary_vertex(a) || self.mesh.is_boundary_vertex(b));
+        // A 2-fold corner of the free boundary has no junction to exchange: it merges.
+        let corner = [(a, b), (b, a)].into_iter().find(|&(p, _)| self.mesh.vertex_cells(p as usize).len() == 1 && self.mesh.neighbours(p).len() == 2);
+        let result = if let Some((p, q)) = corner {
+            let (removed, into) = (self.mesh.vertex_ids()[p as usize], self.mesh.vertex_ids()[q as usize]);
+            merge_corner(&mut self.mesh, p, q).map(|()| {
+                self.counters.merges += 1;
+                self.events.push(Event::Merge { step: self.step, removed, into });
+            })
+        } else {
+            let new_length = self.cfg.t1_length * self.cfg.t1_reset_factor;
+            let attempts: &[(bool, f64)] = if is_fold { &[(false, 1.0), (true, 1.0), (true, 0.5), (true, 0.25)] } else { &[(false, 1.0)] };
+            let mut r = Err(Rejected::Geometry);
+            for &(centred, scale) in attempts {
+                r = apply_t1_at(&mut self.mesh, a, b, new_length * scale, centred);
+                if r.is_ok() {
+                    break;
+                }
+            }
+            r.map(|()| {
+                self.counters.t1 += 1;
+                self.counters.t1_boundary += u64::from(boundary);
+                self.events.push(Event::T1 { step: self.step, vertices: (ia, ib), boundary });
+            })
+        };
+        match result {
+            Ok(()) => Ok(true),
+            Err(why) if is_fold => Err(format!("{why:?}")),
+            Err(_) => {
+                self.counters.t1_rejected += 1;
+                Ok(false)
+            }
+        }
+    }
+
+    /// Put vertices (stable ids) back where they were before this step's move, if that leaves
+    /// their neighbourhood valid. `previous_ids` are the slot ids at the time of the move.
+    fn revert_move(&mut self, ids: &[u64], previous: &(Vec<u64>, Vec<Vec2>)) -> bool {
+        let (previous_ids, previous_pos) = previous;
+        let slots: Vec<u32> = ids.iter().filter_map(|id| self.mesh.vertex_ids().iter().position(|x| x == id).map(|s| s as u32)).collect();
+        let old: Vec<Option<Vec2>> = ids.iter().map(|id| previous_ids.iter().position(|x| x == id).and_then(|s| previous_pos.get(s).copied())).collect();
+        if slots.len() != ids.len() || old.iter().any(Option::is_none) {
+            return false;
+        }
+        let now: Vec<Vec2> = slots.iter().map(|&s| self.mesh.pos[s as usize]).collect();
+        for (&s, p) in slots.iter().zip(&old) {
+            self.mesh.pos[s as usize] = p.expect("checked");
+        }
+        let mut cells: Vec<u32> = slots.iter().flat_map(|&s| self.mesh.vertex_cells(s as usize).to_vec()).collect();
+        cells.sort_unstable();
+        cells.dedup();
+        if locally_valid(&self.mesh, &cells, &slots) && !star_edges_cross(&self.mesh, &slots) {
+            return true;
+        }
+        for (&s, p) in slots.iter().zip(now) {
+            self.mesh.pos[s as usize] = p;
+        }
+        false
+    }
+
+    fn topology(&mut self, scan: &CellScan, previous: &(Vec<u64>, Vec<Vec2>)) -> Result<bool> {
         let mut changed = false;
-        if self.cfg.t1_length > 0.0 && !scan.t1.is_empty() {
-            let ids = self.mesh.vertex_ids();
-            let mut edges: Vec<((u64, u64), (u32, u32))> = Vec::new();
+        let ids = self.mesh.vertex_ids();
+        let key = |a: u32, b: u32| {
+            let (ia, ib) = (ids[a as usize], ids[b as usize]);
+            (ia.min(ib), ia.max(ib))
+        };
+        // Folded edges must flip whatever their length: a fold is an edge that shrank
+        // through zero within one step.
+        let mut folded: Vec<(u64, u64)> = scan.folded.iter().map(|&(a, b)| key(a, b)).collect();
+        folded.sort_unstable();
+        folded.dedup();
+        if self.cfg.t1_length == 0.0 {
+            if let Some(&(ia, ib)) = folded.first() {
+                return Err(self.diverged(format!("edge ({ia}, {ib}) folded over with T1 disabled; reduce dt or the motility")));
+            }
+        } else if !(scan.t1.is_empty() && folded.is_empty()) {
+            let mut edges = folded.clone();
             for &c in &scan.t1 {
                 let ring = &self.mesh.cells()[c as usize];
                 let n = ring.len();
                 for i in 0..n {
                     let (a, b) = (ring[i], ring[(i + 1) % n]);
                     if self.mesh.delta(a as usize, b as usize).norm() < self.cfg.t1_length {
-                        let (ia, ib) = (ids[a as usize], ids[b as usize]);
-                        edges.push(if ia < ib { ((ia, ib), (a, b)) } else { ((ib, ia), (b, a)) });
+                        edges.push(key(a, b));
                     }
                 }
             }
             edges.sort_unstable();
             edges.dedup();
-            let new_length = self.cfg.t1_length * self.cfg.t1_reset_factor;
-            for ((ia, ib), (a, b)) in edges {
-                if self.clamped.contains(&ia) || self.clamped.contains(&ib) {
-                    continue;
+            let mut pending = Vec::new();
+            for e in edges {
+                let is_fold = folded.binary_search(&e).is_ok();
+                match self.t1_on(e, is_fold) {
+                    Ok(c) => changed |= c,
+                    Err(why) => pending.push((e, why)),
                 }
-                // An earlier T1 this step may have moved or reconnected these vertices.
-                if !self.mesh.neighbours(a).contains(&b) || self.mesh.delta(a as usize, b as usize).norm() >= self.cfg.t1_length {
-                    continue;
-                }
-                let boundary = self.mesh.space.is_none() && (self.mesh.is_boundary_vertex(a) || self.mesh.is_boundary_vertex(b));
-                match apply_t1(&mut self.mesh, a, b, new_length) {
-                    Ok(()) => {
-                        changed = true;
-                        self.counters.t1 += 1;
-                        self.counters.t1_boundary += u64::from(boundary);
-                        self.events.push(Event::T1 { step: self.step, vertices: (ia, ib), boundary });
+            }
+            // A fold can block another (they share a cell): retry until no progress.
+            while !pending.is_empty() {
+                let before = pending.len();
+                let mut still = Vec::new();
+                for (e, _) in pending {
+                    match self.t1_on(e, true) {
+                        Ok(c) => changed |= c,
+                        Err(why) => still.push((e, why)),
                     }
-                    Err(_) => self.counters.t1_rejected += 1,
+                }
+                pending = still;
+                if pending.len() == before {
+                    // Last resort: undo this step's move of the folded edge's two vertices.
+                    for ((ia, ib), why) in std::mem::take(&mut pending) {
+                        if !self.revert_move(&[ia, ib], previous) {
+                            return Err(self.diverged(format!("edge ({ia}, {ib}) folded over and the T1 that would resolve it was refused ({why}); reduce dt or the motility")));
+                        }
+                        changed = true;
+                        self.counters.folds_reverted += 1;
+                    }
                 }
             }
         }
@@ -621,7 +829,7 @@ impl Simulation {
                 }
             }
         }
-        changed
+        Ok(changed)
     }
 }
 

@@ -4,7 +4,7 @@
 //! cells and vertices it touched are still valid (counter-clockwise simple cells, manifold
 //! vertices); otherwise it is undone and reported as rejected, so the mesh stays valid.
 
-use crate::geometry::{Vec2, is_simple, signed_area};
+use crate::geometry::{Vec2, is_simple, segments_intersect, signed_area};
 use crate::mesh::Mesh;
 
 /// Why a topology change was not applied.
@@ -59,10 +59,80 @@ pub(crate) fn vertex_is_manifold(mesh: &Mesh, v: u32) -> bool {
     (boundary_edges == 0 && nbrs.len() == k) || (boundary_edges == 2 && nbrs.len() == k + 1)
 }
 
-fn locally_valid(mesh: &Mesh, cells: &[u32], verts: &[u32]) -> bool {
+/// The other neighbours of the end points of edge `a`–`b`: `x`, `z` on the side of `L`
+/// (the cell holding `a → b`), `y`, `w` on the side of `R`.
+struct Sides {
+    x: u32,
+    y: u32,
+    z: u32,
+    w: u32,
+}
+
+fn junction_sides(mesh: &Mesh, a: u32, b: u32, l: Option<u32>, r: Option<u32>) -> Option<Sides> {
+    let around = |c: u32, v: u32| {
+        let ring = &mesh.cells[c as usize];
+        let n = ring.len();
+        let i = ring.iter().position(|&u| u == v).expect("vertex in cell");
+        (ring[(i + n - 1) % n], ring[(i + 1) % n])
+    };
+    let other = |v: u32, not: [u32; 2]| mesh.neighbours(v).into_iter().find(|u| !not.contains(u));
+    match (l, r) {
+        (Some(l), Some(r)) => Some(Sides { x: around(l, a).0, z: around(l, b).1, y: around(r, a).1, w: around(r, b).0 }),
+        (Some(l), None) => {
+            let (x, z) = (around(l, a).0, around(l, b).1);
+            Some(Sides { x, z, y: other(a, [b, x])?, w: other(b, [a, z])? })
+        }
+        (None, Some(r)) => {
+            let (y, w) = (around(r, a).1, around(r, b).0);
+            Some(Sides { y, w, x: other(a, [b, y])?, z: other(b, [a, w])? })
+        }
+        (None, None) => None,
+    }
+}
+
+/// Whether an edge at `moved` vertices crosses another edge of the cells around them
+/// (the cells containing the moved vertices or their neighbours).
+pub(crate) fn star_edges_cross(mesh: &Mesh, moved: &[u32]) -> bool {
+    let origin = mesh.pos[moved[0] as usize];
+    let at = |v: u32| origin + mesh.delta_to(origin, v as usize);
+    let mut near: Vec<u32> = moved.iter().flat_map(|&v| mesh.neighbours(v)).chain(moved.iter().copied()).collect();
+    near.sort_unstable();
+    near.dedup();
+    let mut cells: Vec<u32> = near.iter().flat_map(|&v| mesh.vcells[v as usize].iter().copied()).collect();
+    cells.sort_unstable();
+    cells.dedup();
+    let mut edges: Vec<(u32, u32)> = cells
+        .iter()
+        .flat_map(|&c| {
+            let ring = &mesh.cells[c as usize];
+            (0..ring.len()).map(move |i| (ring[i], ring[(i + 1) % ring.len()]))
+        })
+        .map(|(p, q)| (p.min(q), p.max(q)))
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    for &(p, q) in edges.iter().filter(|(p, q)| moved.contains(p) || moved.contains(q)) {
+        for &(s, t) in &edges {
+            if s == p || s == q || t == p || t == q {
+                continue;
+            }
+            let (p0, s0) = (at(p), at(s));
+            if segments_intersect(p0, p0 + mesh.delta(p as usize, q as usize), s0, s0 + mesh.delta(s as usize, t as usize)) {
+                return true;
+            }
+        }
+    }
+    false
+}
+
+pub(crate) fn locally_valid(mesh: &Mesh, cells: &[u32], verts: &[u32]) -> bool {
     cells.iter().all(|&c| {
         let r = mesh.ring_positions(c as usize);
-        signed_area(&r) > 0.0 && is_simple(&r)
+        // In a periodic box the ring must also close (a cell must not wind around the torus).
+        let ring = &mesh.cells[c as usize];
+        let closes = mesh.periodic_box().is_none()
+            || (r[r.len() - 1] + mesh.delta(ring[ring.len() - 1] as usize, ring[0] as usize) - r[0]).norm() < 1e-9;
+        closes && signed_area(&r) > 0.0 && is_simple(&r)
     }) && verts.iter().all(|&v| vertex_is_manifold(mesh, v))
 }
 
@@ -74,6 +144,13 @@ fn locally_valid(mesh: &Mesh, cells: &[u32], verts: &[u32]) -> bool {
 /// at the free boundary), and `Ca`, `Cb` the third cells at `a` and `b`:
 /// `L` drops `b`, `R` drops `a`, `Ca` gets `b` before `a`, `Cb` gets `a` before `b`.
 pub fn apply_t1(mesh: &mut Mesh, a: u32, b: u32, new_length: f64) -> Result<(), Rejected> {
+    apply_t1_at(mesh, a, b, new_length, false)
+}
+
+/// [`apply_t1`], with the new edge centred either at the old edge's midpoint or (with
+/// `centre_on_neighbours`) at the mean of the four neighbouring vertices — the robust
+/// choice when the old edge has folded over and its end points are out of place.
+pub fn apply_t1_at(mesh: &mut Mesh, a: u32, b: u32, new_length: f64, centre_on_neighbours: bool) -> Result<(), Rejected> {
     let l = mesh.cell_with_directed_edge(a, b);
     let r = mesh.cell_with_directed_edge(b, a);
     if l.is_none() && r.is_none() {
@@ -98,6 +175,7 @@ pub fn apply_t1(mesh: &mut Mesh, a: u32, b: u32, new_length: f64) -> Result<(), 
             return Err(Rejected::TooFewSides);
         }
     }
+    let Some(sides) = junction_sides(mesh, a, b, l, r) else { return Err(Rejected::Degenerate) };
     let touched: Vec<u32> = [l, r, ca, cb].into_iter().flatten().collect();
     let saved_rings: Vec<Vec<u32>> = touched.iter().map(|&c| mesh.cells[c as usize].clone()).collect();
     let saved = (mesh.pos[a as usize], mesh.pos[b as usize], mesh.vcells[a as usize].clone(), mesh.vcells[b as usize].clone());
@@ -122,15 +200,23 @@ pub fn apply_t1(mesh: &mut Mesh, a: u32, b: u32, new_length: f64) -> Result<(), 
         ring.insert(i, a);
         insert_sorted(&mut mesh.vcells[a as usize], c);
     }
+    // New edge direction: from the R side (y, w) towards the L side (x, z), which is the
+    // edge's perpendicular for a regular junction and stays right when the edge has folded.
     let d = mesh.delta(a as usize, b as usize);
-    let mid = mesh.pos[a as usize] + d * 0.5;
-    let len = d.norm();
-    let dir = if len > 0.0 { d / len } else { Vec2::new(1.0, 0.0) };
-    let normal = Vec2::new(-dir.y, dir.x) * (0.5 * new_length);
-    mesh.pos[a as usize] = mesh.wrap(mid + normal);
-    mesh.pos[b as usize] = mesh.wrap(mid - normal);
+    let mut mid = mesh.pos[a as usize] + d * 0.5;
+    if centre_on_neighbours {
+        let m0 = mid;
+        mid += [sides.x, sides.y, sides.z, sides.w].iter().map(|&u| mesh.delta_to(m0, u as usize)).sum::<Vec2>() * 0.25;
+    }
+    let side = |u: u32| mesh.delta_to(mid, u as usize);
+    let towards_l = (side(sides.x) + side(sides.z) - side(sides.y) - side(sides.w)) * 0.5;
+    let len = towards_l.norm();
+    let dir = if len > 1e-12 { towards_l / len } else { Vec2::new(-d.y, d.x).normalize() };
+    let half = dir * (0.5 * new_length);
+    mesh.pos[a as usize] = mesh.wrap(mid + half);
+    mesh.pos[b as usize] = mesh.wrap(mid - half);
 
-    if locally_valid(mesh, &touched, &[a, b]) {
+    if locally_valid(mesh, &touched, &[a, b]) && !star_edges_cross(mesh, &[a, b]) {
         return Ok(());
     }
     for (&c, ring) in touched.iter().zip(saved_rings) {
@@ -141,6 +227,53 @@ pub fn apply_t1(mesh: &mut Mesh, a: u32, b: u32, new_length: f64) -> Result<(), 
     mesh.vcells[a as usize] = saved.2;
     mesh.vcells[b as usize] = saved.3;
     Err(Rejected::Geometry)
+}
+
+/// Remove a 2-fold corner vertex `a` of the free boundary (a vertex in one cell only)
+/// whose edge to `b` has vanished: its cell drops it. The free-boundary analogue of a T1,
+/// since a corner carries no junction to exchange. Slots after `a` shift down.
+pub fn merge_corner(mesh: &mut Mesh, a: u32, b: u32) -> Result<(), Rejected> {
+    if mesh.vcells[a as usize].len() != 1 || mesh.neighbours(a).len() != 2 || !mesh.neighbours(a).contains(&b) {
+        return Err(Rejected::Valence);
+    }
+    let c = mesh.vcells[a as usize][0] as usize;
+    if mesh.cells[c].len() < 4 {
+        return Err(Rejected::TooFewSides);
+    }
+    let backup = mesh.clone();
+    mesh.cells[c].retain(|&v| v != a);
+    remove_vertex_slots(mesh, &[a]);
+    let b = if b > a { b - 1 } else { b };
+    let cells: Vec<u32> = mesh.vcells[b as usize].clone();
+    if locally_valid(mesh, &cells, &[b]) && !star_edges_cross(mesh, &[b]) {
+        Ok(())
+    } else {
+        *mesh = backup;
+        Err(Rejected::Geometry)
+    }
+}
+
+/// Drop vertex slots that no cell uses any more, renumbering the rings.
+fn remove_vertex_slots(mesh: &mut Mesh, dead: &[u32]) -> Vec<u32> {
+    let nv = mesh.pos.len();
+    let mut remap = vec![u32::MAX; nv];
+    let mut next = 0u32;
+    for (v, slot) in remap.iter_mut().enumerate() {
+        if !dead.contains(&(v as u32)) {
+            *slot = next;
+            next += 1;
+        }
+    }
+    let keep = |v: &usize| !dead.contains(&(*v as u32));
+    mesh.pos = (0..nv).filter(keep).map(|v| mesh.pos[v]).collect();
+    mesh.vertex_ids = (0..nv).filter(keep).map(|v| mesh.vertex_ids[v]).collect();
+    for ring in &mut mesh.cells {
+        for v in ring.iter_mut() {
+            *v = remap[*v as usize];
+        }
+    }
+    mesh.rebuild_adjacency();
+    remap
 }
 
 /// T2: remove triangular cell slot `c` and merge its three vertices into one new vertex at
@@ -187,29 +320,10 @@ pub fn apply_t2(mesh: &mut Mesh, c: usize) -> Result<(), Rejected> {
     mesh.next_vertex_id += 1;
     mesh.cells.remove(c);
     mesh.cell_ids.remove(c);
-    // Drop the two other vertex slots and renumber the rings.
-    let dead = [tri[1], tri[2]];
-    let nv = mesh.pos.len();
-    let mut remap = vec![u32::MAX; nv];
-    let mut next = 0u32;
-    for (v, slot) in remap.iter_mut().enumerate() {
-        if !dead.contains(&(v as u32)) {
-            *slot = next;
-            next += 1;
-        }
-    }
-    let keep = |v: &usize| !dead.contains(&(*v as u32));
-    mesh.pos = (0..nv).filter(keep).map(|v| mesh.pos[v]).collect();
-    mesh.vertex_ids = (0..nv).filter(keep).map(|v| mesh.vertex_ids[v]).collect();
-    for ring in &mut mesh.cells {
-        for v in ring.iter_mut() {
-            *v = remap[*v as usize];
-        }
-    }
-    mesh.rebuild_adjacency();
+    let remap = remove_vertex_slots(mesh, &[tri[1], tri[2]]);
     let m_new = remap[m as usize];
     let cells_after: Vec<u32> = mesh.vcells[m_new as usize].clone();
-    if locally_valid(mesh, &cells_after, &[m_new]) {
+    if locally_valid(mesh, &cells_after, &[m_new]) && !star_edges_cross(mesh, &[m_new]) {
         Ok(())
     } else {
         *mesh = backup;
