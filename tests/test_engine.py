@@ -1,0 +1,192 @@
+"""Engine behaviour: determinism, topology at the boundary, motility, errors, API contract."""
+
+import pickle
+
+import numpy as np
+import pytest
+
+import activevertex as av
+
+
+def run(threads, seed=7, steps=400):
+    t = av.Tissue.voronoi(1200, aspect=2.0, seed=1)
+    sim = av.Simulation(t, av.Model(), motility=0.02, seed=seed, threads=threads)
+    sim.run_steps(steps)
+    return sim
+
+
+def test_same_seed_same_trajectory_for_1_and_2_threads():
+    a, b = run(1), run(2)
+    np.testing.assert_array_equal(a.tissue.vertices, b.tissue.vertices)
+    assert [list(c) for c in a.tissue.cells] == [list(c) for c in b.tissue.cells]
+    assert a.counters == b.counters and a.t1_count > 0
+    c = run(1, seed=8)
+    assert not np.array_equal(a.tissue.vertices, c.tissue.vertices)
+
+
+def test_restart_from_a_snapshot_is_bitwise_identical():
+    t = av.Tissue.voronoi(100, seed=2)
+    full = av.Simulation(t, av.Model(), motility=0.02, seed=3)
+    full.run(1.0)
+    half = av.Simulation(t, av.Model(), motility=0.02, seed=3)
+    half.run(0.5)
+    snap, step, counters = half.tissue, half.step, half.counters
+    resumed = av.Simulation(t, av.Model(), motility=0.02, seed=3)
+    resumed._sim.restore(pickle.loads(pickle.dumps(snap))._mesh, step, counters)
+    resumed.run(0.5)
+    np.testing.assert_array_equal(full.tissue.vertices, resumed.tissue.vertices)
+
+
+def explant_run(chunks):
+    sim = av.Simulation(av.Tissue.voronoi(150, aspect=2.0, seed=4), av.Model(), motility=0.02, seed=5,
+                        t1_length=0.08)
+    boundary = 0
+    for _ in range(chunks):
+        sim.run_steps(1000)
+        sim.tissue.validate()
+        ev = sim.take_events()
+        boundary += int(((ev[:, 0] == 1) & (ev[:, 4] == 1)).sum())
+    return sim, boundary
+
+
+def test_free_explant_with_many_boundary_t1s_stays_valid():
+    sim, boundary = explant_run(8)
+    assert sim.t1_count > 300
+    assert boundary > 50 and boundary == sim.counters["t1_boundary"]
+
+
+@pytest.mark.xfail(raises=av.SimulationDivergedError, strict=True,
+                   reason="known: after ~10^4 steps at M = 0.02 a fold whose T1 is refused stops the run "
+                          "(with a clear error); needs adaptive sub-stepping")
+def test_free_explant_survives_1e5_steps():
+    sim, _ = explant_run(100)
+    assert sim.t1_count > 1000
+
+
+def test_debug_validation_mode_runs():
+    sim = av.Simulation(av.Tissue.voronoi(40, periodic=True, seed=1), av.Model(), motility=0.02, validate=True)
+    sim.run(2.0)
+    assert sim.t1_count > 0
+
+
+def test_motility_fields_in_both_frames():
+    t = av.Tissue.voronoi(100, aspect=3.0, seed=0)
+    x0 = t.vertices[:, 0].min()
+    field = av.motility.ExponentialGradient(m0=0.04, length=3.0, origin=(x0, 0.0))
+    sim = av.Simulation(t, av.Model(), motility=field, seed=1)
+    np.testing.assert_allclose(sim.cell_motilities(), av.motility.evaluate(field, t.centroids()))
+    assert sim.cell_motilities().max() > 10 * sim.cell_motilities().min()
+    lab = av.Simulation(t, av.Model(), motility=field, frame="lab", seed=1)
+    lab.run(0.5)
+    per_cell = av.motility.PerCell({int(i): 0.01 for i in t.cell_ids})
+    av.Simulation(t, av.Model(), motility=per_cell).run(0.1)
+    with pytest.raises(ValueError, match="no motility given for cell"):
+        av.Simulation(t, av.Model(), motility=av.motility.PerCell({0: 0.01}))
+    with pytest.raises(ValueError, match="material frame"):
+        av.Simulation(t, av.Model(), motility=per_cell, frame="lab")
+    spots = av.motility.Hotspots(centers=[(0, 0), (3, 0)], amplitudes=[0.05, 0.05], sigmas=[1, 1], background=0.001)
+    assert av.motility.evaluate(spots, [[0, 0]])[0] == pytest.approx(0.051 + 0.05 * np.exp(-4.5))
+
+
+def test_clamped_vertices_stay_and_body_force_pushes():
+    t = av.Tissue.hexagonal(8, 8, periodic=True)
+    sim = av.Simulation(t, av.Model(), motility=0.01, seed=2)
+    ids = t.vertex_ids[:10]
+    sim.clamp(ids)
+    sim.run(0.5)
+    np.testing.assert_array_equal(sim.tissue.vertices[:10], t.vertices[:10])
+    push = av.Simulation(t, av.Model(), motility=0.0, seed=2)
+    push.set_body_force(0.05, 2 * np.pi / t.box[1], tau_on=0.1, tau_off=0.1)
+    push.run(0.5)
+    d = push.tissue.vertices - t.vertices
+    assert np.abs(d[:, 0]).max() > 1e-4 and np.abs(d[:, 1]).max() < np.abs(d[:, 0]).max()
+
+
+def test_t2_removes_small_triangles():
+    t = av.Tissue.voronoi(100, periodic=True, seed=9, relax=0)  # two triangles of area 0.149 and 0.526
+    small = [int(t.cell_ids[i]) for i, c in enumerate(t.cells) if len(c) == 3 and t.areas()[i] < 0.3]
+    assert len(small) == 1
+    sim = av.Simulation(t, av.Model(), motility=0.0, seed=1, t2_area=0.3)
+    sim.run_steps(1)
+    assert sim.t2_count == 1
+    assert small[0] not in set(sim.tissue.cell_ids.tolist())
+    assert sim.tissue.n_cells == 99 and sim.tissue.n_vertices == t.n_vertices - 2
+    ev = sim.take_events()
+    assert ev[ev[:, 0] == 2][0, 2] == small[0]
+    sim.tissue.validate()
+    np.testing.assert_allclose(sim.tissue.areas().sum(), t.box[0] * t.box[1])
+
+
+def test_api_contract_shapes_and_copies():
+    t = av.Tissue.voronoi(30, seed=0)
+    v = t.vertices
+    assert v.shape == (t.n_vertices, 2) and v.dtype == np.float64
+    v[:] = 0
+    assert not np.all(t.vertices == 0)
+    assert all(c.dtype == np.int64 and len(c) >= 3 for c in t.cells)
+    assert t.box is None
+    p = av.Tissue.voronoi(30, periodic=True, seed=0)
+    assert len(p.box) == 3 and p.areas().sum() == pytest.approx(p.box[0] * p.box[1])
+    assert av.Tissue.voronoi(50, shape="disc", seed=1).n_cells >= 50
+    again = av.Tissue.from_arrays(t.vertices, t.cells)
+    np.testing.assert_array_equal(again.areas(), t.areas())
+    assert pickle.loads(pickle.dumps(t)).n_cells == t.n_cells
+    sim = av.Simulation(t, av.Model())
+    sim.run(0.1)
+    sim.run(0.1)
+    assert sim.time == pytest.approx(0.2) and isinstance(sim.t1_count, int) and isinstance(sim.t2_count, int)
+
+
+SQUARE = [[0, 0], [1, 0], [1, 1], [0, 1]]
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(vertices=[[0, 0], [1, np.nan], [1, 1]], cells=[[0, 1, 2]]), "NaN"),
+    (dict(vertices=[[0, 0, 0], [1, 0, 0], [1, 1, 0]], cells=[[0, 1, 2]]), "shape"),
+    (dict(vertices=SQUARE, cells=[[0, 3, 2, 1]]), "clockwise"),
+    (dict(vertices=SQUARE, cells=[[0, 2, 1, 3]]), "cells"),
+    (dict(vertices=SQUARE, cells=[[0, 1, 9]]), "vertex 9"),
+    (dict(vertices=SQUARE + [[2, 0]], cells=[[0, 1, 2, 3]]), "no cell"),
+    (dict(vertices=SQUARE, cells=[[0, 1, 2, 3]], box=(0.0, 1.0)), "Lx"),
+    # Two squares meeting at one corner only: a non-manifold vertex.
+    (dict(vertices=SQUARE + [[2, 1], [2, 2], [1, 2]], cells=[[0, 1, 2, 3], [2, 4, 5, 6]]), "manifold"),
+])
+def test_bad_meshes_get_clear_errors(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        av.Tissue.from_arrays(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(dt=0.0), "dt"), (dict(dt=-1.0), "dt"), (dict(dt=float("inf")), "dt"),
+    (dict(motility=-0.1), "motility"), (dict(motility="high"), "motility"),
+    (dict(t1_length=-1.0), "t1_length"), (dict(t1_length=0.5), "t1_length"),
+    (dict(t2_area=2.0), "t2_area"), (dict(integrator="rk4"), "integrator"),
+    (dict(integrator="implicit"), "implicit"), (dict(threads=0), "threads"), (dict(seed=-1), "seed"),
+    (dict(frame="body"), "frame"), (dict(t1_reset_factor=0.5), "t1_reset_factor"),
+])
+def test_bad_settings_get_clear_errors(kwargs, match):
+    with pytest.raises((ValueError, TypeError), match=match):
+        av.Simulation(av.Tissue.hexagonal(4, 4), av.Model(), **kwargs)
+
+
+def test_bad_model_and_durations():
+    for kw, match in [(dict(lam=0), "lam"), (dict(A0=-1), "A0"), (dict(beta=-1), "beta"),
+                      (dict(gamma=float("nan")), "gamma"), (dict(eta=0), "eta")]:
+        with pytest.raises(ValueError, match=match):
+            av.Model(**kw)
+    sim = av.Simulation(av.Tissue.hexagonal(4, 4), av.Model())
+    with pytest.raises(ValueError, match="whole number of steps"):
+        sim.run(0.001)
+    with pytest.raises(ValueError, match="duration"):
+        sim.run(-1.0)
+
+
+def test_divergence_stops_with_step_time_and_cell_and_keeps_the_last_state():
+    t = av.Tissue.voronoi(40, seed=1)
+    sim = av.Simulation(t, av.Model(lam=50.0), dt=0.2, motility=0.0, seed=0)
+    with pytest.raises(av.SimulationDivergedError, match=r"step \d+ \(time .*\).*(cell|vertex|edge) \d+"):
+        sim.run(100.0)
+    last = sim.tissue
+    assert np.all(np.isfinite(last.vertices))
+    assert np.all(last.areas() > 0)
+    assert sim.time < 100.0
