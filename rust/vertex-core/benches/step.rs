@@ -1,6 +1,7 @@
 //! Throughput of one step: 4096-cell periodic tissue, motility noise and T1 detection on,
 //! on one and two threads, beside a deterministic step without T1 (the baseline).
-//! Vertex-steps/s = n_vertices / (time per step); criterion reports elements/s.
+//! Each iteration runs `STEPS` steps in one call (as `run` does), so the thread pool's
+//! hand-off is amortised; criterion reports elements/s = vertex-steps/s.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use vertex_core::{
@@ -10,9 +11,11 @@ use vertex_core::{
     sim::{SimConfig, Simulation},
 };
 
+const STEPS: u64 = 20;
+
 fn tissue(threads: usize, motility: f64, t1: f64) -> Simulation {
     let mesh = Mesh::hexagonal(64, 64, true).expect("mesh");
-    let model = Model::new(1.0, 1.0, 0.5, -3.6).expect("model"); // p0 = 3.6
+    let model = Model::new(1.0, 1.0, 0.1, -0.74).expect("model"); // the package defaults, p0 = 3.7
     let cfg = SimConfig { motility: Field::Uniform(motility), t1_length: t1, threads: Some(threads), seed: 1, ..SimConfig::default() };
     let mut sim = Simulation::new(mesh, model, cfg).expect("sim");
     sim.run_steps(200).expect("warm-up"); // leave the perfect lattice
@@ -22,20 +25,20 @@ fn tissue(threads: usize, motility: f64, t1: f64) -> Simulation {
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("step_4096_cells");
     for (name, threads, motility, t1) in [
-        ("noise_t1_1thread", 1, 0.01, 0.02),
-        ("noise_t1_2threads", 2, 0.01, 0.02),
+        ("noise_t1_1thread", 1, 0.01, 0.04),
+        ("noise_t1_2threads", 2, 0.01, 0.04),
         ("deterministic_no_t1_1thread", 1, 0.0, 0.0),
     ] {
         let mut sim = tissue(threads, motility, t1);
-        g.throughput(Throughput::Elements(sim.mesh().n_vertices() as u64));
-        g.bench_function(name, |b| b.iter(|| sim.run_steps(1).expect("step")));
+        g.throughput(Throughput::Elements(sim.mesh().n_vertices() as u64 * STEPS));
+        g.bench_function(name, |b| b.iter(|| sim.run_steps(STEPS).expect("step")));
     }
     g.finish();
 }
 
 criterion_group! {
     name = benches;
-    config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(4));
+    config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(5));
     targets = bench
 }
 criterion_main!(benches);

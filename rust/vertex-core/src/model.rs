@@ -26,6 +26,9 @@ pub struct CellGeometry {
     pub perimeter: f64,
     /// Shortest edge length.
     pub min_edge: f64,
+    /// Whether the boundary turns back at some corner (`û_{i−1} · û_i < 0`), the
+    /// precondition of a folded edge.
+    pub sharp: bool,
 }
 
 impl Model {
@@ -130,13 +133,15 @@ pub fn cell_corner_forces(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGe
     let ka = -model.lam * (area - model.a0); // −2λ(A−A0) · ½
     let kp = -(2.0 * model.beta * perimeter + model.gamma);
     let mut u_prev = out[n - 1];
+    let mut sharp = false;
     for i in 0..n {
         let u_next = out[i];
+        sharp |= u_prev.dot(&u_next) < 0.0;
         let (p, q) = (r[if i == 0 { n - 1 } else { i - 1 }], r[if i + 1 == n { 0 } else { i + 1 }]);
         let da = Vec2::new(q.y - p.y, p.x - q.x);
         let f = da * ka + (u_prev - u_next) * kp;
         u_prev = u_next;
         out[i] = f;
     }
-    CellGeometry { area, perimeter, min_edge }
+    CellGeometry { area, perimeter, min_edge, sharp }
 }

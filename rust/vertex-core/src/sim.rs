@@ -205,6 +205,9 @@ struct Kernel {
     fresh: bool,
     /// Free-boundary loops (vertex slots, interior on the left).
     boundary_loops: Vec<Vec<u32>>,
+    /// Motility of each cell slot (material frame) and the cell ids it was built for.
+    cell_m: Vec<f64>,
+    cell_m_ids: Vec<u64>,
     trial: Vec<Vec2>,
 }
 
@@ -467,11 +470,16 @@ impl Simulation {
         k.chunks = (0..m.n_cells()).step_by(CELL_CHUNK).map(|s| (s, (s + CELL_CHUNK).min(m.n_cells()))).collect();
         let noise = !self.cfg.motility.is_zero();
         k.amp = if noise && self.cfg.frame == Frame::Material {
+            // Per-slot cell motilities; only T2 (or a restore) changes the cells.
+            if k.cell_m.len() != m.n_cells() || k.cell_m_ids.as_slice() != m.cell_ids() {
+                k.cell_m = m.cell_ids().iter().map(|id| self.cell_motility.get(id).copied().unwrap_or(0.0)).collect();
+                k.cell_m_ids = m.cell_ids().to_vec();
+            }
             let scale = 2.0 * self.cfg.dt / self.cfg.eta;
             (0..nv)
                 .map(|v| {
                     let cs = m.vertex_cells(v);
-                    let mean = cs.iter().map(|&c| self.cell_motility.get(&m.cell_ids()[c as usize]).copied().unwrap_or(0.0)).sum::<f64>() / cs.len() as f64;
+                    let mean = cs.iter().map(|&c| k.cell_m[c as usize]).sum::<f64>() / cs.len() as f64;
                     (scale * mean).sqrt()
                 })
                 .collect()
@@ -547,7 +555,9 @@ impl Simulation {
                     if vs.len() == 3 && g.area < t2 {
                         scan.t2.push(c as u32);
                     }
-                    folded_edges(&ring, |i| scan.folded.push((vs[i], vs[(i + 1) % vs.len()])));
+                    if g.sharp {
+                        folded_edges(&ring, |i| scan.folded.push((vs[i], vs[(i + 1) % vs.len()])));
+                    }
                 }
                 scan
             })
