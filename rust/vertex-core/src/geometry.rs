@@ -128,8 +128,13 @@ pub fn signed_area(ring: &[Vec2]) -> f64 {
 }
 
 /// Whether open segments `p1p2` and `q1q2` properly intersect or touch (shared end points excluded by the caller).
+#[inline]
 #[must_use]
 pub fn segments_intersect(p1: Vec2, p2: Vec2, q1: Vec2, q2: Vec2) -> bool {
+    // Disjoint bounding boxes: no contact (the common case, decided without products).
+    if p1.x.max(p2.x) < q1.x.min(q2.x) || q1.x.max(q2.x) < p1.x.min(p2.x) || p1.y.max(p2.y) < q1.y.min(q2.y) || q1.y.max(q2.y) < p1.y.min(p2.y) {
+        return false;
+    }
     let d1 = (p2 - p1).perp(&(q1 - p1));
     let d2 = (p2 - p1).perp(&(q2 - p1));
     let d3 = (q2 - q1).perp(&(p1 - q1));

@@ -26,9 +26,9 @@ pub struct CellGeometry {
     pub perimeter: f64,
     /// Shortest edge length.
     pub min_edge: f64,
-    /// Whether the boundary turns back at some corner (`û_{i−1} · û_i < 0`), the
-    /// precondition of a folded edge.
-    pub sharp: bool,
+    /// Corners where the boundary turns back (`û_{i−1} · û_i < 0`), bit `i` for corner
+    /// `i` (corners ≥ 63 share bit 63): the precondition of a folded edge.
+    pub sharp: u64,
 }
 
 impl Model {
@@ -127,16 +127,16 @@ pub fn cell_corner_forces(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGe
         area2 += r[i].perp(&r[j]);
         perimeter += l;
         min_edge = min_edge.min(l);
-        out[i] = if l > 0.0 { e / l } else { Vec2::zeros() };
+        out[i] = if l > 0.0 { e * l.recip() } else { Vec2::zeros() };
     }
     let area = 0.5 * area2;
     let ka = -model.lam * (area - model.a0); // −2λ(A−A0) · ½
     let kp = -(2.0 * model.beta * perimeter + model.gamma);
     let mut u_prev = out[n - 1];
-    let mut sharp = false;
+    let mut sharp = 0u64;
     for i in 0..n {
         let u_next = out[i];
-        sharp |= u_prev.dot(&u_next) < 0.0;
+        sharp |= u64::from(u_prev.dot(&u_next) < 0.0) << i.min(63);
         let (p, q) = (r[if i == 0 { n - 1 } else { i - 1 }], r[if i + 1 == n { 0 } else { i + 1 }]);
         let da = Vec2::new(q.y - p.y, p.x - q.x);
         let f = da * ka + (u_prev - u_next) * kp;

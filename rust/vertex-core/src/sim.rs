@@ -189,10 +189,18 @@ pub struct Counters {
 /// Compiled flat arrays for the hot loop, rebuilt after each topology change.
 #[derive(Debug, Default)]
 struct Kernel {
+    /// Cell rings, padded: cell `c` owns `cell_off[c]..cell_off[c+1]`, of which the first
+    /// `cell_len[c]` are used, so a T1 can grow or shrink a ring in place.
     cell_off: Vec<usize>,
+    cell_len: Vec<u32>,
     cell_vtx: Vec<u32>,
+    /// Corner indices of each vertex, padded the same way, in ascending cell order (the
+    /// summation order of the force gather, identical after a full or a partial rebuild).
     vtx_off: Vec<usize>,
+    vtx_len: Vec<u32>,
     vtx_corner: Vec<u32>,
+    /// Whether each vertex is on the free boundary.
+    on_boundary: Vec<bool>,
     corner: Vec<Vec2>,
     chunks: Vec<(usize, usize)>,
     /// Noise amplitude sqrt(2 M dt / η) per vertex (empty: no noise, or lab frame).
@@ -212,6 +220,9 @@ struct Kernel {
 }
 
 const CELL_CHUNK: usize = 256;
+/// Spare ring slots per cell and corner slots per vertex, for in-place T1 updates.
+const CELL_SLACK: usize = 3;
+const VERTEX_SLACK: usize = 2;
 const VERTEX_CHUNK: usize = 512;
 
 #[derive(Debug, Default)]
@@ -223,25 +234,62 @@ struct CellScan {
     folded: Vec<(u32, u32)>,
 }
 
-/// Edges `i → i+1` whose neighbours `i−1 → i` and `i+1 → i+2` cross: the edge has
-/// passed through zero length within one step (a local fold). The two neighbours can only
-/// cross if the path turns back at one of the edge's corners (`e_{i−1} · e_i < 0` or
-/// `e_i · e_{i+1} < 0`), which filters the test to few edges.
-fn folded_edges(r: &[Vec2], mut found: impl FnMut(usize)) {
+/// Edges `j → j+1` whose neighbours `j−1 → j` and `j+1 → j+2` cross: the edge has
+/// passed through zero length within one step (a local fold). The neighbours can only cross
+/// if the path turns back at one of the edge's corners, so only edges with a corner in
+/// `sharp` (bit `i`: corner `i` turns back; see [`CellGeometry`]) are tested.
+///
+/// [`CellGeometry`]: crate::model::CellGeometry
+fn folded_edges(r: &[Vec2], sharp: u64, mut found: impl FnMut(usize)) {
     let n = r.len();
-    if n < 4 {
+    if n < 4 || sharp == 0 {
         return;
     }
-    let edge = |i: usize| r[(i + 1) % n] - r[i % n];
-    let sharp = |i: usize| edge(i + n - 1).dot(&edge(i)) < 0.0;
-    let mut sharp_start = sharp(0);
-    for i in 0..n {
-        let sharp_end = sharp(i + 1);
-        if (sharp_start || sharp_end) && segments_intersect(r[(i + n - 1) % n], r[i], r[(i + 1) % n], r[(i + 2) % n]) {
-            found(i);
+    let bit = |i: usize| sharp >> i.min(63) & 1 == 1;
+    for j in 0..n {
+        let j1 = if j + 1 == n { 0 } else { j + 1 };
+        if !(bit(j) || bit(j1)) {
+            continue;
         }
-        sharp_start = sharp_end;
+        let j0 = if j == 0 { n - 1 } else { j - 1 };
+        let j2 = if j1 + 1 == n { 0 } else { j1 + 1 };
+        if segments_intersect(r[j0], r[j], r[j1], r[j2]) {
+            found(j);
+        }
     }
+}
+
+/// Boundary loops of a free mesh from its boundary vertices, each traversed with the
+/// tissue on the left and started at its smallest slot: the successor of a boundary vertex
+/// `u` is the neighbour `v` with `u → v` in a cell and `v → u` in none.
+fn boundary_loops(mesh: &Mesh, on_boundary: &[bool]) -> Vec<Vec<u32>> {
+    let successor = |u: u32| -> Option<u32> {
+        mesh.vertex_cells(u as usize).iter().find_map(|&c| {
+            let ring = &mesh.cells()[c as usize];
+            let i = ring.iter().position(|&x| x == u)?;
+            let v = ring[(i + 1) % ring.len()];
+            mesh.cell_with_directed_edge(v, u).is_none().then_some(v)
+        })
+    };
+    let mut seen = vec![false; on_boundary.len()];
+    let mut loops = Vec::new();
+    for s in (0..on_boundary.len() as u32).filter(|&v| on_boundary[v as usize]) {
+        if seen[s as usize] {
+            continue;
+        }
+        let mut lp = Vec::new();
+        let mut v = s;
+        while !seen[v as usize] {
+            seen[v as usize] = true;
+            lp.push(v);
+            match successor(v) {
+                Some(n) => v = n,
+                None => break,
+            }
+        }
+        loops.push(lp);
+    }
+    loops
 }
 
 /// Folds of a free-boundary loop spanning up to [`BOUNDARY_FOLD_WINDOW`] edges: boundary
@@ -280,6 +328,10 @@ pub struct Simulation {
     cell_motility: HashMap<u64, f64>,
     kernel: Kernel,
     pool: Arc<rayon::ThreadPool>,
+    /// Cells whose rings or vertices a topology change touched since the last scan.
+    touched: Vec<u32>,
+    /// Whether slots shifted (T2, corner merge), so the kernel must be rebuilt whole.
+    slots_shifted: bool,
 }
 
 impl Simulation {
@@ -333,6 +385,8 @@ impl Simulation {
             cell_motility,
             kernel: Kernel::default(),
             pool,
+            touched: Vec::new(),
+            slots_shifted: false,
         };
         sim.compile();
         Ok(sim)
@@ -441,6 +495,64 @@ impl Simulation {
         Ok(())
     }
 
+    /// Update the kernel in place for cells whose rings changed in a T1: their padded rings,
+    /// and the corner lists, noise amplitudes and boundary flags of their vertices. `false`
+    /// if a ring or a list outgrew its padding (then the caller rebuilds everything).
+    fn patch(&mut self, cells: &[u32]) -> bool {
+        let m = &self.mesh;
+        let k = &mut self.kernel;
+        for &c in cells {
+            let (c, ring) = (c as usize, &m.cells()[c as usize]);
+            let start = k.cell_off[c];
+            if ring.len() > k.cell_off[c + 1] - start {
+                return false;
+            }
+            k.cell_vtx[start..start + ring.len()].copy_from_slice(ring);
+            k.cell_len[c] = ring.len() as u32;
+        }
+        let mut verts: Vec<u32> = cells.iter().flat_map(|&c| m.cells()[c as usize].iter().copied()).collect();
+        verts.sort_unstable();
+        verts.dedup();
+        let scale = 2.0 * self.cfg.dt / self.cfg.eta;
+        for &v in &verts {
+            let v = v as usize;
+            let cs = m.vertex_cells(v);
+            let start = k.vtx_off[v];
+            if cs.len() > k.vtx_off[v + 1] - start {
+                return false;
+            }
+            for (j, &c) in cs.iter().enumerate() {
+                let i = m.cells()[c as usize].iter().position(|&x| x as usize == v).expect("vertex in its cell");
+                k.vtx_corner[start + j] = (k.cell_off[c as usize] + i) as u32;
+            }
+            k.vtx_len[v] = cs.len() as u32;
+            if !k.amp.is_empty() {
+                k.amp[v] = (scale * cs.iter().map(|&c| k.cell_m[c as usize]).sum::<f64>() / cs.len() as f64).sqrt();
+            }
+            if !k.on_boundary.is_empty() {
+                k.on_boundary[v] = m.is_boundary_vertex(v as u32);
+            }
+        }
+        if !k.on_boundary.is_empty() {
+            k.boundary_loops = boundary_loops(m, &k.on_boundary);
+        }
+        true
+    }
+
+    /// [`Self::scan`] restricted to `cells` (the others' corner forces are still current).
+    fn scan_cells<S: Space>(&mut self, space: S, cells: &[u32]) -> Result<CellScan> {
+        let (model, k, pos) = (&self.model, &mut self.kernel, &self.mesh.pos);
+        let mut scan = CellScan::default();
+        let mut ring = Vec::with_capacity(16);
+        for &c in cells {
+            let c = c as usize;
+            let start = k.cell_off[c];
+            let vs = &k.cell_vtx[start..start + k.cell_len[c] as usize];
+            scan_cell(space, model, vs, pos, &mut ring, &mut k.corner[start..start + vs.len()], c, self.cfg.t1_length, self.cfg.t2_area, &mut scan);
+        }
+        self.finish_scan(scan)
+    }
+
     fn compile(&mut self) {
         let m = &self.mesh;
         let k = &mut self.kernel;
@@ -449,25 +561,29 @@ impl Simulation {
         k.cell_off.push(0);
         for ring in m.cells() {
             k.cell_vtx.extend_from_slice(ring);
+            k.cell_vtx.extend(std::iter::repeat_n(u32::MAX, CELL_SLACK));
             k.cell_off.push(k.cell_vtx.len());
         }
+        k.cell_len = m.cells().iter().map(|r| r.len() as u32).collect();
         let nv = m.n_vertices();
-        let mut counts = vec![0usize; nv + 1];
-        for &v in &k.cell_vtx {
-            counts[v as usize + 1] += 1;
+        k.vtx_off.clear();
+        k.vtx_off.push(0);
+        for v in 0..nv {
+            k.vtx_off.push(k.vtx_off[v] + m.vertex_cells(v).len() + VERTEX_SLACK);
         }
-        for i in 0..nv {
-            counts[i + 1] += counts[i];
-        }
-        k.vtx_off = counts.clone();
-        k.vtx_corner = vec![0; k.cell_vtx.len()];
-        for (corner, &v) in k.cell_vtx.iter().enumerate() {
-            let slot = &mut counts[v as usize];
-            k.vtx_corner[*slot] = corner as u32;
-            *slot += 1;
+        k.vtx_corner = vec![u32::MAX; k.vtx_off[nv]];
+        k.vtx_len = vec![0; nv];
+        for (c, ring) in m.cells().iter().enumerate() {
+            for (i, &v) in ring.iter().enumerate() {
+                let v = v as usize;
+                k.vtx_corner[k.vtx_off[v] + k.vtx_len[v] as usize] = (k.cell_off[c] + i) as u32;
+                k.vtx_len[v] += 1;
+            }
         }
         k.corner = vec![Vec2::zeros(); k.cell_vtx.len()];
         k.chunks = (0..m.n_cells()).step_by(CELL_CHUNK).map(|s| (s, (s + CELL_CHUNK).min(m.n_cells()))).collect();
+        k.on_boundary = if m.periodic_box().is_none() { (0..nv as u32).map(|v| m.is_boundary_vertex(v)).collect() } else { Vec::new() };
+        k.boundary_loops = boundary_loops(m, &k.on_boundary);
         let noise = !self.cfg.motility.is_zero();
         k.amp = if noise && self.cfg.frame == Frame::Material {
             // Per-slot cell motilities; only T2 (or a restore) changes the cells.
@@ -493,7 +609,6 @@ impl Simulation {
             m.vertex_ids().iter().map(|id| self.external.get(id).copied().unwrap_or_else(Vec2::zeros)).collect()
         };
         k.fresh = false;
-        k.boundary_loops = if m.periodic_box().is_none() { m.boundary_loops() } else { Vec::new() };
         for buf in [&mut k.force1, &mut k.predictor, &mut k.trial] {
             buf.clear();
             buf.resize(nv, Vec2::zeros());
@@ -527,7 +642,7 @@ impl Simulation {
             slices.push(head);
             rest = tail;
         }
-        let (cell_off, cell_vtx) = (&k.cell_off, &k.cell_vtx);
+        let (cell_off, cell_len, cell_vtx) = (&k.cell_off, &k.cell_len, &k.cell_vtx);
         let scans: Vec<CellScan> = k
             .chunks
             .par_iter()
@@ -537,27 +652,9 @@ impl Simulation {
                 let mut ring = Vec::with_capacity(16);
                 let base = cell_off[s];
                 for c in s..e {
-                    let vs = &cell_vtx[cell_off[c]..cell_off[c + 1]];
-                    ring.clear();
-                    let mut r = pos[vs[0] as usize];
-                    ring.push(r);
-                    for w in vs.windows(2) {
-                        r += space.delta(pos[w[0] as usize], pos[w[1] as usize]);
-                        ring.push(r);
-                    }
-                    let g = cell_corner_forces(model, &ring, &mut out[cell_off[c] - base..cell_off[c + 1] - base]);
-                    if !(g.area > 0.0) && scan.inverted.is_none() {
-                        scan.inverted = Some((c, g.area));
-                    }
-                    if g.min_edge < t1 {
-                        scan.t1.push(c as u32);
-                    }
-                    if vs.len() == 3 && g.area < t2 {
-                        scan.t2.push(c as u32);
-                    }
-                    if g.sharp {
-                        folded_edges(&ring, |i| scan.folded.push((vs[i], vs[(i + 1) % vs.len()])));
-                    }
+                    let vs = &cell_vtx[cell_off[c]..cell_off[c] + cell_len[c] as usize];
+                    let o = cell_off[c] - base;
+                    scan_cell(space, model, vs, pos, &mut ring, &mut out[o..o + vs.len()], c, t1, t2, &mut scan);
                 }
                 scan
             })
@@ -574,18 +671,22 @@ impl Simulation {
 
     /// Cell pass at the current positions into the kernel; a divergence if a cell is inverted.
     fn scan<S: Space>(&mut self, space: S) -> Result<CellScan> {
-        let mut scan = Self::cell_pass(space, &self.model, &mut self.kernel, &self.mesh.pos, self.cfg.t1_length, self.cfg.t2_area);
+        let scan = Self::cell_pass(space, &self.model, &mut self.kernel, &self.mesh.pos, self.cfg.t1_length, self.cfg.t2_area);
+        self.finish_scan(scan)
+    }
+
+    /// Add the folds along the free boundary; a divergence if a cell is inverted.
+    fn finish_scan(&mut self, mut scan: CellScan) -> Result<CellScan> {
         self.kernel.fresh = true;
-        // A boundary edge can also fold against the boundary edges of the neighbouring cells.
+        if let Some((c, a)) = scan.inverted {
+            self.kernel.fresh = false;
+            return Err(self.diverged(format!("cell {} is inverted or degenerate (area {a:.3e}); reduce dt or the motility", self.mesh.cell_ids()[c])));
+        }
         let mut ring = Vec::new();
         for lp in &self.kernel.boundary_loops {
             ring.clear();
             ring.extend(lp.iter().map(|&v| self.mesh.pos[v as usize]));
             boundary_folds(&ring, |i| scan.folded.push((lp[i], lp[(i + 1) % lp.len()])));
-        }
-        if let Some((c, a)) = scan.inverted {
-            self.kernel.fresh = false;
-            return Err(self.diverged(format!("cell {} is inverted or degenerate (area {a:.3e}); reduce dt or the motility", self.mesh.cell_ids()[c])));
         }
         Ok(scan)
     }
@@ -603,8 +704,15 @@ impl Simulation {
             if !self.topology(&scan, &previous)? {
                 return Ok(());
             }
-            self.compile();
-            scan = self.scan(space)?;
+            let mut cells = std::mem::take(&mut self.touched);
+            cells.sort_unstable();
+            cells.dedup();
+            if std::mem::take(&mut self.slots_shifted) || !self.patch(&cells) {
+                self.compile();
+                scan = self.scan(space)?;
+            } else {
+                scan = self.scan_cells(space, &cells)?;
+            }
             if scan.folded.is_empty() {
                 return Ok(());
             }
@@ -634,12 +742,17 @@ impl Simulation {
         let pos = self.mesh.pos.as_slice();
         let bad = match self.cfg.integrator {
             Integrator::Euler => {
-                let (vo, vc, corner, amp, clamped, ext) = (&k.vtx_off, &k.vtx_corner, &k.corner, &k.amp, &k.clamped, &k.external);
-                par_vertices(&mut k.trial, |v| ctx.advance(space, pos[v], gather(vo, vc, corner, ext, ctx.body, pos, v), v, amp, clamped))
+                let mut trial = std::mem::take(&mut k.trial);
+                let (g, amp, clamped) = (Gather::new(k, ctx.body), &k.amp, &k.clamped);
+                let bad = par_vertices(&mut trial, |v| ctx.advance(space, pos[v], g.force(pos, v), v, amp, clamped));
+                k.trial = trial;
+                bad
             }
             Integrator::Heun => {
-                let (vo, vc, corner, ext) = (&k.vtx_off, &k.vtx_corner, &k.corner, &k.external);
-                k.force1.par_iter_mut().enumerate().for_each(|(v, f)| *f = gather(vo, vc, corner, ext, ctx.body, pos, v));
+                let mut force1 = std::mem::take(&mut k.force1);
+                let g = Gather::new(k, ctx.body);
+                force1.par_iter_mut().enumerate().for_each(|(v, f)| *f = g.force(pos, v));
+                k.force1 = force1;
                 let (force1, amp, clamped) = (&k.force1, &k.amp, &k.clamped);
                 let predictor_bad = par_vertices(&mut k.predictor, |v| ctx.advance(space, pos[v], force1[v], v, amp, clamped));
                 if predictor_bad.is_none() {
@@ -650,11 +763,13 @@ impl Simulation {
                         let id = self.mesh.cell_ids()[c];
                         return Err(self.diverged(format!("cell {id} inverts in the predictor stage (area {a:.3e}); reduce dt")));
                     }
-                    let (vo, vc, corner, amp, clamped, ext, force1) = (&k.vtx_off, &k.vtx_corner, &k.corner, &k.amp, &k.clamped, &k.external, &k.force1);
-                    let bad = par_vertices(&mut k.trial, |v| {
-                        let f2 = gather(vo, vc, corner, ext, ctx.body, &predictor, v);
+                    let mut trial = std::mem::take(&mut k.trial);
+                    let (g, amp, clamped, force1) = (Gather::new(k, ctx.body), &k.amp, &k.clamped, &k.force1);
+                    let bad = par_vertices(&mut trial, |v| {
+                        let f2 = g.force(&predictor, v);
                         ctx.advance(space, pos[v], (force1[v] + f2) * 0.5, v, amp, clamped)
                     });
+                    k.trial = trial;
                     k.predictor = predictor;
                     bad
                 } else {
@@ -703,6 +818,7 @@ impl Simulation {
         let result = if let Some((p, q)) = corner {
             let (removed, into) = (self.mesh.vertex_ids()[p as usize], self.mesh.vertex_ids()[q as usize]);
             merge_corner(&mut self.mesh, p, q).map(|()| {
+                self.slots_shifted = true;
                 self.counters.merges += 1;
                 self.events.push(Event::Merge { step: self.step, removed, into });
             })
@@ -717,6 +833,8 @@ impl Simulation {
                 }
             }
             r.map(|()| {
+                self.touched.extend_from_slice(self.mesh.vertex_cells(a as usize));
+                self.touched.extend_from_slice(self.mesh.vertex_cells(b as usize));
                 self.counters.t1 += 1;
                 self.counters.t1_boundary += u64::from(boundary);
                 self.events.push(Event::T1 { step: self.step, vertices: (ia, ib), boundary });
@@ -749,6 +867,7 @@ impl Simulation {
         cells.sort_unstable();
         cells.dedup();
         if locally_valid(&self.mesh, &cells, &slots) && !star_edges_cross(&self.mesh, &slots) {
+            self.touched.extend(cells);
             return true;
         }
         for (&s, p) in slots.iter().zip(now) {
@@ -830,6 +949,7 @@ impl Simulation {
                 match apply_t2(&mut self.mesh, c) {
                     Ok(()) => {
                         changed = true;
+                        self.slots_shifted = true;
                         self.counters.t2 += 1;
                         let new_vertex = self.mesh.next_vertex_id - 1;
                         self.events.push(Event::T2 { step: self.step, cell: id, new_vertex });
@@ -874,19 +994,63 @@ impl VertexCtx<'_> {
     }
 }
 
+/// One cell of the cell pass: unwrap its ring, write its corner forces to `out`, and flag
+/// it in `scan` (inverted; short edge; small triangle; folded edges).
+#[allow(clippy::too_many_arguments)]
 #[inline]
-fn gather(vo: &[usize], vc: &[u32], corner: &[Vec2], ext: &[Vec2], body: Option<PulsedShearForce>, pos: &[Vec2], v: usize) -> Vec2 {
-    let mut f = Vec2::zeros();
-    for &k in &vc[vo[v]..vo[v + 1]] {
-        f += corner[k as usize];
+fn scan_cell<S: Space>(space: S, model: &Model, vs: &[u32], pos: &[Vec2], ring: &mut Vec<Vec2>, out: &mut [Vec2], c: usize, t1: f64, t2: f64, scan: &mut CellScan) {
+    ring.clear();
+    let mut r = pos[vs[0] as usize];
+    ring.push(r);
+    for w in vs.windows(2) {
+        r += space.delta(pos[w[0] as usize], pos[w[1] as usize]);
+        ring.push(r);
     }
-    if !ext.is_empty() {
-        f += ext[v];
+    let g = cell_corner_forces(model, ring, out);
+    if !(g.area > 0.0) && scan.inverted.is_none() {
+        scan.inverted = Some((c, g.area));
     }
-    if let Some(b) = body {
-        f.x += b.f0 * (b.k0 * pos[v].y + b.phase).sin();
+    if g.min_edge < t1 {
+        scan.t1.push(c as u32);
     }
-    f
+    if vs.len() == 3 && g.area < t2 {
+        scan.t2.push(c as u32);
+    }
+    folded_edges(ring, g.sharp, |i| scan.folded.push((vs[i], vs[(i + 1) % vs.len()])));
+}
+
+/// The per-vertex force gather over the kernel's corner forces.
+#[derive(Clone, Copy)]
+struct Gather<'a> {
+    off: &'a [usize],
+    len: &'a [u32],
+    idx: &'a [u32],
+    corner: &'a [Vec2],
+    ext: &'a [Vec2],
+    body: Option<PulsedShearForce>,
+}
+
+impl<'a> Gather<'a> {
+    fn new(k: &'a Kernel, body: Option<PulsedShearForce>) -> Self {
+        Self { off: &k.vtx_off, len: &k.vtx_len, idx: &k.vtx_corner, corner: &k.corner, ext: &k.external, body }
+    }
+
+    /// `F_v = Σ corner forces (ascending cell order) + external + body force at `pos[v]`.
+    #[inline]
+    fn force(&self, pos: &[Vec2], v: usize) -> Vec2 {
+        let mut f = Vec2::zeros();
+        let s = self.off[v];
+        for &k in &self.idx[s..s + self.len[v] as usize] {
+            f += self.corner[k as usize];
+        }
+        if !self.ext.is_empty() {
+            f += self.ext[v];
+        }
+        if let Some(b) = self.body {
+            f.x += b.f0 * (b.k0 * pos[v].y + b.phase).sin();
+        }
+        f
+    }
 }
 
 /// Fill `out[v] = update(v)` in parallel; returns the first vertex with a non-finite result.
