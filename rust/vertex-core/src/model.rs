@@ -27,7 +27,7 @@ pub struct CellGeometry {
     /// Shortest edge length.
     pub min_edge: f64,
     /// Corners where the boundary turns back (`û_{i−1} · û_i < 0`), bit `i` for corner
-    /// `i` (corners ≥ 63 share bit 63): the precondition of a folded edge.
+    /// `i` (corners from 63 on share bit 63): the precondition of a folded edge.
     pub sharp: u64,
 }
 
@@ -127,7 +127,7 @@ pub fn cell_corner_forces(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGe
         area2 += r[i].perp(&r[j]);
         perimeter += l;
         min_edge = min_edge.min(l);
-        out[i] = if l > 0.0 { e * l.recip() } else { Vec2::zeros() };
+        out[i] = e * l.max(f64::MIN_POSITIVE).recip(); // a zero edge gives a zero vector
     }
     let area = 0.5 * area2;
     let ka = -model.lam * (area - model.a0); // −2λ(A−A0) · ½
@@ -136,7 +136,9 @@ pub fn cell_corner_forces(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGe
     let mut sharp = 0u64;
     for i in 0..n {
         let u_next = out[i];
-        sharp |= u64::from(u_prev.dot(&u_next) < 0.0) << i.min(63);
+        if u_prev.dot(&u_next) < 0.0 {
+            sharp |= 1 << i.min(63);
+        }
         let (p, q) = (r[if i == 0 { n - 1 } else { i - 1 }], r[if i + 1 == n { 0 } else { i + 1 }]);
         let da = Vec2::new(q.y - p.y, p.x - q.x);
         let f = da * ka + (u_prev - u_next) * kp;

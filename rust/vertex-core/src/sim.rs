@@ -213,6 +213,8 @@ struct Kernel {
     fresh: bool,
     /// Free-boundary loops (vertex slots, interior on the left).
     boundary_loops: Vec<Vec<u32>>,
+    /// Slot of each vertex id at the last full rebuild.
+    slot_of: HashMap<u64, u32>,
     /// Motility of each cell slot (material frame) and the cell ids it was built for.
     cell_m: Vec<f64>,
     cell_m_ids: Vec<u64>,
@@ -236,25 +238,35 @@ struct CellScan {
 
 /// Edges `j → j+1` whose neighbours `j−1 → j` and `j+1 → j+2` cross: the edge has
 /// passed through zero length within one step (a local fold). The neighbours can only cross
-/// if the path turns back at one of the edge's corners, so only edges with a corner in
-/// `sharp` (bit `i`: corner `i` turns back; see [`CellGeometry`]) are tested.
-///
-/// [`CellGeometry`]: crate::model::CellGeometry
+/// if the path turns back at one of the edge's two corners, so only the edges at the
+/// corners in `sharp` (bit `i`: corner `i` turns back) are tested; for rings longer than
+/// 63 every edge is.
 fn folded_edges(r: &[Vec2], sharp: u64, mut found: impl FnMut(usize)) {
     let n = r.len();
     if n < 4 || sharp == 0 {
         return;
     }
-    let bit = |i: usize| sharp >> i.min(63) & 1 == 1;
-    for j in 0..n {
-        let j1 = if j + 1 == n { 0 } else { j + 1 };
-        if !(bit(j) || bit(j1)) {
-            continue;
+    let wrap = |i: usize| if i >= n { i - n } else { i };
+    // Edges whose start or end corner is sharp: bits of `sharp` and `sharp >> 1`.
+    let candidates = if n > 63 { u64::MAX } else { (sharp | sharp >> 1 | (sharp & 1) << (n - 1)) & ((1 << n) - 1) };
+    let mut bits = candidates;
+    while bits != 0 {
+        let j = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        if j >= n {
+            break;
         }
-        let j0 = if j == 0 { n - 1 } else { j - 1 };
-        let j2 = if j1 + 1 == n { 0 } else { j1 + 1 };
+        let (j0, j1, j2) = (wrap(j + n - 1), wrap(j + 1), wrap(j + 2));
         if segments_intersect(r[j0], r[j], r[j1], r[j2]) {
             found(j);
+        }
+    }
+    if n > 63 {
+        for j in 64..n {
+            let (j0, j1, j2) = (wrap(j + n - 1), wrap(j + 1), wrap(j + 2));
+            if segments_intersect(r[j0], r[j], r[j1], r[j2]) {
+                found(j);
+            }
         }
     }
 }
@@ -332,6 +344,8 @@ pub struct Simulation {
     touched: Vec<u32>,
     /// Whether slots shifted (T2, corner merge), so the kernel must be rebuilt whole.
     slots_shifted: bool,
+    /// Whether slots shifted during the current step's topology changes.
+    shifted_this_step: bool,
 }
 
 impl Simulation {
@@ -387,6 +401,7 @@ impl Simulation {
             pool,
             touched: Vec::new(),
             slots_shifted: false,
+            shifted_this_step: false,
         };
         sim.compile();
         Ok(sim)
@@ -582,6 +597,7 @@ impl Simulation {
         }
         k.corner = vec![Vec2::zeros(); k.cell_vtx.len()];
         k.chunks = (0..m.n_cells()).step_by(CELL_CHUNK).map(|s| (s, (s + CELL_CHUNK).min(m.n_cells()))).collect();
+        k.slot_of = m.vertex_ids().iter().enumerate().map(|(s, &id)| (id, s as u32)).collect();
         k.on_boundary = if m.periodic_box().is_none() { (0..nv as u32).map(|v| m.is_boundary_vertex(v)).collect() } else { Vec::new() };
         k.boundary_loops = boundary_loops(m, &k.on_boundary);
         let noise = !self.cfg.motility.is_zero();
@@ -609,10 +625,13 @@ impl Simulation {
             m.vertex_ids().iter().map(|id| self.external.get(id).copied().unwrap_or_else(Vec2::zeros)).collect()
         };
         k.fresh = false;
-        for buf in [&mut k.force1, &mut k.predictor, &mut k.trial] {
+        for buf in [&mut k.force1, &mut k.predictor] {
             buf.clear();
             buf.resize(nv, Vec2::zeros());
         }
+        // `trial` keeps the positions before the last move (the fold guard reads them);
+        // only its length follows the mesh.
+        k.trial.resize(nv, Vec2::zeros());
     }
 
     /// Advance `n` steps. On a divergence the state is that of the last valid step.
@@ -698,10 +717,11 @@ impl Simulation {
         if scan.t1.is_empty() && scan.t2.is_empty() && scan.folded.is_empty() {
             return Ok(());
         }
-        // Positions before this step's move, by stable id (kept for the fold guard).
-        let previous = (self.mesh.vertex_ids().to_vec(), self.kernel.trial.clone());
+        // `kernel.trial` holds the positions before this step's move, by slot, until a T2
+        // or a corner merge shifts the slots (then the fold guard is not available).
+        self.shifted_this_step = false;
         for _ in 0..8 {
-            if !self.topology(&scan, &previous)? {
+            if !self.topology(&scan)? {
                 return Ok(());
             }
             let mut cells = std::mem::take(&mut self.touched);
@@ -803,8 +823,7 @@ impl Simulation {
     /// only for a fold that could not be resolved (ordinary refusals are counted).
     fn t1_on(&mut self, e: (u64, u64), is_fold: bool) -> std::result::Result<bool, String> {
         let (ia, ib) = e;
-        let slot = |id: u64| self.mesh.vertex_ids().iter().position(|&x| x == id).map(|s| s as u32);
-        let (Some(a), Some(b)) = (slot(ia), slot(ib)) else { return Ok(false) };
+        let (Some(a), Some(b)) = (self.slot_of(ia), self.slot_of(ib)) else { return Ok(false) };
         if self.clamped.contains(&ia) || self.clamped.contains(&ib) {
             return if is_fold { Err("clamped vertices".into()) } else { Ok(false) };
         }
@@ -819,6 +838,7 @@ impl Simulation {
             let (removed, into) = (self.mesh.vertex_ids()[p as usize], self.mesh.vertex_ids()[q as usize]);
             merge_corner(&mut self.mesh, p, q).map(|()| {
                 self.slots_shifted = true;
+                self.shifted_this_step = true;
                 self.counters.merges += 1;
                 self.events.push(Event::Merge { step: self.step, removed, into });
             })
@@ -851,14 +871,16 @@ impl Simulation {
     }
 
     /// Put vertices (stable ids) back where they were before this step's move, if that leaves
-    /// their neighbourhood valid. `previous_ids` are the slot ids at the time of the move.
-    fn revert_move(&mut self, ids: &[u64], previous: &(Vec<u64>, Vec<Vec2>)) -> bool {
-        let (previous_ids, previous_pos) = previous;
-        let slots: Vec<u32> = ids.iter().filter_map(|id| self.mesh.vertex_ids().iter().position(|x| x == id).map(|s| s as u32)).collect();
-        let old: Vec<Option<Vec2>> = ids.iter().map(|id| previous_ids.iter().position(|x| x == id).and_then(|s| previous_pos.get(s).copied())).collect();
-        if slots.len() != ids.len() || old.iter().any(Option::is_none) {
+    /// their neighbourhood valid (not available once slots shifted in this step).
+    fn revert_move(&mut self, ids: &[u64]) -> bool {
+        if self.shifted_this_step {
             return false;
         }
+        let slots: Vec<u32> = ids.iter().filter_map(|&id| self.slot_of(id)).collect();
+        if slots.len() != ids.len() {
+            return false;
+        }
+        let old: Vec<Option<Vec2>> = slots.iter().map(|&s| self.kernel.trial.get(s as usize).copied()).collect();
         let now: Vec<Vec2> = slots.iter().map(|&s| self.mesh.pos[s as usize]).collect();
         for (&s, p) in slots.iter().zip(&old) {
             self.mesh.pos[s as usize] = p.expect("checked");
@@ -876,7 +898,16 @@ impl Simulation {
         false
     }
 
-    fn topology(&mut self, scan: &CellScan, previous: &(Vec<u64>, Vec<Vec2>)) -> Result<bool> {
+    /// Slot of a vertex id: by the id map built at the last full rebuild, checked, else a search.
+    fn slot_of(&self, id: u64) -> Option<u32> {
+        let ids = self.mesh.vertex_ids();
+        match self.kernel.slot_of.get(&id) {
+            Some(&s) if ids.get(s as usize) == Some(&id) => Some(s),
+            _ => ids.iter().position(|&x| x == id).map(|s| s as u32),
+        }
+    }
+
+    fn topology(&mut self, scan: &CellScan) -> Result<bool> {
         let mut changed = false;
         let ids = self.mesh.vertex_ids();
         let key = |a: u32, b: u32| {
@@ -928,7 +959,7 @@ impl Simulation {
                 if pending.len() == before {
                     // Last resort: undo this step's move of the folded edge's two vertices.
                     for ((ia, ib), why) in std::mem::take(&mut pending) {
-                        if !self.revert_move(&[ia, ib], previous) {
+                        if !self.revert_move(&[ia, ib]) {
                             return Err(self.diverged(format!("edge ({ia}, {ib}) folded over and the T1 that would resolve it was refused ({why}); reduce dt or the motility")));
                         }
                         changed = true;
@@ -950,6 +981,7 @@ impl Simulation {
                     Ok(()) => {
                         changed = true;
                         self.slots_shifted = true;
+                        self.shifted_this_step = true;
                         self.counters.t2 += 1;
                         let new_vertex = self.mesh.next_vertex_id - 1;
                         self.events.push(Event::T2 { step: self.step, cell: id, new_vertex });
