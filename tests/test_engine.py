@@ -184,7 +184,7 @@ def test_bad_model_and_durations():
 def test_divergence_stops_with_step_time_and_cell_and_keeps_the_last_state():
     t = av.Tissue.voronoi(40, seed=1)
     sim = av.Simulation(t, av.Model(lam=50.0), dt=0.2, motility=0.0, seed=0)
-    with pytest.raises(av.SimulationDivergedError, match=r"step \d+ \(time .*\).*(cell|vertex|edge) \d+"):
+    with pytest.raises(av.SimulationDivergedError, match=r"step \d+ \(time .*\).*(cell \d+|vertex \d+|edge \(\d+, \d+\))"):
         sim.run(100.0)
     last = sim.tissue
     assert np.all(np.isfinite(last.vertices))

@@ -13,6 +13,8 @@ pub enum Stream {
     VertexNoise = 1,
     /// Second stage of two-stage integrators, if they need fresh noise.
     VertexNoiseStage2 = 2,
+    /// Brownian-bridge draws that split a step's noise between sub-steps.
+    Bridge = 3,
 }
 
 /// SplitMix64 finaliser (Steele, Lea & Flood 2014): a bijective 64-bit mixer.

@@ -180,6 +180,8 @@ pub struct Counters {
     pub t1_rejected: u64,
     /// 2-fold corners of the free boundary merged into a neighbour.
     pub merges: u64,
+    /// Failed moves retaken as two half-moves (adaptive sub-steps).
+    pub substeps: u64,
     /// T2 transitions applied.
     pub t2: u64,
     /// T2 attempts refused.
@@ -232,8 +234,10 @@ struct CellScan {
     inverted: Option<(usize, f64)>,
     t1: Vec<u32>,
     t2: Vec<u32>,
-    /// Edges that have folded over (vertex slots), in cells or along the free boundary.
+    /// Edges that have folded over (vertex slots), in cells or along the free boundary,
+    /// each with the vertices of the crossing it resolves (for the fold guard).
     folded: Vec<(u32, u32)>,
+    fold_spans: Vec<Vec<u32>>,
 }
 
 /// Edges `j → j+1` whose neighbours `j−1 → j` and `j+1 → j+2` cross: the edge has
@@ -305,8 +309,9 @@ fn boundary_loops(mesh: &Mesh, on_boundary: &[bool]) -> Vec<Vec<u32>> {
 }
 
 /// Folds of a free-boundary loop spanning up to [`BOUNDARY_FOLD_WINDOW`] edges: boundary
-/// edges `i−1` and `i+k` cross. Reports the shortest edge in between, the one to flip.
-fn boundary_folds(r: &[Vec2], mut found: impl FnMut(usize)) {
+/// edges `i−1` and `i+k` cross. Reports the shortest edge in between (the one to flip) and
+/// the range of loop positions `first..=last` of the crossing (indices taken modulo `n`).
+fn boundary_folds(r: &[Vec2], mut found: impl FnMut(usize, usize, usize)) {
     let n = r.len();
     if n < 6 {
         return;
@@ -317,7 +322,7 @@ fn boundary_folds(r: &[Vec2], mut found: impl FnMut(usize)) {
             if segments_intersect(p0, p1, r[(i + k) % n], r[(i + k + 1) % n]) {
                 let len = |j: usize| (r[(j + 1) % n] - r[j % n]).norm();
                 let j = (i..i + k).min_by(|&a, &b| len(a).total_cmp(&len(b))).unwrap_or(i);
-                found(j % n);
+                found(j % n, i + n - 1, i + k + 1 + n);
             }
         }
     }
@@ -684,6 +689,7 @@ impl Simulation {
             all.t1.extend(s.t1);
             all.t2.extend(s.t2);
             all.folded.extend(s.folded);
+            all.fold_spans.extend(s.fold_spans);
         }
         all
     }
@@ -705,7 +711,11 @@ impl Simulation {
         for lp in &self.kernel.boundary_loops {
             ring.clear();
             ring.extend(lp.iter().map(|&v| self.mesh.pos[v as usize]));
-            boundary_folds(&ring, |i| scan.folded.push((lp[i], lp[(i + 1) % lp.len()])));
+            let n = lp.len();
+            boundary_folds(&ring, |i, first, last| {
+                scan.folded.push((lp[i], lp[(i + 1) % n]));
+                scan.fold_spans.push((first..=last).map(|j| lp[j % n]).collect());
+            });
         }
         Ok(scan)
     }
@@ -747,12 +757,49 @@ impl Simulation {
             let scan = self.scan(space)?;
             self.settle(space, scan)?;
         }
-        let t = self.time();
+        self.advance_interval(space, Interval::WHOLE)?;
+        self.step += 1;
+        if self.cfg.validate_every_step {
+            self.mesh.validate().map_err(|e| self.diverged(e.to_string()))?;
+        }
+        Ok(())
+    }
+
+    /// Move through one interval of the step; if that fails (a fold that cannot be resolved,
+    /// an inverted cell, a non-finite position), undo it and take its two halves instead, with
+    /// the noise split by a Brownian bridge (so the step's total noise is unchanged), down to
+    /// [`MAX_SUBSTEP_LEVEL`] halvings.
+    fn advance_interval<S: Space>(&mut self, space: S, iv: Interval) -> Result<()> {
+        match self.try_move(space, iv) {
+            Ok(()) => Ok(()),
+            Err(e) if iv.level < MAX_SUBSTEP_LEVEL => {
+                let _ = e;
+                self.counters.substeps += 1;
+                self.advance_interval(space, iv.half(0))?;
+                self.advance_interval(space, iv.half(1))
+            }
+            Err(Error::Diverged { step, time, what }) => {
+                Err(Error::Diverged { step, time, what: format!("{what} (also after {MAX_SUBSTEP_LEVEL} halvings of the step)") })
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    /// One move over interval `iv` and the topology it calls for; on failure the state
+    /// (positions, topology, counters, events) is as before the call.
+    fn try_move<S: Space>(&mut self, space: S, iv: Interval) -> Result<()> {
+        if !self.kernel.fresh {
+            let scan = self.scan(space)?;
+            self.settle(space, scan)?;
+        }
+        let t = self.time() + iv.start * self.cfg.dt;
         let body = self.body.filter(|b| b.is_on(t));
         let lab = (self.cfg.frame == Frame::Lab && !self.cfg.motility.is_zero()).then_some(&self.cfg.motility);
         let ctx = VertexCtx {
             key: StepKey::new(self.cfg.seed, self.step, Stream::VertexNoise),
-            dt: self.cfg.dt,
+            bridge: StepKey::new(self.cfg.seed, self.step, Stream::Bridge),
+            iv,
+            dt: self.cfg.dt * iv.length(),
             eta: self.cfg.eta,
             body,
             lab,
@@ -805,17 +852,30 @@ impl Simulation {
         let scan = match self.scan(space) {
             Ok(scan) => scan,
             Err(e) => {
-                // Keep the last valid state.
                 std::mem::swap(&mut self.mesh.pos, &mut self.kernel.trial);
+                self.kernel.fresh = false;
                 return Err(e);
             }
         };
-        self.settle(space, scan)?;
-        self.step += 1;
-        if self.cfg.validate_every_step {
-            self.mesh.validate().map_err(|e| self.diverged(e.to_string()))?;
+        if scan.folded.is_empty() {
+            return self.settle(space, scan);
         }
-        Ok(())
+        // Folds can fail to resolve: keep what is needed to undo this move.
+        let (mesh, counters, n_events) = (self.mesh.clone(), self.counters, self.events.len());
+        match self.settle(space, scan) {
+            Ok(()) => Ok(()),
+            Err(e) => {
+                let before_move = std::mem::take(&mut self.kernel.trial);
+                self.mesh = mesh;
+                self.mesh.pos = before_move;
+                self.counters = Counters { substeps: self.counters.substeps, ..counters };
+                self.events.truncate(n_events);
+                self.touched.clear();
+                self.slots_shifted = false;
+                self.compile();
+                Err(e)
+            }
+        }
     }
 
     /// T1 and T2 on the flagged candidates, in sorted stable-id order. Returns whether the mesh changed.
@@ -860,6 +920,18 @@ impl Simulation {
                 self.events.push(Event::T1 { step: self.step, vertices: (ia, ib), boundary });
             })
         };
+        // A folded edge of a triangle cannot flip (the triangle would lose a side): the
+        // triangle is collapsing, so it is extruded (T2) whatever its area.
+        let result = match result {
+            Err(Rejected::TooFewSides) if is_fold && self.cfg.t2_area > 0.0 => {
+                let tri = self.mesh.vertex_cells(a as usize).iter().copied().find(|&c| self.mesh.cells()[c as usize].len() == 3 && self.mesh.cells()[c as usize].contains(&b));
+                match tri {
+                    Some(c) => self.t2_on(c as usize),
+                    None => Err(Rejected::TooFewSides),
+                }
+            }
+            r => r,
+        };
         match result {
             Ok(()) => Ok(true),
             Err(why) if is_fold => Err(format!("{why:?}")),
@@ -898,6 +970,18 @@ impl Simulation {
         false
     }
 
+    /// T2 on cell slot `c`, with its bookkeeping.
+    fn t2_on(&mut self, c: usize) -> std::result::Result<(), Rejected> {
+        let id = self.mesh.cell_ids()[c];
+        apply_t2(&mut self.mesh, c)?;
+        self.slots_shifted = true;
+        self.shifted_this_step = true;
+        self.counters.t2 += 1;
+        let new_vertex = self.mesh.next_vertex_id - 1;
+        self.events.push(Event::T2 { step: self.step, cell: id, new_vertex });
+        Ok(())
+    }
+
     /// Slot of a vertex id: by the id map built at the last full rebuild, checked, else a search.
     fn slot_of(&self, id: u64) -> Option<u32> {
         let ids = self.mesh.vertex_ids();
@@ -917,6 +1001,8 @@ impl Simulation {
         // Folded edges must flip whatever their length: a fold is an edge that shrank
         // through zero within one step.
         let mut folded: Vec<(u64, u64)> = scan.folded.iter().map(|&(a, b)| key(a, b)).collect();
+        let spans: HashMap<(u64, u64), Vec<u64>> =
+            folded.iter().zip(&scan.fold_spans).map(|(&k, span)| (k, span.iter().map(|&v| ids[v as usize]).collect())).collect();
         folded.sort_unstable();
         folded.dedup();
         if self.cfg.t1_length == 0.0 {
@@ -957,9 +1043,10 @@ impl Simulation {
                 }
                 pending = still;
                 if pending.len() == before {
-                    // Last resort: undo this step's move of the folded edge's two vertices.
+                    // Last resort: undo this step's move of the vertices of the crossing.
                     for ((ia, ib), why) in std::mem::take(&mut pending) {
-                        if !self.revert_move(&[ia, ib]) {
+                        let span = spans.get(&(ia, ib)).cloned().unwrap_or_else(|| vec![ia, ib]);
+                        if !self.revert_move(&span) {
                             return Err(self.diverged(format!("edge ({ia}, {ib}) folded over and the T1 that would resolve it was refused ({why}); reduce dt or the motility")));
                         }
                         changed = true;
@@ -977,16 +1064,8 @@ impl Simulation {
                 if ring.len() != 3 || self.mesh.signed_area(c) >= self.cfg.t2_area || ring.iter().any(|&v| self.clamped.contains(&self.mesh.vertex_ids()[v as usize])) {
                     continue;
                 }
-                match apply_t2(&mut self.mesh, c) {
-                    Ok(()) => {
-                        changed = true;
-                        self.slots_shifted = true;
-                        self.shifted_this_step = true;
-                        self.counters.t2 += 1;
-                        let new_vertex = self.mesh.next_vertex_id - 1;
-                        self.events.push(Event::T2 { step: self.step, cell: id, new_vertex });
-                        self.cell_motility.remove(&id);
-                    }
+                match self.t2_on(c) {
+                    Ok(()) => changed = true,
                     Err(_) => self.counters.t2_rejected += 1,
                 }
             }
@@ -995,9 +1074,36 @@ impl Simulation {
     }
 }
 
+/// Deepest halving of a step when a move fails (a step can end up as 2^5 = 32 moves).
+const MAX_SUBSTEP_LEVEL: u32 = 5;
+
+/// A dyadic part of a step: node `index` at halving `level`, covering
+/// `[index, index + 1] / 2^level` of the step.
+#[derive(Debug, Clone, Copy)]
+struct Interval {
+    level: u32,
+    index: u64,
+    start: f64,
+}
+
+impl Interval {
+    const WHOLE: Interval = Interval { level: 0, index: 0, start: 0.0 };
+
+    fn length(self) -> f64 {
+        0.5f64.powi(self.level as i32)
+    }
+
+    fn half(self, which: u64) -> Interval {
+        let h = 0.5 * self.length();
+        Interval { level: self.level + 1, index: 2 * self.index + which, start: self.start + which as f64 * h }
+    }
+}
+
 /// Everything a vertex update needs besides its force.
 struct VertexCtx<'a> {
     key: StepKey,
+    bridge: StepKey,
+    iv: Interval,
     dt: f64,
     eta: f64,
     body: Option<PulsedShearForce>,
@@ -1006,6 +1112,26 @@ struct VertexCtx<'a> {
 }
 
 impl VertexCtx<'_> {
+    /// Noise displacement of vertex `id` over the interval, in units of the whole step's
+    /// amplitude `sqrt(2 M dt / η)`: the step's draw `ξ`, split along the interval's path of
+    /// halvings by a Brownian bridge — a half of an interval of length `h` with increment
+    /// `W` gets `W/2 ± sqrt(h/4) ζ`, `ζ` keyed by (step, level, node, id).
+    #[inline]
+    fn noise(&self, id: u64) -> Vec2 {
+        let mut rng = self.key.rng(id);
+        let mut w = Vec2::new(rng.normal(), rng.normal());
+        let mut h = 1.0;
+        for level in 0..self.iv.level {
+            let node = self.iv.index >> (self.iv.level - level);
+            let mut z = self.bridge.rng(id ^ ((u64::from(level) << 58) | (node << 32)).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            let zeta = Vec2::new(z.normal(), z.normal());
+            let sign = if (self.iv.index >> (self.iv.level - level - 1)) & 1 == 0 { 1.0 } else { -1.0 };
+            w = w * 0.5 + zeta * (sign * (h * 0.25f64).sqrt());
+            h *= 0.5;
+        }
+        w
+    }
+
     /// `r + dt f / η + sqrt(2 M dt / η) ξ`, wrapped; clamped vertices stay.
     #[inline]
     fn advance<S: Space>(&self, space: S, r: Vec2, f: Vec2, v: usize, amp: &[f64], clamped: &[bool]) -> Vec2 {
@@ -1014,13 +1140,12 @@ impl VertexCtx<'_> {
         }
         let mut dr = f * (self.dt / self.eta);
         let a = match self.lab {
-            Some(field) => (2.0 * field.at(r).unwrap_or(0.0) * self.dt / self.eta).sqrt(),
+            Some(field) => (2.0 * field.at(r).unwrap_or(0.0) * self.dt / self.iv.length() / self.eta).sqrt(),
             None if amp.is_empty() => 0.0,
             None => amp[v],
         };
         if a > 0.0 {
-            let mut rng = self.key.rng(self.ids[v]);
-            dr += Vec2::new(rng.normal(), rng.normal()) * a;
+            dr += self.noise(self.ids[v]) * a;
         }
         space.wrap(r + dr)
     }
@@ -1048,7 +1173,11 @@ fn scan_cell<S: Space>(space: S, model: &Model, vs: &[u32], pos: &[Vec2], ring: 
     if vs.len() == 3 && g.area < t2 {
         scan.t2.push(c as u32);
     }
-    folded_edges(ring, g.sharp, |i| scan.folded.push((vs[i], vs[(i + 1) % vs.len()])));
+    let n = vs.len();
+    folded_edges(ring, g.sharp, |i| {
+        scan.folded.push((vs[i], vs[(i + 1) % n]));
+        scan.fold_spans.push((0..4).map(|d| vs[(i + n - 1 + d) % n]).collect());
+    });
 }
 
 /// The per-vertex force gather over the kernel's corner forces.

@@ -86,7 +86,7 @@ fn high_motility_free_explant_stays_valid() {
     let mut sim = Simulation::new(mesh, model, cfg).unwrap();
     let mut boundary = 0;
     // 5×10⁴ steps: at 10⁵ a rare fold whose T1 is refused still stops the run (a clear error).
-    for _ in 0..50 {
+    for _ in 0..100 {
         sim.run_steps(1000).unwrap();
         sim.mesh().validate().unwrap_or_else(|e| panic!("step {}: {e}", sim.step()));
         boundary += sim.take_events().iter().filter(|e| matches!(e, Event::T1 { boundary: true, .. })).count();

@@ -210,7 +210,7 @@ impl PyField {
 }
 
 fn counters_dict(c: Counters) -> HashMap<&'static str, u64> {
-    HashMap::from([("t1", c.t1), ("t1_boundary", c.t1_boundary), ("t1_rejected", c.t1_rejected), ("merges", c.merges), ("folds_reverted", c.folds_reverted), ("t2", c.t2), ("t2_rejected", c.t2_rejected)])
+    HashMap::from([("t1", c.t1), ("t1_boundary", c.t1_boundary), ("t1_rejected", c.t1_rejected), ("merges", c.merges), ("folds_reverted", c.folds_reverted), ("substeps", c.substeps), ("t2", c.t2), ("t2_rejected", c.t2_rejected)])
 }
 
 /// The simulation engine. One Python thread per Simulation.
@@ -300,7 +300,7 @@ impl PySim {
     /// Restart from a mesh (with its stable ids), step and counters.
     fn restore(&mut self, mesh: &PyMesh, step: u64, counters: HashMap<String, u64>) -> PyResult<()> {
         let get = |k: &str| counters.get(k).copied().unwrap_or(0);
-        let c = Counters { t1: get("t1"), t1_boundary: get("t1_boundary"), t1_rejected: get("t1_rejected"), merges: get("merges"), folds_reverted: get("folds_reverted"), t2: get("t2"), t2_rejected: get("t2_rejected") };
+        let c = Counters { t1: get("t1"), t1_boundary: get("t1_boundary"), t1_rejected: get("t1_rejected"), merges: get("merges"), folds_reverted: get("folds_reverted"), substeps: get("substeps"), t2: get("t2"), t2_rejected: get("t2_rejected") };
         self.0.restore(mesh.0.clone(), step, c).map_err(to_py)
     }
 }
