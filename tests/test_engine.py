@@ -55,12 +55,18 @@ def test_free_explant_with_many_boundary_t1s_stays_valid():
     assert boundary > 50 and boundary == sim.counters["t1_boundary"]
 
 
-@pytest.mark.xfail(raises=av.SimulationDivergedError, strict=True,
-                   reason="known: after ~10^4 steps at M = 0.02 a fold whose T1 is refused stops the run "
-                          "(with a clear error); needs adaptive sub-stepping")
-def test_free_explant_survives_1e5_steps():
-    sim, _ = explant_run(100)
-    assert sim.t1_count > 1000
+@pytest.mark.parametrize("motility", [0.02, 0.04])
+def test_free_explant_survives_1e5_steps(motility):
+    sim = av.Simulation(av.Tissue.voronoi(150, aspect=2.0, seed=4), av.Model(), motility=motility, seed=5,
+                        t1_length=0.08)
+    for _ in range(10):
+        sim.run_steps(10_000)
+        sim.tissue.validate()
+    c = sim.counters
+    assert sim.step == 100_000
+    assert c["t1"] > 5_000 and c["t1_boundary"] > 500
+    # The hard-core guard is rare: far fewer rejected moves than steps.
+    assert c["moves_rejected"] < 1e-3 * sim.step
 
 
 def test_debug_validation_mode_runs():

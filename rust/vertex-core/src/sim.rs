@@ -28,7 +28,7 @@ use crate::mesh::Mesh;
 use crate::model::{Model, cell_corner_forces};
 use crate::motility::{Field, Frame};
 use crate::rng::{StepKey, Stream};
-use crate::topology::{Rejected, apply_t1_at, apply_t2, locally_valid, merge_corner, star_edges_cross};
+use crate::topology::{Rejected, apply_t1_at, apply_t2, detach_cell, locally_valid, merge_corner, star_edges_cross};
 
 /// Time integrators.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -155,6 +155,13 @@ pub enum Event {
         /// Vertex it merged into.
         into: u64,
     },
+    /// A cell (stable id) hanging on one vanished edge left the free boundary.
+    Detach {
+        /// Step.
+        step: u64,
+        /// Detached cell id.
+        cell: u64,
+    },
     /// T2 removal of a cell (stable id); its vertices merged into `new_vertex`.
     T2 {
         /// Step.
@@ -171,8 +178,9 @@ pub enum Event {
 pub struct Counters {
     /// T1 transitions applied.
     pub t1: u64,
-    /// Folded edges whose T1 was refused, resolved by undoing the last move of their two
-    /// vertices (a hard-core guard against edge inversion; rare at the study's motilities).
+    /// Folds whose T1 was refused, resolved by undoing this step's move of the vertices of
+    /// the crossing and, if needed, of up to three rings around it (a hard-core guard
+    /// against self-intersection).
     pub folds_reverted: u64,
     /// Of which touched the free boundary.
     pub t1_boundary: u64,
@@ -182,6 +190,11 @@ pub struct Counters {
     pub merges: u64,
     /// Failed moves retaken as two half-moves (adaptive sub-steps).
     pub substeps: u64,
+    /// Moves that stayed invalid down to 1/8 of a step and were rejected (the state kept
+    /// as before them): a hard-core constraint against self-intersection.
+    pub moves_rejected: u64,
+    /// Cells that detached from the free boundary (hanging on one vanished edge).
+    pub detached: u64,
     /// T2 transitions applied.
     pub t2: u64,
     /// T2 attempts refused.
@@ -349,8 +362,10 @@ pub struct Simulation {
     touched: Vec<u32>,
     /// Whether slots shifted (T2, corner merge), so the kernel must be rebuilt whole.
     slots_shifted: bool,
-    /// Whether slots shifted during the current step's topology changes.
-    shifted_this_step: bool,
+    /// Vertex ids and positions before the current move, while its folds are resolved.
+    pre_move: Option<(Vec<u64>, Vec<Vec2>)>,
+    /// Moves rejected since the last accepted one.
+    rejected_in_a_row: u64,
 }
 
 impl Simulation {
@@ -406,7 +421,8 @@ impl Simulation {
             pool,
             touched: Vec::new(),
             slots_shifted: false,
-            shifted_this_step: false,
+            pre_move: None,
+            rejected_in_a_row: 0,
         };
         sim.compile();
         Ok(sim)
@@ -727,9 +743,6 @@ impl Simulation {
         if scan.t1.is_empty() && scan.t2.is_empty() && scan.folded.is_empty() {
             return Ok(());
         }
-        // `kernel.trial` holds the positions before this step's move, by slot, until a T2
-        // or a corner merge shifts the slots (then the fold guard is not available).
-        self.shifted_this_step = false;
         for _ in 0..8 {
             if !self.topology(&scan)? {
                 return Ok(());
@@ -771,15 +784,24 @@ impl Simulation {
     /// [`MAX_SUBSTEP_LEVEL`] halvings.
     fn advance_interval<S: Space>(&mut self, space: S, iv: Interval) -> Result<()> {
         match self.try_move(space, iv) {
-            Ok(()) => Ok(()),
-            Err(e) if iv.level < MAX_SUBSTEP_LEVEL => {
-                let _ = e;
+            Ok(()) => {
+                self.rejected_in_a_row = 0;
+                Ok(())
+            }
+            Err(Error::Diverged { .. }) if iv.level < MAX_SUBSTEP_LEVEL => {
                 self.counters.substeps += 1;
                 self.advance_interval(space, iv.half(0))?;
                 self.advance_interval(space, iv.half(1))
             }
+            // Even the smallest part cannot be made valid: reject this part's move (a hard-core
+            // constraint; the state is as before it), unless that keeps happening.
             Err(Error::Diverged { step, time, what }) => {
-                Err(Error::Diverged { step, time, what: format!("{what} (also after {MAX_SUBSTEP_LEVEL} halvings of the step)") })
+                self.counters.moves_rejected += 1;
+                self.rejected_in_a_row += 1;
+                if self.rejected_in_a_row > MAX_REJECTED_IN_A_ROW {
+                    return Err(Error::Diverged { step, time, what: format!("{what} ({MAX_REJECTED_IN_A_ROW} moves in a row rejected)") });
+                }
+                Ok(())
             }
             Err(e) => Err(e),
         }
@@ -860,9 +882,13 @@ impl Simulation {
         if scan.folded.is_empty() {
             return self.settle(space, scan);
         }
-        // Folds can fail to resolve: keep what is needed to undo this move.
+        // Folds can fail to resolve: keep what is needed to undo this move, and the
+        // positions before it by vertex id (for the fold guard).
         let (mesh, counters, n_events) = (self.mesh.clone(), self.counters, self.events.len());
-        match self.settle(space, scan) {
+        self.pre_move = Some((mesh.vertex_ids().to_vec(), self.kernel.trial.clone()));
+        let settled = self.settle(space, scan);
+        self.pre_move = None;
+        match settled {
             Ok(()) => Ok(()),
             Err(e) => {
                 let before_move = std::mem::take(&mut self.kernel.trial);
@@ -898,7 +924,6 @@ impl Simulation {
             let (removed, into) = (self.mesh.vertex_ids()[p as usize], self.mesh.vertex_ids()[q as usize]);
             merge_corner(&mut self.mesh, p, q).map(|()| {
                 self.slots_shifted = true;
-                self.shifted_this_step = true;
                 self.counters.merges += 1;
                 self.events.push(Event::Merge { step: self.step, removed, into });
             })
@@ -930,6 +955,15 @@ impl Simulation {
                     None => Err(Rejected::TooFewSides),
                 }
             }
+            // Both tips on the free boundary with no cell to exchange: one side's cell hangs on
+            // this edge alone, so it detaches.
+            Err(Rejected::Degenerate) if self.mesh.periodic_box().is_none() => {
+                let hanging = self.mesh.vertex_cells(a as usize).iter().copied().find(|&c| self.mesh.cells()[c as usize].contains(&b) && self.hangs_on_one_edge(c as usize));
+                match hanging {
+                    Some(c) => self.detach_on(c as usize),
+                    None => Err(Rejected::Degenerate),
+                }
+            }
             r => r,
         };
         match result {
@@ -945,29 +979,59 @@ impl Simulation {
     /// Put vertices (stable ids) back where they were before this step's move, if that leaves
     /// their neighbourhood valid (not available once slots shifted in this step).
     fn revert_move(&mut self, ids: &[u64]) -> bool {
-        if self.shifted_this_step {
-            return false;
-        }
-        let slots: Vec<u32> = ids.iter().filter_map(|&id| self.slot_of(id)).collect();
+        let Some((pre_ids, pre_pos)) = self.pre_move.take() else { return false };
+        let done = self.revert_to(ids, &pre_ids, &pre_pos);
+        self.pre_move = Some((pre_ids, pre_pos));
+        done
+    }
+
+    fn revert_to(&mut self, ids: &[u64], pre_ids: &[u64], pre_pos: &[Vec2]) -> bool {
+        let before = |id: u64| pre_ids.iter().position(|&x| x == id).map(|s| pre_pos[s]);
+        let mut slots: Vec<u32> = ids.iter().filter_map(|&id| self.slot_of(id)).collect();
         if slots.len() != ids.len() {
             return false;
         }
-        let old: Vec<Option<Vec2>> = slots.iter().map(|&s| self.kernel.trial.get(s as usize).copied()).collect();
-        let now: Vec<Vec2> = slots.iter().map(|&s| self.mesh.pos[s as usize]).collect();
-        for (&s, p) in slots.iter().zip(&old) {
-            self.mesh.pos[s as usize] = p.expect("checked");
-        }
-        let mut cells: Vec<u32> = slots.iter().flat_map(|&s| self.mesh.vertex_cells(s as usize).to_vec()).collect();
-        cells.sort_unstable();
-        cells.dedup();
-        if locally_valid(&self.mesh, &cells, &slots) && !star_edges_cross(&self.mesh, &slots) {
-            self.touched.extend(cells);
-            return true;
-        }
-        for (&s, p) in slots.iter().zip(now) {
-            self.mesh.pos[s as usize] = p;
+        // Undo the crossing's vertices, then grow the undone region ring by ring.
+        for _ in 0..=REVERT_RINGS {
+            slots.sort_unstable();
+            slots.dedup();
+            let old: Option<Vec<Vec2>> = slots.iter().map(|&s| before(self.mesh.vertex_ids()[s as usize])).collect();
+            let Some(old) = old else { return false };
+            let now: Vec<Vec2> = slots.iter().map(|&s| self.mesh.pos[s as usize]).collect();
+            for (&s, p) in slots.iter().zip(old) {
+                self.mesh.pos[s as usize] = p;
+            }
+            let mut cells: Vec<u32> = slots.iter().flat_map(|&s| self.mesh.vertex_cells(s as usize).to_vec()).collect();
+            cells.sort_unstable();
+            cells.dedup();
+            if locally_valid(&self.mesh, &cells, &slots) && !star_edges_cross(&self.mesh, &slots) {
+                self.touched.extend(cells);
+                return true;
+            }
+            for (&s, p) in slots.iter().zip(now) {
+                self.mesh.pos[s as usize] = p;
+            }
+            let ring: Vec<u32> = slots.iter().flat_map(|&s| self.mesh.neighbours(s)).collect();
+            slots.extend(ring);
         }
         false
+    }
+
+    /// Whether free-boundary cell slot `c` shares exactly one edge with other cells.
+    fn hangs_on_one_edge(&self, c: usize) -> bool {
+        let ring = &self.mesh.cells()[c];
+        let n = ring.len();
+        (0..n).filter(|&i| self.mesh.cell_with_directed_edge(ring[(i + 1) % n], ring[i]).is_some()).count() == 1
+    }
+
+    /// Detach cell slot `c` (see [`detach_cell`]), with its bookkeeping.
+    fn detach_on(&mut self, c: usize) -> std::result::Result<(), Rejected> {
+        let id = self.mesh.cell_ids()[c];
+        detach_cell(&mut self.mesh, c)?;
+        self.slots_shifted = true;
+        self.counters.detached += 1;
+        self.events.push(Event::Detach { step: self.step, cell: id });
+        Ok(())
     }
 
     /// T2 on cell slot `c`, with its bookkeeping.
@@ -975,7 +1039,6 @@ impl Simulation {
         let id = self.mesh.cell_ids()[c];
         apply_t2(&mut self.mesh, c)?;
         self.slots_shifted = true;
-        self.shifted_this_step = true;
         self.counters.t2 += 1;
         let new_vertex = self.mesh.next_vertex_id - 1;
         self.events.push(Event::T2 { step: self.step, cell: id, new_vertex });
@@ -1074,8 +1137,14 @@ impl Simulation {
     }
 }
 
-/// Deepest halving of a step when a move fails (a step can end up as 2^5 = 32 moves).
-const MAX_SUBSTEP_LEVEL: u32 = 5;
+/// How many rings of neighbours the fold guard may add around a crossing it undoes.
+const REVERT_RINGS: usize = 3;
+
+/// Deepest halving of a step when a move fails (a step can end up as 2^3 = 8 moves).
+const MAX_SUBSTEP_LEVEL: u32 = 3;
+
+/// Consecutive rejected moves after which the run stops with a divergence error.
+const MAX_REJECTED_IN_A_ROW: u64 = 200;
 
 /// A dyadic part of a step: node `index` at halving `level`, covering
 /// `[index, index + 1] / 2^level` of the step.

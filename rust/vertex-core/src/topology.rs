@@ -253,6 +253,36 @@ pub fn merge_corner(mesh: &mut Mesh, a: u32, b: u32) -> Result<(), Rejected> {
     }
 }
 
+/// Detach cell slot `c` from a free boundary: the cell hangs on a single edge (all its
+/// other edges are on the boundary), that edge has vanished, and the cell leaves the tissue
+/// (the study's extrusion of a cell through a T2, at the boundary). Its vertices used by no
+/// other cell are removed. Slots after them shift down.
+pub fn detach_cell(mesh: &mut Mesh, c: usize) -> Result<(), Rejected> {
+    let ring = mesh.cells[c].clone();
+    let n = ring.len();
+    let shared = (0..n).filter(|&i| mesh.cell_with_directed_edge(ring[(i + 1) % n], ring[i]).is_some()).count();
+    if shared != 1 || mesh.cells.len() < 2 {
+        return Err(Rejected::Degenerate);
+    }
+    let backup = mesh.clone();
+    let private: Vec<u32> = ring.iter().copied().filter(|&v| mesh.vcells[v as usize].len() == 1).collect();
+    let kept: Vec<u32> = ring.iter().copied().filter(|&v| mesh.vcells[v as usize].len() > 1).collect();
+    let kept_ids: Vec<u64> = kept.iter().map(|&v| mesh.vertex_ids[v as usize]).collect();
+    mesh.cells.remove(c);
+    mesh.cell_ids.remove(c);
+    remove_vertex_slots(mesh, &private);
+    let kept_now: Vec<u32> = kept_ids.iter().filter_map(|id| mesh.vertex_ids.iter().position(|x| x == id).map(|s| s as u32)).collect();
+    let mut cells: Vec<u32> = kept_now.iter().flat_map(|&v| mesh.vcells[v as usize].clone()).collect();
+    cells.sort_unstable();
+    cells.dedup();
+    if kept_now.len() == kept.len() && locally_valid(mesh, &cells, &kept_now) {
+        Ok(())
+    } else {
+        *mesh = backup;
+        Err(Rejected::Geometry)
+    }
+}
+
 /// Drop vertex slots that no cell uses any more, renumbering the rings.
 fn remove_vertex_slots(mesh: &mut Mesh, dead: &[u32]) -> Vec<u32> {
     let nv = mesh.pos.len();

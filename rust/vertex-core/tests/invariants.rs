@@ -82,10 +82,9 @@ fn t2_happens_in_random_sequences() {
 fn high_motility_free_explant_stays_valid() {
     let mesh = jittered(10, 10, false, 3, 0.02);
     let model = Model::new(1.0, 1.0, 0.1, -0.74).unwrap();
-    let cfg = SimConfig { motility: Field::Uniform(0.02), seed: 9, t1_length: 0.08, ..SimConfig::default() };
+    let cfg = SimConfig { motility: Field::Uniform(0.04), seed: 9, t1_length: 0.08, ..SimConfig::default() };
     let mut sim = Simulation::new(mesh, model, cfg).unwrap();
     let mut boundary = 0;
-    // 5×10⁴ steps: at 10⁵ a rare fold whose T1 is refused still stops the run (a clear error).
     for _ in 0..100 {
         sim.run_steps(1000).unwrap();
         sim.mesh().validate().unwrap_or_else(|e| panic!("step {}: {e}", sim.step()));

@@ -210,7 +210,7 @@ impl PyField {
 }
 
 fn counters_dict(c: Counters) -> HashMap<&'static str, u64> {
-    HashMap::from([("t1", c.t1), ("t1_boundary", c.t1_boundary), ("t1_rejected", c.t1_rejected), ("merges", c.merges), ("folds_reverted", c.folds_reverted), ("substeps", c.substeps), ("t2", c.t2), ("t2_rejected", c.t2_rejected)])
+    HashMap::from([("t1", c.t1), ("t1_boundary", c.t1_boundary), ("t1_rejected", c.t1_rejected), ("merges", c.merges), ("folds_reverted", c.folds_reverted), ("substeps", c.substeps), ("detached", c.detached), ("moves_rejected", c.moves_rejected), ("t2", c.t2), ("t2_rejected", c.t2_rejected)])
 }
 
 /// The simulation engine. One Python thread per Simulation.
@@ -262,12 +262,14 @@ impl PySim {
     }
     /// Events since the last call: (kind, step, id_a, id_b, boundary) with kind 1 = T1
     /// (ids: the edge's vertices), 2 = T2 (ids: removed cell, merged vertex), 3 = corner
-    /// merge (ids: removed vertex, the vertex it merged into).
+    /// merge (ids: removed vertex, the vertex it merged into), 4 = detachment of a cell
+    /// hanging on one edge at the free boundary (id_a: the cell).
     fn take_events<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray2<u64>> {
         let rows: Vec<u64> = self.0.take_events().into_iter().flat_map(|e| match e {
             Event::T1 { step, vertices, boundary } => [1, step, vertices.0, vertices.1, u64::from(boundary)],
             Event::T2 { step, cell, new_vertex } => [2, step, cell, new_vertex, 0],
             Event::Merge { step, removed, into } => [3, step, removed, into, 1],
+            Event::Detach { step, cell } => [4, step, cell, 0, 1],
         }).collect();
         Array2::from_shape_vec((rows.len() / 5, 5), rows).expect("n × 5").into_pyarray(py)
     }
@@ -300,7 +302,7 @@ impl PySim {
     /// Restart from a mesh (with its stable ids), step and counters.
     fn restore(&mut self, mesh: &PyMesh, step: u64, counters: HashMap<String, u64>) -> PyResult<()> {
         let get = |k: &str| counters.get(k).copied().unwrap_or(0);
-        let c = Counters { t1: get("t1"), t1_boundary: get("t1_boundary"), t1_rejected: get("t1_rejected"), merges: get("merges"), folds_reverted: get("folds_reverted"), substeps: get("substeps"), t2: get("t2"), t2_rejected: get("t2_rejected") };
+        let c = Counters { t1: get("t1"), t1_boundary: get("t1_boundary"), t1_rejected: get("t1_rejected"), merges: get("merges"), folds_reverted: get("folds_reverted"), substeps: get("substeps"), detached: get("detached"), moves_rejected: get("moves_rejected"), t2: get("t2"), t2_rejected: get("t2_rejected") };
         self.0.restore(mesh.0.clone(), step, c).map_err(to_py)
     }
 }
