@@ -1,0 +1,1213 @@
+r"""Shear rheology of active vertex tissues: step-strain stress relaxation and oscillatory shear.
+
+These are the protocols of the study's "Cell motility controls tissue viscoelasticity"
+(its Fig. 2): a step shear followed by the relaxation of the bulk shear stress
+:math:`\sigma_{xy}(t)` (panels a–c), and a small-amplitude oscillatory shear sweep giving
+the storage and loss moduli :math:`G'(\omega)`, :math:`G''(\omega)`, the loss tangent and
+the crossover time :math:`\tau_V` (panels d–f).
+
+Geometries
+----------
+``"lees_edwards"`` (default)
+    A periodic tissue in a sheared box: the strain :math:`\varepsilon` is the box tilt
+    divided by :math:`L_y` (Lees–Edwards), applied affinely to every vertex. There are no
+    walls, every cell is "bulk", and the stress is the tissue virial stress.
+``"clamped"``
+    The study's method: a free rectangular explant whose outermost cell layers at the top
+    and bottom are clamped. The whole tissue is sheared affinely,
+    :math:`x \to x + \varepsilon\,(y - y_\mathrm{mid})`, the clamped layers are then held
+    at the imposed strain, and the stress is the area-weighted mean of the cell stresses
+    of the bulk cells (those whose centroid lies in the central ``bulk_fraction`` of the
+    unclamped height and of the width at the time of the step).
+
+In both geometries a strain change is applied *affinely to all vertices* (the
+substrate frame follows the imposed shear, as in SLLOD/Lees–Edwards dynamics). This matters
+for this model: with vertex friction η against a substrate, a deformation imposed only at
+the boundary penetrates the tissue only over :math:`\ell \sim \sqrt{G / (\eta n_v \omega)}`
+(:math:`n_v \approx 2` vertices per unit area), about one cell at ω = 0.1, so a
+boundary-driven oscillation would not shear the bulk at all.
+
+Sign convention: :math:`\sigma` is the virial stress :math:`(1/A)\,\partial U/\partial\varepsilon`
+(tensile positive), so a positive shear strain gives a positive elastic shear stress.
+
+Noise reduction
+---------------
+*Antisymmetric pairs* (``antisymmetric=True``, default). Each ensemble member is a pair of
+runs from the same prepared tissue with the same noise seed, one strained by
+:math:`+\varepsilon`, one by :math:`-\varepsilon`, and the member's response is
+:math:`[\sigma(+\varepsilon) - \sigma(-\varepsilon)]/2`. This removes the tissue's own
+(frozen-in and slowly ageing) shear stress and every even order of the response, and, as
+long as the two runs stay correlated (before rearrangements decorrelate them), most of the
+active noise; once they have decorrelated it is as good as two independent runs. It is a
+common-random-numbers estimator and costs two runs per member.
+
+*Ensembles.* ``members`` can grow with motility (a sequence, one entry per motility), as in
+the study ("higher motility required a higher ensemble average").
+
+*Low-pass filtering* (oscillatory shear, ``lowpass``). The study low-pass filtered the stress
+before the projection at high motility. Over whole periods the 3×3 least-squares projection
+is itself a narrow-band filter at ω, so any zero-phase low-pass filter with unit gain at ω
+cannot change it except through end effects; the filtered estimate is therefore reported as
+a cross-check (``storage_filtered``, ``loss_filtered``) next to the unfiltered projection and
+the lock-in estimate.
+
+Strain stepping (oscillatory shear)
+-----------------------------------
+The engine changes the box (or the clamped positions) only between Python chunks, so the
+imposed strain is a staircase. Each chunk of length Δ holds the strain at its *midpoint*
+value :math:`\varepsilon(t_k + \Delta/2)`; the fundamental of this staircase is then
+exactly :math:`\mathrm{sinc}(\omega\Delta/2)\,\varepsilon_0 \sin\omega t` (no phase lag), and
+the moduli are computed with that effective amplitude. The stress is sampled just after
+each jump and at the end of each chunk, so the trapezoid integrals of the projection never
+straddle a jump. The chunk length is at most ``max_chunk`` time units and at least
+``min_chunks`` chunks are used per period. The remaining stepping error is measured (see the
+tests and :func:`stepping_error`) against the analytic response of the honeycomb.
+
+Analytic reference: the regular honeycomb
+-----------------------------------------
+For :math:`U = \sum_c \lambda (A_c - A_0)^2 + \beta P_c^2 + \gamma P_c` on a regular
+honeycomb of cell area :math:`A`, edge :math:`a` (:math:`A = \tfrac{3\sqrt3}{2} a^2`,
+:math:`P_0 = 6a`) in a periodic box, simple shear :math:`F = I + \varepsilon\,\hat x\hat y`
+preserves every cell area, so only the perimeter term changes and
+:math:`\sigma_{xy} = (1/A)\,dU_c/d\varepsilon = (T/A)\,dP/d\varepsilon`, with the cell tension
+:math:`T = 2\beta P + \gamma`.
+
+*Affine.* An edge :math:`\mathbf l = l(\cos\theta, \sin\theta)` becomes
+:math:`|F\mathbf l| = l\,[1 + \varepsilon\cos\theta\sin\theta + \tfrac12\varepsilon^2\sin^4\theta + O(\varepsilon^3)]`.
+Summed over the six edges (angles :math:`\theta_0 + k\pi/3`): the linear term vanishes and
+:math:`\sum\sin^4\theta = 9/4` for any :math:`\theta_0`, so :math:`P'' = \tfrac94 a` and
+
+.. math:: G_\mathrm{aff} = \frac{T P''}{A} = \frac{3}{8}\,\frac{T P_0}{A}.
+
+*Relaxed.* Non-affinely, the honeycomb relaxes by a uniform shift of one vertex
+sublattice (all cells stay identical, so their areas stay :math:`A`). Each such vertex and
+its three neighbours form the affinely sheared equilateral triangle of side
+:math:`s = \sqrt3 a`, and minimising the perimeter puts the vertex at the triangle's Fermat
+point, where the three edges meet at 120° (Plateau's rule, force balance under uniform
+tension). The Fermat distance sum is :math:`L^2 = \tfrac12\sum s_i^2 + 2\sqrt3\,S`; with
+:math:`\sum |F\mathbf s_i|^2 = \tfrac32 s^2 \operatorname{tr}(F^TF) = \tfrac32 s^2 (2 + \varepsilon^2)`
+and the area :math:`S` unchanged, :math:`P(\varepsilon) = 2L = P_0\sqrt{1 + \varepsilon^2/4}`
+exactly, so :math:`P'' = P_0/4` and
+
+.. math:: G_\mathrm{rel} = \frac{T P_0}{4A} = \frac{2}{3}\,G_\mathrm{aff},
+   \qquad \sigma_{xy}^\mathrm{rel}(\varepsilon) = \frac{2\beta P(\varepsilon) + \gamma}{A}\,
+   \frac{P_0\,\varepsilon/4}{\sqrt{1 + \varepsilon^2/4}}.
+
+(:math:`T/(\sqrt3 a)` per unit area with :math:`T` the cell tension, i.e. an edge tension
+:math:`2T` over :math:`2\sqrt3 a`.) Neither depends on :math:`\lambda` or :math:`A_0` or on the
+orientation of the honeycomb, and both vanish with :math:`T`: at the default
+:math:`p_0 = 3.7`, :math:`T = 2\beta(P_0 - p_0\sqrt{A}) = 0.0045` is tiny because the
+hexagon's shape index :math:`\sqrt{8\sqrt3} = 3.7224` is just above :math:`p_0` (cf. Staple et
+al. 2010, Farhadifar et al. 2007: the honeycomb is a solid for
+:math:`p_0 < 3.7224`, with a modulus set by the tension).
+
+*Relaxation.* The sublattice shift :math:`\mathbf u` has stiffness
+:math:`\partial^2 U_c/\partial \mathbf u^2 = T\,\partial^2 P/\partial\mathbf u^2 = (3T/a)\,I`
+per cell and relative friction η/2, so after a small step strain
+
+.. math:: \sigma_{xy}(t) = \varepsilon\,[G_\mathrm{rel} + (G_\mathrm{aff} - G_\mathrm{rel})\,e^{-t/\tau_0}],
+   \qquad \tau_0 = \frac{\eta a}{6T},
+
+and under oscillatory shear the honeycomb is a standard linear solid,
+:math:`G^* = G_\mathrm{rel} + (G_\mathrm{aff} - G_\mathrm{rel})\, i\omega\tau_0/(1 + i\omega\tau_0)`.
+:func:`honeycomb_moduli` returns these numbers.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from activevertex import analysis
+from activevertex.exceptions import SimulationDivergedError
+from activevertex.model import Model
+from activevertex.simulation import Simulation
+from activevertex.tissue import Tissue
+
+__all__ = [
+    "GEOMETRIES",
+    "HoneycombModuli",
+    "OscillatoryShear",
+    "StressRelaxation",
+    "honeycomb_moduli",
+    "oscillatory_shear",
+    "prepare_tissue",
+    "stress_relaxation",
+]
+
+GEOMETRIES = ("lees_edwards", "clamped")
+
+
+# --------------------------------------------------------------------------------------
+# analytic reference
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class HoneycombModuli:
+    r"""Shear response of a regular honeycomb (see the module docstring for the derivation).
+
+    Attributes
+    ----------
+    tension : float
+        Cell tension :math:`T = 2\beta P_0 + \gamma` [energy/length].
+    perimeter : float
+        Hexagon perimeter :math:`P_0 = \sqrt{8\sqrt3 A}` [length].
+    affine : float
+        :math:`G_\mathrm{aff} = \tfrac38 T P_0 / A` [stress].
+    relaxed : float
+        :math:`G_\mathrm{rel} = \tfrac14 T P_0 / A` [stress].
+    tau : float
+        Non-affine relaxation time :math:`\tau_0 = \eta a / (6T)`, :math:`a = P_0/6` [time].
+    cell_area : float
+        :math:`A` [length²].
+    """
+
+    tension: float
+    perimeter: float
+    affine: float
+    relaxed: float
+    tau: float
+    cell_area: float
+    beta: float = field(repr=False, default=0.0)
+    gamma: float = field(repr=False, default=0.0)
+
+    def relaxed_stress(self, strain: Any) -> np.ndarray:
+        r"""Exact :math:`\sigma_{xy}` of the relaxed honeycomb at finite strain [stress]."""
+        e = np.asarray(strain, dtype=float)
+        p = self.perimeter * np.sqrt(1.0 + e**2 / 4.0)
+        return (2.0 * self.beta * p + self.gamma) * self.perimeter * (e / 4.0) / np.sqrt(1.0 + e**2 / 4.0) \
+            / self.cell_area
+
+    def step_response(self, t: Any, strain: float) -> np.ndarray:
+        r""":math:`\sigma_{xy}(t)` after a small step strain at :math:`t = 0` [stress]."""
+        t = np.asarray(t, dtype=float)
+        return strain * (self.relaxed + (self.affine - self.relaxed) * np.exp(-t / self.tau))
+
+    def complex_modulus(self, omega: Any) -> np.ndarray:
+        r""":math:`G^*(\omega) = G' + iG''` (standard linear solid) [stress]."""
+        w = np.asarray(omega, dtype=float)
+        x = 1j * w * self.tau
+        return self.relaxed + (self.affine - self.relaxed) * x / (1.0 + x)
+
+
+def honeycomb_moduli(model: Model, cell_area: float = 1.0) -> HoneycombModuli:
+    r"""Affine and relaxed shear moduli and relaxation time of a regular honeycomb.
+
+    Valid while the cell tension :math:`T = 2\beta P_0 + \gamma` is positive (the honeycomb
+    is then a solid; :math:`p_0 < \sqrt{8\sqrt3} = 3.7224`). The honeycomb must fill a
+    periodic box at cell area ``cell_area`` (``Tissue.hexagonal(..., periodic=True)`` has
+    area 1).
+
+    Examples
+    --------
+    >>> import activevertex as av
+    >>> h = honeycomb_moduli(av.Model(beta=0.1, gamma=-0.74))
+    >>> round(h.affine, 6), round(h.relaxed, 6), round(h.tau, 3)
+    (0.006259, 0.004173, 23.06)
+    """
+    if not isinstance(model, Model):
+        raise TypeError(f"model must be a Model, got {type(model).__name__}")
+    if not (isinstance(cell_area, (int, float)) and math.isfinite(cell_area) and cell_area > 0):
+        raise ValueError(f"cell_area must be a finite number > 0, got {cell_area!r}")
+    p0 = math.sqrt(8.0 * math.sqrt(3.0) * cell_area)
+    tension = 2.0 * model.beta * p0 + model.gamma
+    if tension <= 0:
+        raise ValueError(f"the honeycomb has cell tension T = 2 beta P + gamma = {tension:.3g} <= 0 with this "
+                         f"model (p0 = {model.p0:.4g} >= 3.7224): it is not a tensed solid, so these moduli "
+                         "do not apply; lower p0")
+    return HoneycombModuli(tension=tension, perimeter=p0, affine=3.0 / 8.0 * tension * p0 / cell_area,
+                           relaxed=0.25 * tension * p0 / cell_area, tau=model.eta * (p0 / 6.0) / (6.0 * tension),
+                           cell_area=float(cell_area), beta=model.beta, gamma=model.gamma)
+
+
+# --------------------------------------------------------------------------------------
+# shared machinery
+# --------------------------------------------------------------------------------------
+
+
+def _seed(*parts: int) -> int:
+    """A 63-bit seed derived from integers (independent streams for members/purposes)."""
+    return int(np.random.SeedSequence([int(p) for p in parts]).generate_state(2, dtype=np.uint64)[0] >> np.uint64(1))
+
+
+def _motilities(motility: Any) -> np.ndarray:
+    m = np.atleast_1d(np.asarray(motility, dtype=float))
+    if m.ndim != 1 or m.size == 0 or not np.all(np.isfinite(m)) or np.any(m < 0):
+        raise ValueError(f"motility must be a number >= 0 or a non-empty sequence of them, got {motility!r}")
+    if np.unique(m).size != m.size:
+        raise ValueError("motility: values must be distinct")
+    return m
+
+
+def _members(members: Any, n: int) -> list[int]:
+    if isinstance(members, (int, np.integer)) and not isinstance(members, bool):
+        out = [int(members)] * n
+    else:
+        out = [int(x) for x in members]
+        if len(out) != n:
+            raise ValueError(f"members: give one integer or one per motility ({n}), got {len(out)}")
+    if any(x < 1 for x in out):
+        raise ValueError(f"members must be >= 1, got {members!r}")
+    return out
+
+
+def _positive(name: str, x: Any, *, allow_zero: bool = False) -> float:
+    if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)) or not math.isfinite(x) \
+            or x < 0 or (x == 0 and not allow_zero):
+        raise ValueError(f"{name} must be a finite number {'>= 0' if allow_zero else '> 0'}, got {x!r}")
+    return float(x)
+
+
+def _steps(duration: float, dt: float) -> int:
+    return max(1, int(round(duration / dt)))
+
+
+def prepare_tissue(geometry: str = "lees_edwards", n_cells: int = 100, *, aspect: float | None = None,
+                   model: Model | None = None, seed: int = 0, relax_time: float = 100.0, dt: float = 2.5e-3,
+                   t1_length: float = 0.04, threads: int | None = 1) -> Tissue:
+    """A disordered tissue relaxed at zero motility, ready for a shear protocol.
+
+    A Lloyd-relaxed Voronoi tissue (periodic for ``"lees_edwards"``, a free rectangle for
+    ``"clamped"``) is relaxed deterministically (M = 0, T1 on) for ``relax_time``. Default
+    aspect: 1 (periodic) or 2 (clamped: a wide rectangle, so that the bulk is far from the
+    free left and right edges, where the shear traction must vanish).
+    """
+    if geometry not in GEOMETRIES:
+        raise ValueError(f"geometry must be one of {GEOMETRIES}, got {geometry!r}")
+    model = Model() if model is None else model
+    if aspect is None:
+        aspect = 1.0 if geometry == "lees_edwards" else 2.0
+    t = Tissue.voronoi(n_cells, aspect=aspect, periodic=geometry == "lees_edwards", seed=int(seed))
+    if relax_time > 0:
+        sim = Simulation(t, model, dt=dt, motility=0.0, seed=_seed(seed, 1), t1_length=t1_length, threads=threads)
+        sim.run(_steps(relax_time, dt) * dt)
+        t = sim.tissue
+    return t
+
+
+class _Cell:
+    """The shear cell: how strain is applied and which stress is measured."""
+
+    def __init__(self, tissue: Tissue, geometry: str, model: Model, clamp_depth: float, bulk_fraction: float):
+        self.geometry = geometry
+        self.model = model
+        if geometry == "lees_edwards":
+            if not tissue.periodic:
+                raise ValueError("geometry 'lees_edwards' needs a periodic tissue (Tissue.voronoi(..., periodic=True))")
+            self.box0 = tissue.box
+            self.clamped: np.ndarray = np.empty(0, dtype=np.int64)
+            self.bulk_ids = None
+            self.y_mid = 0.0
+            return
+        if tissue.periodic:
+            raise ValueError("geometry 'clamped' needs a free tissue (Tissue.voronoi(..., periodic=False))")
+        c = tissue.centroids()
+        y0, y1 = c[:, 1].min(), c[:, 1].max()
+        x0, x1 = c[:, 0].min(), c[:, 0].max()
+        if y1 - y0 < 2 * clamp_depth + 2.0:
+            raise ValueError(f"clamp_depth {clamp_depth} leaves no bulk in a tissue {y1 - y0:.3g} tall; use a taller "
+                             "tissue (more cells or a smaller aspect) or a smaller clamp_depth")
+        top = c[:, 1] >= y1 - clamp_depth
+        bottom = c[:, 1] <= y0 + clamp_depth
+        cells = tissue.cells
+        vid = tissue.vertex_ids
+        self.clamped = np.unique(np.concatenate([vid[cells[i]] for i in np.flatnonzero(top | bottom)]))
+        inner_lo, inner_hi = y0 + clamp_depth, y1 - clamp_depth
+        self.y_mid = 0.5 * (inner_lo + inner_hi)
+        x_mid = 0.5 * (x0 + x1)
+        half_h = 0.5 * bulk_fraction * (inner_hi - inner_lo)
+        half_w = 0.5 * bulk_fraction * (x1 - x0)
+        bulk = (np.abs(c[:, 1] - self.y_mid) <= half_h) & (np.abs(c[:, 0] - x_mid) <= half_w)
+        if bulk.sum() < 3:
+            raise ValueError(f"bulk_fraction {bulk_fraction} selects {int(bulk.sum())} bulk cells; need at least 3 "
+                             "(use a bigger tissue or a larger bulk_fraction)")
+        self.bulk_ids = set(int(i) for i in tissue.cell_ids[bulk])
+
+    @property
+    def n_bulk(self) -> int:
+        return -1 if self.bulk_ids is None else len(self.bulk_ids)
+
+    def simulation(self, tissue: Tissue, motility: float, seed: int, dt: float, t1_length: float,
+                   threads: int | None) -> Simulation:
+        sim = Simulation(tissue, self.model, dt=dt, motility=motility, seed=seed, t1_length=t1_length,
+                         threads=threads)
+        if self.clamped.size:
+            sim.clamp(self.clamped)
+        return sim
+
+    def set_strain(self, sim: Simulation, new: float, old: float) -> None:
+        """Change the imposed strain from ``old`` to ``new`` affinely (all vertices)."""
+        if new == old:
+            return
+        if self.geometry == "lees_edwards":
+            lx, ly, tilt = self.box0
+            sim.set_box((lx, ly, tilt + new * ly), affine=True)
+        else:
+            v = sim.tissue.vertices
+            v[:, 0] += (new - old) * (v[:, 1] - self.y_mid)
+            sim.set_positions(v)
+
+    def stress(self, sim: Simulation) -> float:
+        t = sim.tissue
+        if self.bulk_ids is None:
+            return float(self.model.stress(t)[0, 1])
+        ids = t.cell_ids
+        sel = np.fromiter((int(i) in self.bulk_ids for i in ids), dtype=bool, count=len(ids))
+        a = t.areas()[sel]
+        s = self.model.cell_stresses(t)[sel, 0, 1]
+        return float(np.sum(a * s) / np.sum(a))
+
+
+def _run_with_retries(fn: Callable[[int], Any], seed: int, retries: int) -> tuple[Any, int]:
+    """Run ``fn(seed)``; on divergence retry with a fresh seed (returns result, failures)."""
+    failures = 0
+    while True:
+        try:
+            return fn(_seed(seed, 7919, failures) if failures else seed), failures
+        except SimulationDivergedError:
+            failures += 1
+            if failures > retries:
+                raise
+
+
+def _nan_to_none(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _nan_to_none(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_nan_to_none(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _nan_to_none(x.tolist())
+    if isinstance(x, (float, np.floating)):
+        return None if not math.isfinite(float(x)) else float(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+def _axes(ax: Any):
+    if ax is None:
+        import matplotlib.pyplot as plt
+
+        _, ax = plt.subplots(figsize=(4.5, 3.5))
+    return ax
+
+
+def _colors(n: int):
+    import matplotlib.pyplot as plt
+
+    cmap = plt.get_cmap("viridis")
+    return [cmap(0.1 + 0.8 * i / max(n - 1, 1)) for i in range(n)]
+
+
+def _stderr(x: np.ndarray, axis: int = 0) -> np.ndarray:
+    n = x.shape[axis]
+    if n < 2:
+        return np.full(np.delete(x.shape, axis), np.nan)
+    return np.std(x, axis=axis, ddof=1) / math.sqrt(n)
+
+
+def _jackknife(values: Sequence[float], full: float) -> float:
+    """Jackknife standard error from leave-one-out estimates (NaN if < 2 or any NaN)."""
+    v = np.asarray(values, dtype=float)
+    n = v.size
+    if n < 2 or not np.all(np.isfinite(v)) or not math.isfinite(full):
+        return math.nan
+    return float(math.sqrt((n - 1) / n * np.sum((v - v.mean()) ** 2)))
+
+
+# --------------------------------------------------------------------------------------
+# stress relaxation
+# --------------------------------------------------------------------------------------
+
+
+def _single_exponential(t, residual, amplitude, tau):
+    return residual + amplitude * np.exp(-t / tau)
+
+
+@dataclass(frozen=True, eq=False)
+class StressRelaxation:
+    r"""Result of :func:`stress_relaxation`.
+
+    Attributes
+    ----------
+    motility : ndarray, shape (n_m,)
+        Motilities, ascending.
+    strain : float
+        Step strain :math:`\varepsilon`.
+    time : ndarray, shape (n_t,)
+        Time since the step [time]; ``time[0] = 0`` is just after the affine step.
+    stress, stress_err : ndarray, shape (n_m, n_t)
+        Ensemble-mean bulk shear stress :math:`\sigma_{xy}(t)` [stress] and its standard error
+        over members (NaN with one member).
+    tau_s, tau_s_err : ndarray, shape (n_m,)
+        Relaxation time [time] of the fit (the time at which :math:`\sigma - \sigma_{res}`
+        falls to :math:`1/e` of its initial value, see :func:`activevertex.analysis.fit_stress_relaxation`)
+        and its error (jackknife over members; the fit covariance with one member).
+    residual_stress, residual_stress_err : ndarray, shape (n_m,)
+        Fitted plateau :math:`\sigma_{res}` [stress] and its error.
+    late_stress, late_stress_err : ndarray, shape (n_m,)
+        Model-free cross-check of the plateau: mean stress over the last ``late_window``
+        fraction of the record.
+    tau_fast, tau_slow, amp_fast, amp_slow : ndarray, shape (n_m,)
+        The two components of the biexponential fit (always made, for the biphasic test).
+    rms_single, rms_biexp, rms_fit : ndarray, shape (n_m,)
+        RMS misfit of a single exponential, of the biexponential, and of ``fit_model``.
+    t1_rate : ndarray, shape (n_m,)
+        T1 transitions per cell per unit time after the step (mean over runs).
+    fit_model : str
+        Model used for ``tau_s`` and ``residual_stress``.
+    geometry : str
+    members : tuple of int
+        Members (± pairs if antisymmetric) per motility.
+    params : dict
+        Every setting of the run (sizes, durations, seeds…).
+    """
+
+    motility: np.ndarray
+    strain: float
+    time: np.ndarray
+    stress: np.ndarray
+    stress_err: np.ndarray
+    tau_s: np.ndarray
+    tau_s_err: np.ndarray
+    residual_stress: np.ndarray
+    residual_stress_err: np.ndarray
+    late_stress: np.ndarray
+    late_stress_err: np.ndarray
+    tau_fast: np.ndarray
+    tau_slow: np.ndarray
+    amp_fast: np.ndarray
+    amp_slow: np.ndarray
+    rms_single: np.ndarray
+    rms_biexp: np.ndarray
+    rms_fit: np.ndarray
+    t1_rate: np.ndarray
+    fit_model: str
+    geometry: str
+    members: tuple
+    params: dict = field(repr=False)
+    fits: tuple = field(repr=False)
+    member_stress: tuple = field(repr=False)
+
+    @property
+    def modulus(self) -> np.ndarray:
+        r"""Relaxation modulus :math:`G(t) = \sigma_{xy}(t)/\varepsilon`, shape (n_m, n_t)."""
+        return self.stress / self.strain
+
+    @property
+    def biphasic(self) -> np.ndarray:
+        """Whether each curve is biphasic: the biexponential fits at least twice as well (RMS)
+        as one exponential, its two times differ by at least a factor 5 and both amplitudes
+        are positive and at least 10 % of the total decay."""
+        total = self.amp_fast + self.amp_slow
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return ((self.rms_single >= 2 * self.rms_biexp) & (self.tau_slow >= 5 * self.tau_fast)
+                    & (self.amp_fast >= 0.1 * total) & (self.amp_slow >= 0.1 * total))
+
+    def plot(self, ax: Any = None, *, kind: str = "curves", normalized: bool = False):
+        """Plot ``kind="curves"`` (σ_xy(t) with fits, log time: Fig. 2a), ``"tau_s"`` (2b) or
+        ``"residual"`` (2c). Returns the axes."""
+        ax = _axes(ax)
+        m = self.motility
+        if kind == "curves":
+            t = self.time
+            tt = np.maximum(t, t[t > 0].min() * 0.5) if np.any(t > 0) else t
+            for i, c in enumerate(_colors(m.size)):
+                y = self.stress[i] / (self.stress[i, 0] if normalized else 1.0)
+                ax.plot(tt, y, color=c, lw=1.2, label=f"M = {m[i]:g}")
+                if np.all(np.isfinite(self.stress_err[i])) and not normalized:
+                    ax.fill_between(tt, y - self.stress_err[i], y + self.stress_err[i], color=c, alpha=0.2, lw=0)
+                fit = self.fits[i]
+                if fit is not None:
+                    f = fit(t) / (self.stress[i, 0] if normalized else 1.0)
+                    ax.plot(tt, f, color=c, lw=0.8, ls="--")
+            ax.set_xscale("log")
+            ax.set_xlabel("time since step")
+            ax.set_ylabel(r"$\sigma_{xy}/\sigma_{xy}(0)$" if normalized else r"bulk $\sigma_{xy}$")
+            ax.legend(fontsize=7, frameon=False)
+        elif kind in ("tau_s", "residual"):
+            y, e = (self.tau_s, self.tau_s_err) if kind == "tau_s" else (self.residual_stress, self.residual_stress_err)
+            ax.errorbar(m, y, yerr=np.where(np.isfinite(e), e, 0), marker="o", capsize=3)
+            if kind == "tau_s":
+                ax.set_yscale("log")
+                ax.set_ylabel(r"$\tau_s$")
+            else:
+                ax.plot(m, self.late_stress, "s", mfc="none", color="grey", label="late-time mean")
+                ax.axhline(0, color="k", lw=0.5)
+                ax.set_ylabel("residual stress")
+                ax.legend(fontsize=7, frameon=False)
+            ax.set_xlabel("motility M")
+        else:
+            raise ValueError(f"kind must be 'curves', 'tau_s' or 'residual', got {kind!r}")
+        return ax
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (NaN → None)."""
+        return _nan_to_none({
+            "motility": self.motility, "strain": self.strain, "geometry": self.geometry,
+            "fit_model": self.fit_model, "members": list(self.members),
+            "time": self.time, "stress": self.stress, "stress_err": self.stress_err,
+            "tau_s": self.tau_s, "tau_s_err": self.tau_s_err,
+            "residual_stress": self.residual_stress, "residual_stress_err": self.residual_stress_err,
+            "late_stress": self.late_stress, "late_stress_err": self.late_stress_err,
+            "tau_fast": self.tau_fast, "tau_slow": self.tau_slow, "amp_fast": self.amp_fast,
+            "amp_slow": self.amp_slow, "rms_single": self.rms_single, "rms_biexp": self.rms_biexp,
+            "biphasic": [bool(b) for b in self.biphasic], "t1_rate": self.t1_rate, "params": self.params,
+        })
+
+
+def _fit(t: np.ndarray, s: np.ndarray, model: str):
+    """Fit quietly; ``None`` if it fails (the caller reports NaN)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            return analysis.fit_stress_relaxation(t, s, model=model)
+        except ValueError:
+            return None
+
+
+def _single_fit_rms(t: np.ndarray, s: np.ndarray) -> float:
+    from scipy import optimize
+
+    res0 = float(s[-max(1, s.size // 10):].mean())
+    amp0 = float(s[0] - res0)
+    crossed = np.flatnonzero(np.abs(s - res0) < abs(amp0) / math.e)
+    tau0 = float(t[crossed[0]]) if crossed.size and t[crossed[0]] > 0 else 0.3 * t[-1]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            p, _ = optimize.curve_fit(_single_exponential, t, s, p0=[res0, amp0, tau0],
+                                      bounds=([-np.inf, -np.inf, 1e-9 * t[-1]], [np.inf, np.inf, 1e3 * t[-1]]),
+                                      max_nfev=20000)
+    except (RuntimeError, ValueError):
+        return math.nan
+    return float(np.sqrt(np.mean((_single_exponential(t, *p) - s) ** 2)))
+
+
+def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0.1, duration: float = 300.0,
+                      geometry: str = "lees_edwards", n_cells: int = 100, aspect: float | None = None,
+                      members: Any = 2, model: Model | None = None, dt: float = 2.5e-3, t1_length: float = 0.04,
+                      relax_time: float = 100.0, age_time: float = 50.0, n_samples: int = 120,
+                      antisymmetric: bool = True, fit_model: str = "stretched", late_window: float = 0.2,
+                      clamp_depth: float = 1.0, bulk_fraction: float = 0.5, seed: int = 0,
+                      threads: int | None = 1, retries: int = 2, tissues: Sequence[Tissue] | None = None,
+                      ) -> StressRelaxation:
+    r"""Step shear and relaxation of the bulk shear stress (the study's Fig. 2a–c).
+
+    For each motility and member: a prepared tissue (:func:`prepare_tissue`, one per member,
+    shared by the motilities) is aged at the motility for ``age_time`` (clamped layers held
+    in the clamped geometry), sheared affinely by ``strain`` at :math:`t = 0`, and held;
+    :math:`\sigma_{xy}` of the bulk is sampled at ``n_samples`` log-spaced times up to
+    ``duration``. With ``antisymmetric`` each member is a ± pair (module docstring).
+
+    Fit (documented model): ``fit_model="stretched"`` (default),
+    :math:`\sigma(t) = \sigma_{res} + \Delta\, e^{-(t/\tau)^b}`, gives ``tau_s`` (= τ, the
+    1/e time) and ``residual_stress`` (= :math:`\sigma_{res}`); ``"biexponential"``,
+    :math:`\sigma_{res} + A_f e^{-t/\tau_f} + A_s e^{-t/\tau_{sl}}`, can be chosen instead (τ_s is
+    then its 1/e time). The biexponential is always fitted too, with a single exponential, to
+    test biphasic decay (:attr:`StressRelaxation.biphasic`). Note that when the slow time
+    exceeds the record the fitted plateau is an extrapolation; ``late_stress`` (mean over
+    the last ``late_window`` of the record) is the model-free cross-check.
+
+    Parameters
+    ----------
+    motility : float or sequence of float
+        Motilities M (sorted ascending in the result).
+    strain : float
+        Step strain ε (> 0).
+    duration : float
+        Record length after the step [time].
+    geometry : {"lees_edwards", "clamped"}
+    n_cells, aspect
+        Tissue size and aspect (see :func:`prepare_tissue`).
+    members : int or sequence of int
+        Ensemble members per motility.
+    model : Model, optional
+        Default ``Model()`` (p0 = 3.7).
+    dt, t1_length
+        Integration step and T1 threshold.
+    relax_time, age_time : float
+        Deterministic relaxation of each prepared tissue, and ageing at the motility before
+        the step [time].
+    n_samples : int
+        Number of log-spaced sample times (plus t = 0).
+    antisymmetric : bool
+        ± pairs with common noise (see the module docstring).
+    fit_model : {"stretched", "biexponential"}
+    late_window : float
+        Fraction of the record (in time) averaged for ``late_stress``.
+    clamp_depth, bulk_fraction : float
+        Clamped geometry only: thickness (in units of length, ≈ cell diameters) of the
+        clamped top/bottom layers, measured on cell centroids; central fraction of the
+        unclamped height and of the width whose cells make the bulk.
+    seed : int
+        Master seed; members, motilities and purposes get independent derived seeds.
+    threads : int or None
+        Engine threads per run (default 1).
+    retries : int
+        A member that diverges is re-run with a fresh seed up to this many times.
+    tissues : sequence of Tissue, optional
+        Prepared tissues to use instead of :func:`prepare_tissue` (one per member; at least
+        ``max(members)``).
+
+    Returns
+    -------
+    StressRelaxation
+    """
+    if geometry not in GEOMETRIES:
+        raise ValueError(f"geometry must be one of {GEOMETRIES}, got {geometry!r}")
+    if fit_model not in ("stretched", "biexponential"):
+        raise ValueError(f"fit_model must be 'stretched' or 'biexponential', got {fit_model!r}")
+    strain = _positive("strain", strain)
+    duration = _positive("duration", duration)
+    age_time = _positive("age_time", age_time, allow_zero=True)
+    if not 0 < late_window < 1:
+        raise ValueError(f"late_window must be in (0, 1), got {late_window!r}")
+    if not 0 < bulk_fraction <= 1:
+        raise ValueError(f"bulk_fraction must be in (0, 1], got {bulk_fraction!r}")
+    if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 8:
+        raise ValueError(f"n_samples must be an integer >= 8, got {n_samples!r}")
+    model = Model() if model is None else model
+    mot = np.sort(_motilities(motility))
+    nmem = _members(members, mot.size)
+    order = np.argsort(_motilities(motility))
+    nmem = [nmem[i] for i in order]
+    if tissues is None:
+        tissues = [prepare_tissue(geometry, n_cells, aspect=aspect, model=model, seed=_seed(seed, 11, k),
+                                  relax_time=relax_time, dt=dt, t1_length=t1_length, threads=threads)
+                   for k in range(max(nmem))]
+    elif len(tissues) < max(nmem):
+        raise ValueError(f"tissues: need at least max(members) = {max(nmem)} prepared tissues, got {len(tissues)}")
+
+    steps = np.unique(np.round(np.concatenate([[0.0], np.geomspace(dt, duration, n_samples)]) / dt).astype(np.int64))
+    steps = steps[steps <= _steps(duration, dt)]
+    t = steps * dt
+    signs = (1.0, -1.0) if antisymmetric else (1.0,)
+
+    curves, fits, rows, t1 = [], [], [], []
+    failures = 0
+    for i, m in enumerate(mot):
+        member_curves, t1_m = [], []
+        for k in range(nmem[i]):
+            base = tissues[k]
+
+            def one(noise_seed: int, base=base, m=m, k=k):
+                cell = _Cell(base, geometry, model, clamp_depth, bulk_fraction)
+                aged = base
+                if age_time > 0 and m > 0:
+                    pre = cell.simulation(base, m, _seed(noise_seed, 2), dt, t1_length, threads)
+                    pre.run(_steps(age_time, dt) * dt)
+                    aged = pre.tissue
+                out, t1c = [], 0
+                for sgn in signs:
+                    sim = cell.simulation(aged, m, _seed(noise_seed, 3), dt, t1_length, threads)
+                    cell.set_strain(sim, sgn * strain, 0.0)
+                    rec = np.empty(steps.size)
+                    done = 0
+                    n0 = sim.t1_count
+                    for j, s in enumerate(steps):
+                        if s > done:
+                            sim.run_steps(int(s - done))
+                            done = int(s)
+                        rec[j] = cell.stress(sim)
+                    out.append(sgn * rec)
+                    t1c += sim.t1_count - n0
+                return np.mean(out, axis=0), t1c / len(signs) / max(base.n_cells, 1) / (steps[-1] * dt)
+
+            (curve, rate), f = _run_with_retries(one, _seed(seed, 13, i, k), retries)
+            failures += f
+            member_curves.append(curve)
+            t1_m.append(rate)
+        member_curves = np.array(member_curves)
+        curves.append(member_curves)
+        t1.append(float(np.mean(t1_m)))
+
+    late = t >= t[-1] * (1.0 - late_window)
+    for i, mc in enumerate(curves):
+        mean = mc.mean(axis=0)
+        fit = _fit(t, mean, fit_model)
+        bi = fit if fit_model == "biexponential" else _fit(t, mean, "biexponential")
+        if fit is not None and mc.shape[0] >= 2:
+            loo = [_fit(t, np.delete(mc, j, axis=0).mean(axis=0), fit_model) for j in range(mc.shape[0])]
+            tau_err = _jackknife([f.tau_s if f else math.nan for f in loo], fit.tau_s)
+            res_err = _jackknife([f.residual_stress if f else math.nan for f in loo], fit.residual_stress)
+        elif fit is not None:
+            tau_err, res_err = fit.tau_s_err, fit.residual_stress_err
+        else:
+            tau_err = res_err = math.nan
+        late_members = mc[:, late].mean(axis=1)
+        rows.append(dict(
+            tau_s=fit.tau_s if fit else math.nan, tau_s_err=tau_err,
+            residual=fit.residual_stress if fit else math.nan, residual_err=res_err,
+            late=float(late_members.mean()), late_err=float(_stderr(late_members[:, None])[0]),
+            tau_fast=bi.params["tau_fast"] if bi else math.nan, tau_slow=bi.params["tau_slow"] if bi else math.nan,
+            amp_fast=bi.params["a_fast"] if bi else math.nan, amp_slow=bi.params["a_slow"] if bi else math.nan,
+            rms_single=_single_fit_rms(t, mean), rms_biexp=bi.rms_residual if bi else math.nan,
+            rms_fit=fit.rms_residual if fit else math.nan))
+        fits.append(fit)
+
+    def col(key: str) -> np.ndarray:
+        return np.array([r[key] for r in rows], dtype=float)
+
+    params = dict(n_cells=n_cells, aspect=aspect, duration=duration, dt=dt, t1_length=t1_length,
+                  relax_time=relax_time, age_time=age_time, antisymmetric=antisymmetric, seed=seed,
+                  clamp_depth=clamp_depth if geometry == "clamped" else None,
+                  bulk_fraction=bulk_fraction if geometry == "clamped" else None,
+                  model=repr(model), diverged_and_rerun=failures, late_window=late_window)
+    return StressRelaxation(
+        motility=mot, strain=strain, time=t, stress=np.array([c.mean(axis=0) for c in curves]),
+        stress_err=np.array([_stderr(c) for c in curves]), tau_s=col("tau_s"), tau_s_err=col("tau_s_err"),
+        residual_stress=col("residual"), residual_stress_err=col("residual_err"), late_stress=col("late"),
+        late_stress_err=col("late_err"), tau_fast=col("tau_fast"), tau_slow=col("tau_slow"),
+        amp_fast=col("amp_fast"), amp_slow=col("amp_slow"), rms_single=col("rms_single"),
+        rms_biexp=col("rms_biexp"), rms_fit=col("rms_fit"), t1_rate=np.array(t1), fit_model=fit_model,
+        geometry=geometry, members=tuple(nmem), params=params, fits=tuple(fits), member_stress=tuple(curves))
+
+
+# --------------------------------------------------------------------------------------
+# oscillatory shear
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Schedule:
+    """Strain staircase for one frequency: ``chunks`` chunks of ``chunk_steps`` steps per period."""
+
+    omega: float          # realised angular frequency 2π/(chunks·chunk_steps·dt)
+    chunks: int           # chunks per period
+    chunk_steps: int
+    transient_chunks: int
+    periods: int
+
+    @property
+    def gain(self) -> float:
+        """Fundamental amplitude of the midpoint staircase relative to ε0: sinc(π/N)."""
+        x = math.pi / self.chunks
+        return math.sin(x) / x
+
+
+def _schedule(omega: float, dt: float, periods: int, transient: float | None, max_chunk: float,
+              min_chunks: int, min_chunk_steps: int) -> _Schedule:
+    period = 2.0 * math.pi / omega
+    n = max(min_chunks, math.ceil(period / max_chunk))
+    k = max(min_chunk_steps, int(round(period / n / dt)))
+    n = max(min_chunks, int(round(period / (k * dt))))
+    w = 2.0 * math.pi / (n * k * dt)
+    tr = period if transient is None else transient
+    return _Schedule(omega=w, chunks=n, chunk_steps=k, transient_chunks=int(math.ceil(tr / (k * dt) - 1e-9)),
+                     periods=periods)
+
+
+def _oscillate(cell: _Cell, sim: Simulation, eps0: float, sch: _Schedule) -> tuple[np.ndarray, np.ndarray]:
+    """Run the staircase; return (times, stress) with two samples per chunk: just after the
+    jump (time nudged by +1e-9 Δ so the series is strictly increasing) and at its end."""
+    total = sch.transient_chunks + sch.chunks * sch.periods
+    delta = sch.chunk_steps * sim.dt
+    times = np.empty(2 * total)
+    stress = np.empty(2 * total)
+    cur = 0.0
+    for k in range(total):
+        new = eps0 * math.sin(sch.omega * (k + 0.5) * delta)
+        cell.set_strain(sim, new, cur)
+        cur = new
+        times[2 * k] = k * delta + 1e-9 * delta
+        stress[2 * k] = cell.stress(sim)
+        sim.run_steps(sch.chunk_steps)
+        times[2 * k + 1] = (k + 1) * delta
+        stress[2 * k + 1] = cell.stress(sim)
+    return times, stress
+
+
+def _lowpass_moduli(t: np.ndarray, s: np.ndarray, eps_eff: float, omega: float, periods: int, cutoff: float):
+    """Study-style filtered estimate: zero-phase Butterworth (order 2, forward–backward) at
+    ``cutoff``·ω on the chunk-mean series, gain at ω divided out, then the 3×3 projection."""
+    from scipy import signal
+
+    mid = 0.5 * (t[0::2] + t[1::2])
+    mean = 0.5 * (s[0::2] + s[1::2])
+    fs = 1.0 / (mid[1] - mid[0])
+    wc = cutoff * omega / (2 * math.pi)
+    if wc >= 0.5 * fs:
+        return analysis.storage_loss_moduli(mid, mean, eps_eff, omega, periods=periods)
+    sos = signal.butter(2, wc, fs=fs, output="sos")
+    filt = signal.sosfiltfilt(sos, mean)
+    _, h = signal.sosfreqz(sos, worN=[omega / (2 * math.pi)], fs=fs)
+    g = float(np.abs(h[0]) ** 2)
+    return analysis.storage_loss_moduli(mid, filt, eps_eff * g, omega, periods=periods)
+
+
+@dataclass(frozen=True, eq=False)
+class OscillatoryShear:
+    r"""Result of :func:`oscillatory_shear`.
+
+    Attributes
+    ----------
+    motility : ndarray, shape (n_m,)
+        Motilities, ascending.
+    omega : ndarray, shape (n_w,)
+        Realised angular frequencies (a whole number of steps per chunk), ascending.
+    strain_amplitude : float
+        :math:`\varepsilon_0`.
+    storage, loss : ndarray, shape (n_m, n_w)
+        :math:`G'`, :math:`G''` by the study's 3×3 projection of the ensemble-mean stress.
+    storage_err, loss_err : ndarray, shape (n_m, n_w)
+        Standard errors over members (NaN with one member).
+    storage_lockin, loss_lockin : ndarray, shape (n_m, n_w)
+        Lock-in (Hann-window) cross-check on the same data.
+    storage_filtered, loss_filtered : ndarray, shape (n_m, n_w)
+        The projection after the study's zero-phase low-pass filter (NaN if ``lowpass`` is None).
+    omega_c, tau_V, tau_V_err : ndarray, shape (n_m,)
+        Lowest :math:`G' = G''` crossover, :math:`\tau_V = 1/\omega_c` (NaN if no crossing in
+        the swept range) and its jackknife error over members.
+    linear : dict or None
+        Linear-regime check: for each motility, :math:`G'` and :math:`G''` at ``omega_linear``
+        for amplitudes ε0 and ``linear_factor``·ε0, and the relative change of :math:`|G^*|`.
+    t1_rate : ndarray, shape (n_m, n_w)
+        T1 transitions per cell per unit time during the runs.
+    members : tuple of int
+    params : dict
+    """
+
+    motility: np.ndarray
+    omega: np.ndarray
+    strain_amplitude: float
+    storage: np.ndarray
+    loss: np.ndarray
+    storage_err: np.ndarray
+    loss_err: np.ndarray
+    storage_lockin: np.ndarray
+    loss_lockin: np.ndarray
+    storage_filtered: np.ndarray
+    loss_filtered: np.ndarray
+    omega_c: np.ndarray
+    tau_V: np.ndarray
+    tau_V_err: np.ndarray
+    t1_rate: np.ndarray
+    geometry: str
+    members: tuple
+    linear: dict | None = field(repr=False)
+    params: dict = field(repr=False)
+    member_storage: np.ndarray = field(repr=False)
+    member_loss: np.ndarray = field(repr=False)
+
+    @property
+    def tan_delta(self) -> np.ndarray:
+        r"""Loss tangent :math:`G''/G'`, shape (n_m, n_w)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self.loss / self.storage
+
+    def plot(self, ax: Any = None, *, kind: str = "moduli"):
+        """Plot ``kind="moduli"`` (G′ solid, G″ dashed vs ω: Fig. 2d), ``"tan_delta"`` (2e) or
+        ``"tau_V"`` (2f). Returns the axes."""
+        ax = _axes(ax)
+        m, w = self.motility, self.omega
+        cols = _colors(m.size)
+        if kind == "moduli":
+            for i, c in enumerate(cols):
+                for y, e, ls, name in ((self.storage[i], self.storage_err[i], "-", "G'"),
+                                       (self.loss[i], self.loss_err[i], "--", "G''")):
+                    ok = y > 0
+                    ax.errorbar(w[ok], y[ok], yerr=np.where(np.isfinite(e), e, 0)[ok], color=c, ls=ls,
+                                marker="o" if ls == "-" else "s", ms=3, capsize=2,
+                                label=f"{name}, M = {m[i]:g}")
+                if math.isfinite(self.omega_c[i]):
+                    ax.axvline(self.omega_c[i], color=c, lw=0.6, ls=":")
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel(r"$\omega$")
+            ax.set_ylabel(r"$G'$ (solid), $G''$ (dashed)")
+            ax.legend(fontsize=6, frameon=False, ncol=2)
+        elif kind == "tan_delta":
+            td = self.tan_delta
+            for i, c in enumerate(cols):
+                ok = np.isfinite(td[i]) & (td[i] > 0)
+                ax.plot(w[ok], td[i][ok], "o-", color=c, ms=3, label=f"M = {m[i]:g}")
+            ax.axhline(1.0, color="k", lw=0.5)
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel(r"$\omega$")
+            ax.set_ylabel(r"$\tan\delta = G''/G'$")
+            ax.legend(fontsize=7, frameon=False)
+        elif kind == "tau_V":
+            e = np.where(np.isfinite(self.tau_V_err), self.tau_V_err, 0)
+            ax.errorbar(m, self.tau_V, yerr=e, marker="o", capsize=3)
+            ax.set_yscale("log")
+            ax.set_xlabel("motility M")
+            ax.set_ylabel(r"$\tau_V = 1/\omega_c$")
+        else:
+            raise ValueError(f"kind must be 'moduli', 'tan_delta' or 'tau_V', got {kind!r}")
+        return ax
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (NaN → None)."""
+        return _nan_to_none({
+            "motility": self.motility, "omega": self.omega, "strain_amplitude": self.strain_amplitude,
+            "geometry": self.geometry, "members": list(self.members),
+            "storage": self.storage, "storage_err": self.storage_err, "loss": self.loss, "loss_err": self.loss_err,
+            "storage_lockin": self.storage_lockin, "loss_lockin": self.loss_lockin,
+            "storage_filtered": self.storage_filtered, "loss_filtered": self.loss_filtered,
+            "tan_delta": self.tan_delta, "omega_c": self.omega_c, "tau_V": self.tau_V,
+            "tau_V_err": self.tau_V_err, "t1_rate": self.t1_rate, "linear": self.linear, "params": self.params,
+        })
+
+
+def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01, 0.03, 0.1, 0.3), *,
+                      strain_amplitude: float = 0.05, periods: int = 1, transient: float | None = 150.0,
+                      geometry: str = "lees_edwards", n_cells: int = 100, aspect: float | None = None,
+                      members: Any = 1, model: Model | None = None, dt: float = 2.5e-3,
+                      t1_length: float = 0.04, relax_time: float = 100.0, age_time: float = 50.0,
+                      max_chunk: float = 0.5, min_chunks: int = 40, min_chunk_steps: int = 20,
+                      antisymmetric: bool = True, lowpass: float | None = 4.0,
+                      linear_check: bool = True, linear_factor: float = 2.0, omega_linear: float | None = None,
+                      clamp_depth: float = 1.0, bulk_fraction: float = 0.5, seed: int = 0,
+                      threads: int | None = 1, retries: int = 2, tissues: Sequence[Tissue] | None = None,
+                      ) -> OscillatoryShear:
+    r"""Small-amplitude oscillatory shear sweep (the study's Fig. 2d–f).
+
+    For each motility, member and frequency, a prepared tissue (shared by all motilities and
+    frequencies of a member) is aged at the motility for ``age_time`` and then sheared with
+    :math:`\varepsilon(t) = \varepsilon_0 \sin\omega t` (staircase, see the module docstring)
+    for ``transient`` + ``periods`` whole periods. On the last ``periods`` periods of the
+    ensemble-mean stress: :math:`G'`, :math:`G''` by the study's 3×3 projection
+    (:func:`activevertex.analysis.storage_loss_moduli`), the lock-in cross-check
+    (:func:`activevertex.analysis.lockin_moduli`) and, if ``lowpass``, the projection after
+    the study's low-pass filter. Then :math:`\tan\delta`, the crossover :math:`\omega_c`
+    (:func:`activevertex.analysis.crossover_frequency`) and :math:`\tau_V = 1/\omega_c`.
+
+    Linear-regime check (``linear_check``): at ``omega_linear`` (default: the swept
+    frequency nearest the geometric middle of the sweep) every motility is also run at
+    amplitude ``linear_factor``·ε0 with the same seeds; ``linear["rel_change"]`` is
+    :math:`|G^*(f\varepsilon_0) - G^*(\varepsilon_0)|/|G^*(\varepsilon_0)|`.
+
+    Parameters
+    ----------
+    motility : float or sequence of float
+    omega : float or sequence of float
+        Requested angular frequencies; each is realised as 2π/(N·k·dt) with N chunks of k
+        steps per period (``result.omega``).
+    strain_amplitude : float
+        ε0 (keep it small: linear response).
+    periods : int
+        Whole periods analysed after the transient.
+    transient : float or None
+        Time discarded before the analysed periods [time]; None: one period. Should exceed a
+        few τ_V.
+    geometry, n_cells, aspect, model, dt, t1_length, relax_time, age_time, clamp_depth, bulk_fraction, seed,
+    threads, retries, tissues
+        As in :func:`stress_relaxation`.
+    members : int or sequence of int
+        Members per motility (raise it with motility, as the study did).
+    max_chunk : float
+        Longest chunk of constant strain [time].
+    min_chunks, min_chunk_steps : int
+        At least this many chunks per period, and steps per chunk.
+    antisymmetric : bool
+        ± pairs with common noise.
+    lowpass : float or None
+        Cut-off of the study's low-pass filter as a multiple of ω (None: skip).
+    linear_check, linear_factor, omega_linear
+        See above.
+
+    Returns
+    -------
+    OscillatoryShear
+    """
+    if geometry not in GEOMETRIES:
+        raise ValueError(f"geometry must be one of {GEOMETRIES}, got {geometry!r}")
+    eps0 = _positive("strain_amplitude", strain_amplitude)
+    age_time = _positive("age_time", age_time, allow_zero=True)
+    max_chunk = _positive("max_chunk", max_chunk)
+    if isinstance(periods, bool) or not isinstance(periods, (int, np.integer)) or periods < 1:
+        raise ValueError(f"periods must be an integer >= 1, got {periods!r}")
+    if transient is not None:
+        transient = _positive("transient", transient, allow_zero=True)
+    if lowpass is not None:
+        lowpass = _positive("lowpass", lowpass)
+        if lowpass <= 1:
+            raise ValueError(f"lowpass is the cut-off in units of omega and must exceed 1, got {lowpass!r}")
+    if isinstance(min_chunks, bool) or not isinstance(min_chunks, (int, np.integer)) or min_chunks < 4:
+        raise ValueError(f"min_chunks must be an integer >= 4, got {min_chunks!r}")
+    w_req = np.atleast_1d(np.asarray(omega, dtype=float))
+    if w_req.ndim != 1 or w_req.size == 0 or not np.all(np.isfinite(w_req)) or np.any(w_req <= 0):
+        raise ValueError(f"omega must be a number > 0 or a sequence of them, got {omega!r}")
+    w_req = np.sort(w_req)
+    model = Model() if model is None else model
+    raw = _motilities(motility)
+    order = np.argsort(raw)
+    mot = raw[order]
+    nmem = _members(members, mot.size)
+    nmem = [nmem[i] for i in order]
+    scheds = [_schedule(float(w), dt, int(periods), transient, max_chunk, int(min_chunks), int(min_chunk_steps))
+              for w in w_req]
+    if len({s.omega for s in scheds}) != len(scheds):
+        raise ValueError("omega: two requested frequencies map to the same realised frequency; space them further")
+    if tissues is None:
+        tissues = [prepare_tissue(geometry, n_cells, aspect=aspect, model=model, seed=_seed(seed, 11, k),
+                                  relax_time=relax_time, dt=dt, t1_length=t1_length, threads=threads)
+                   for k in range(max(nmem))]
+    elif len(tissues) < max(nmem):
+        raise ValueError(f"tissues: need at least max(members) = {max(nmem)} prepared tissues, got {len(tissues)}")
+    signs = (1.0, -1.0) if antisymmetric else (1.0,)
+    failures = 0
+
+    def aged_tissue(m: float, k: int, noise_seed: int) -> tuple[_Cell, Tissue]:
+        cell = _Cell(tissues[k], geometry, model, clamp_depth, bulk_fraction)
+        if age_time > 0 and m > 0:
+            pre = cell.simulation(tissues[k], m, _seed(noise_seed, 2), dt, t1_length, threads)
+            pre.run(_steps(age_time, dt) * dt)
+            return cell, pre.tissue
+        return cell, tissues[k]
+
+    def run_member(m: float, k: int, sch: _Schedule, amp: float, base_seed: int):
+        def one(noise_seed: int):
+            cell, aged = aged_tissue(m, k, noise_seed)
+            out, t1c, tt = [], 0, None
+            for sgn in signs:
+                sim = cell.simulation(aged, m, _seed(noise_seed, 3), dt, t1_length, threads)
+                n0 = sim.t1_count
+                tt, ss = _oscillate(cell, sim, sgn * amp, sch)
+                out.append(sgn * ss)
+                t1c += sim.t1_count - n0
+            dur = tt[-1]
+            return tt, np.mean(out, axis=0), t1c / len(signs) / tissues[k].n_cells / dur
+        return _run_with_retries(one, base_seed, retries)
+
+    def moduli(tt: np.ndarray, ss: np.ndarray, sch: _Schedule, amp: float):
+        e = amp * sch.gain
+        return (analysis.storage_loss_moduli(tt, ss, e, sch.omega, periods=sch.periods),
+                analysis.lockin_moduli(tt, ss, e, sch.omega, periods=sch.periods))
+
+    nm, nw = mot.size, len(scheds)
+    shape = (nm, nw)
+    G1, G2, E1, E2, L1, L2, F1, F2, T1 = (np.full(shape, np.nan) for _ in range(9))
+    mem1 = np.full((nm, nw, max(nmem)), np.nan)
+    mem2 = np.full((nm, nw, max(nmem)), np.nan)
+    for i, m in enumerate(mot):
+        for j, sch in enumerate(scheds):
+            series, rates = [], []
+            for k in range(nmem[i]):
+                (tt, ss, rate), f = run_member(float(m), k, sch, eps0, _seed(seed, 17, i, k))
+                failures += f
+                series.append(ss)
+                rates.append(rate)
+                g, _ = moduli(tt, ss, sch, eps0)
+                mem1[i, j, k], mem2[i, j, k] = g.storage, g.loss
+            mean = np.mean(series, axis=0)
+            g, lk = moduli(tt, mean, sch, eps0)
+            G1[i, j], G2[i, j], L1[i, j], L2[i, j] = g.storage, g.loss, lk.storage, lk.loss
+            E1[i, j] = _stderr(mem1[i, j, : nmem[i]][:, None])[0]
+            E2[i, j] = _stderr(mem2[i, j, : nmem[i]][:, None])[0]
+            T1[i, j] = float(np.mean(rates))
+            if lowpass is not None:
+                fm = _lowpass_moduli(tt, mean, eps0 * sch.gain, sch.omega, sch.periods, lowpass)
+                F1[i, j], F2[i, j] = fm.storage, fm.loss
+    w = np.array([s.omega for s in scheds])
+    omega_c = np.array([analysis.crossover_frequency(w, G1[i], G2[i]) for i in range(nm)])
+    tau_v = 1.0 / omega_c
+    tau_err = np.full(nm, np.nan)
+    for i in range(nm):
+        n = nmem[i]
+        if n >= 2 and math.isfinite(tau_v[i]):
+            loo = []
+            for drop in range(n):
+                keep = [q for q in range(n) if q != drop]
+                # leave-one-out moduli: the projection is linear, so average the member moduli
+                g1 = mem1[i, :, keep].mean(axis=0)
+                g2 = mem2[i, :, keep].mean(axis=0)
+                loo.append(1.0 / analysis.crossover_frequency(w, g1, g2))
+            tau_err[i] = _jackknife(loo, tau_v[i])
+
+    linear = None
+    if linear_check:
+        if omega_linear is None:
+            target = math.exp(0.5 * (math.log(w_req[0]) + math.log(w_req[-1])))
+            jl = int(np.argmin(np.abs(np.log(w_req) - math.log(target))))
+        else:
+            jl = int(np.argmin(np.abs(np.log(w_req) - math.log(_positive("omega_linear", omega_linear)))))
+        sch = scheds[jl]
+        amp2 = eps0 * _positive("linear_factor", linear_factor)
+        rows = []
+        for i, m in enumerate(mot):
+            series = []
+            for k in range(nmem[i]):
+                (tt, ss, _), f = run_member(float(m), k, sch, amp2, _seed(seed, 17, i, k))
+                failures += f
+                series.append(ss)
+            g, _ = moduli(tt, np.mean(series, axis=0), sch, amp2)
+            z1, z2 = complex(G1[i, jl], G2[i, jl]), complex(g.storage, g.loss)
+            err = math.hypot(E1[i, jl], E2[i, jl]) / abs(z1) if math.isfinite(E1[i, jl]) else math.nan
+            rows.append(dict(motility=float(m), storage=[G1[i, jl], g.storage], loss=[G2[i, jl], g.loss],
+                             rel_change=abs(z2 - z1) / abs(z1), rel_error_at_eps0=err))
+        linear = dict(omega=float(sch.omega), amplitudes=[eps0, amp2], rows=rows)
+
+    params = dict(n_cells=n_cells, aspect=aspect, periods=int(periods), transient=transient, dt=dt,
+                  t1_length=t1_length, relax_time=relax_time, age_time=age_time, max_chunk=max_chunk,
+                  min_chunks=int(min_chunks), chunks_per_period=[s.chunks for s in scheds],
+                  chunk_steps=[s.chunk_steps for s in scheds], staircase_gain=[s.gain for s in scheds],
+                  omega_requested=w_req.tolist(), antisymmetric=antisymmetric, lowpass=lowpass, seed=seed,
+                  model=repr(model), diverged_and_rerun=failures)
+    return OscillatoryShear(
+        motility=mot, omega=w, strain_amplitude=eps0, storage=G1, loss=G2, storage_err=E1, loss_err=E2,
+        storage_lockin=L1, loss_lockin=L2, storage_filtered=F1, loss_filtered=F2, omega_c=omega_c, tau_V=tau_v,
+        tau_V_err=tau_err, t1_rate=T1, geometry=geometry, members=tuple(nmem), linear=linear, params=params,
+        member_storage=mem1, member_loss=mem2)
+
+
+# --------------------------------------------------------------------------------------
+# stepping error of the staircase
+# --------------------------------------------------------------------------------------
+
+
+def stepping_error(model: Model | None = None, omega: Any = None, chunks: Sequence[int] = (10, 20, 40, 80),
+                   *, strain_amplitude: float = 1e-3, nx: int = 4, ny: int = 4, dt: float = 2.5e-3,
+                   periods: int = 1) -> dict:
+    r"""Error of the strain staircase, measured on the honeycomb against its exact :math:`G^*`.
+
+    A regular honeycomb at M = 0 is a standard linear solid with known :math:`G^*(\omega)`
+    (:func:`honeycomb_moduli`). It is driven with N chunks per period (midpoint staircase,
+    transient of 8 τ0 discarded) and analysed exactly as :func:`oscillatory_shear` does;
+    also shown: the naive staircase (strain at the start of each chunk, one sample per chunk,
+    no sinc correction). Returns, for each ω and N, the relative errors
+    :math:`|G^*_\mathrm{meas} - G^*|/|G^*|`.
+    """
+    model = Model() if model is None else model
+    h = honeycomb_moduli(model)
+    ws = np.atleast_1d(np.asarray([0.3 / h.tau, 1.0 / h.tau, 3.0 / h.tau] if omega is None else omega, dtype=float))
+    t0 = Tissue.hexagonal(nx, ny, periodic=True)
+    out = dict(tau0=h.tau, omega=ws.tolist(), chunks=list(chunks), midpoint=[], naive=[])
+    for w in ws:
+        row_mid, row_naive = [], []
+        for n in chunks:
+            k = max(1, int(round(2 * math.pi / w / n / dt)))
+            sch = _Schedule(omega=2 * math.pi / (n * k * dt), chunks=int(n), chunk_steps=k,
+                            transient_chunks=int(math.ceil(8 * h.tau / (k * dt))), periods=periods)
+            exact = complex(h.complex_modulus(sch.omega))
+            cell = _Cell(t0, "lees_edwards", model, 1.0, 0.5)
+            sim = Simulation(t0, model, dt=dt, motility=0.0, t1_length=0.0, t2_area=0.0, threads=1)
+            tt, ss = _oscillate(cell, sim, strain_amplitude, sch)
+            g = analysis.storage_loss_moduli(tt, ss, strain_amplitude * sch.gain, sch.omega, periods=periods)
+            row_mid.append(abs(complex(g.storage, g.loss) - exact) / abs(exact))
+            # naive: strain at chunk start, sampled once per chunk (end), no sinc correction
+            sim = Simulation(t0, model, dt=dt, motility=0.0, t1_length=0.0, t2_area=0.0, threads=1)
+            total = sch.transient_chunks + sch.chunks * periods
+            delta = k * dt
+            tn, sn, cur = [], [], 0.0
+            for q in range(total):
+                new = strain_amplitude * math.sin(sch.omega * q * delta)
+                cell.set_strain(sim, new, cur)
+                cur = new
+                sim.run_steps(k)
+                tn.append((q + 1) * delta)
+                sn.append(cell.stress(sim))
+            g = analysis.storage_loss_moduli(np.array(tn), np.array(sn), strain_amplitude, sch.omega,
+                                             periods=periods)
+            row_naive.append(abs(complex(g.storage, g.loss) - exact) / abs(exact))
+        out["midpoint"].append(row_mid)
+        out["naive"].append(row_naive)
+    return out
