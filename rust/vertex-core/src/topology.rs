@@ -445,18 +445,25 @@ mod tests {
 
     #[test]
     fn interior_and_boundary_t2() {
-        for (periodic, cell) in [(false, 9usize), (false, 1), (true, 5)] {
+        let mut done = Vec::new();
+        for (periodic, cell) in [(false, 9usize), (false, 1), (false, 2), (true, 5)] {
             let mut m = Mesh::hexagonal(4, 4, periodic).unwrap();
-            // Make `cell` a triangle by three T1s on alternate edges, then shrink it.
+            // Make `cell` a triangle by T1s on its edges, then shrink it.
             let ring = m.cells()[cell].clone();
-            for k in [0usize, 2, 4] {
+            for k in 0..ring.len() {
+                if m.cells()[cell].len() == 3 {
+                    break;
+                }
                 let (a, b) = (ring[k], ring[(k + 1) % ring.len()]);
-                let _ = apply_t1(&mut m, a, b, 0.05);
+                if m.neighbours(a).contains(&b) && m.cells()[cell].contains(&a) && m.cells()[cell].contains(&b) {
+                    let _ = apply_t1(&mut m, a, b, 0.05);
+                }
             }
             if m.cells()[cell].len() != 3 {
-                continue; // boundary cell with refused T1s: covered by another case
+                continue;
             }
             m.validate().unwrap();
+            let boundary = m.cells()[cell].iter().any(|&v| m.is_boundary_vertex(v));
             shrink_cell(&mut m, cell, 0.3);
             let (nc, nv) = (m.n_cells(), m.n_vertices());
             let id = m.cell_ids()[cell];
@@ -465,6 +472,8 @@ mod tests {
             assert_eq!(m.n_cells(), nc - 1);
             assert_eq!(m.n_vertices(), nv - 2);
             assert!(!m.cell_ids().contains(&id));
+            done.push((periodic, boundary));
         }
+        assert!(done.contains(&(false, false)) && done.contains(&(false, true)) && done.contains(&(true, false)), "cases run: {done:?}");
     }
 }
