@@ -1056,13 +1056,21 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
     signs = (1.0, -1.0) if antisymmetric else (1.0,)
     failures = 0
 
+    aged_cache: dict[tuple[float, int, int], tuple[_Cell, Tissue]] = {}
+
     def aged_tissue(m: float, k: int, noise_seed: int) -> tuple[_Cell, Tissue]:
-        cell = _Cell(tissues[k], geometry, model, clamp_depth, bulk_fraction)
-        if age_time > 0 and m > 0:
-            pre = cell.simulation(tissues[k], m, _seed(noise_seed, 2), dt, t1_length, threads)
-            pre.run(_steps(age_time, dt) * dt)
-            return cell, pre.tissue
-        return cell, tissues[k]
+        # The same (motility, member, seed) always ages to the same tissue: age it once and
+        # reuse it for every frequency and amplitude.
+        key = (m, k, noise_seed)
+        if key not in aged_cache:
+            cell = _Cell(tissues[k], geometry, model, clamp_depth, bulk_fraction)
+            aged = tissues[k]
+            if age_time > 0 and m > 0:
+                pre = cell.simulation(tissues[k], m, _seed(noise_seed, 2), dt, t1_length, threads)
+                pre.run(_steps(age_time, dt) * dt)
+                aged = pre.tissue
+            aged_cache[key] = (cell, aged)
+        return aged_cache[key]
 
     def run_member(m: float, k: int, sch: _Schedule, amp: float, base_seed: int):
         def one(noise_seed: int):

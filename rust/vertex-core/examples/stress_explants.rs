@@ -1,6 +1,12 @@
 //! Long free-explant runs over seeds and motilities, validating the mesh periodically.
 //! `cargo run --release -p vertex-core --example stress_explants -- [steps] [seeds]`
-use vertex_core::{geometry::Vec2, mesh::Mesh, model::Model, motility::Field, sim::{SimConfig, Simulation}};
+use vertex_core::{
+    geometry::Vec2,
+    mesh::Mesh,
+    model::Model,
+    motility::Field,
+    sim::{SimConfig, Simulation},
+};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -11,7 +17,12 @@ fn main() {
         let (mut ok, mut t1s, mut bt1s, mut reverts, mut subs, mut det, mut rej) = (0, 0, 0, 0, 0, 0, 0);
         for seed in 0..seeds {
             let mut mesh = Mesh::hexagonal(10, 10, false).expect("mesh");
-            let pos: Vec<Vec2> = mesh.positions().iter().enumerate().map(|(i, p)| p + Vec2::new(0.01 * ((i * 7 + seed as usize) % 5) as f64 - 0.02, 0.0)).collect();
+            let pos: Vec<Vec2> = mesh
+                .positions()
+                .iter()
+                .enumerate()
+                .map(|(i, p)| p + Vec2::new(0.01 * ((i * 7 + seed as usize) % 5) as f64 - 0.02, 0.0))
+                .collect();
             mesh.set_positions(&pos).expect("pos");
             let cfg = SimConfig { motility: Field::Uniform(m), seed, t1_length: t1, threads: Some(1), ..SimConfig::default() };
             let mut sim = Simulation::new(mesh, model, cfg).expect("sim");
@@ -38,6 +49,8 @@ fn main() {
                 Some(f) => eprintln!("M={m} seed={seed}: {f}"),
             }
         }
-        eprintln!("M={m} t1_length={t1}: {ok}/{seeds} runs of {steps} steps valid; T1 {t1s} (boundary {bt1s}); folds reverted {reverts}; sub-steps {subs}; detached {det}; moves rejected {rej}");
+        eprintln!(
+            "M={m} t1_length={t1}: {ok}/{seeds} runs of {steps} steps valid; T1 {t1s} (boundary {bt1s}); folds reverted {reverts}; sub-steps {subs}; detached {det}; moves rejected {rej}"
+        );
     }
 }

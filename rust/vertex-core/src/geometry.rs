@@ -132,7 +132,11 @@ pub fn signed_area(ring: &[Vec2]) -> f64 {
 #[must_use]
 pub fn segments_intersect(p1: Vec2, p2: Vec2, q1: Vec2, q2: Vec2) -> bool {
     // Disjoint bounding boxes: no contact (the common case, decided without products).
-    if p1.x.max(p2.x) < q1.x.min(q2.x) || q1.x.max(q2.x) < p1.x.min(p2.x) || p1.y.max(p2.y) < q1.y.min(q2.y) || q1.y.max(q2.y) < p1.y.min(p2.y) {
+    if p1.x.max(p2.x) < q1.x.min(q2.x)
+        || q1.x.max(q2.x) < p1.x.min(p2.x)
+        || p1.y.max(p2.y) < q1.y.min(q2.y)
+        || q1.y.max(q2.y) < p1.y.min(p2.y)
+    {
         return false;
     }
     let d1 = (p2 - p1).perp(&(q1 - p1));

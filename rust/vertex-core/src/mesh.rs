@@ -70,7 +70,10 @@ impl Mesh {
             if mesh.signed_area(c) <= 0.0 {
                 return Err(invalid(
                     "cells",
-                    format!("cell {c} is clockwise or degenerate (signed area {:.3e}); list its vertices counter-clockwise", mesh.signed_area(c)),
+                    format!(
+                        "cell {c} is clockwise or degenerate (signed area {:.3e}); list its vertices counter-clockwise",
+                        mesh.signed_area(c)
+                    ),
                 ));
             }
         }
@@ -376,8 +379,7 @@ impl Mesh {
             return Err(mesh_err("vertex-to-cell adjacency is stale".into()));
         }
         // Boundary edges: directed edges without their reverse.
-        let boundary: Vec<(u32, u32)> =
-            directed.keys().copied().filter(|&(a, b)| !directed.contains_key(&(b, a))).collect();
+        let boundary: Vec<(u32, u32)> = directed.keys().copied().filter(|&(a, b)| !directed.contains_key(&(b, a))).collect();
         let mut bdeg = vec![0u32; nv];
         let mut edeg = vec![0u32; nv];
         for &(a, b) in directed.keys() {
@@ -446,16 +448,13 @@ impl Mesh {
             enclosed += signed_area(&ring);
         }
         if chi != loops {
-            return Err(mesh_err(format!(
-                "Euler characteristic V − E + F = {chi} with {loops} boundary loops: the tissue has a hole"
-            )));
+            return Err(mesh_err(format!("Euler characteristic V − E + F = {chi} with {loops} boundary loops: the tissue has a hole")));
         }
         if (total_area - enclosed).abs() > 1e-8 * enclosed.abs().max(1.0) {
             return Err(mesh_err(format!("cell areas sum to {total_area}, the boundary encloses {enclosed}: cells overlap")));
         }
         // Boundary self-crossing, with a uniform grid so the check stays near-linear.
-        let seg: Vec<(Vec2, Vec2, u32, u32)> =
-            boundary.iter().map(|&(a, b)| (self.pos[a as usize], self.pos[b as usize], a, b)).collect();
+        let seg: Vec<(Vec2, Vec2, u32, u32)> = boundary.iter().map(|&(a, b)| (self.pos[a as usize], self.pos[b as usize], a, b)).collect();
         let h = seg.iter().map(|s| (s.1 - s.0).norm()).fold(0.0, f64::max).max(1e-9) * 2.0;
         let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
         for (k, s) in seg.iter().enumerate() {
@@ -592,7 +591,16 @@ mod tests {
         nan[1].x = f64::NAN;
         assert!(Mesh::from_parts(nan, vec![vec![0, 1, 2, 3]], None).is_err());
         // Two cells overlapping.
-        let pos = vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0), Vec2::new(0.5, 0.5), Vec2::new(1.5, 0.5), Vec2::new(1.5, 1.5), Vec2::new(0.5, 1.5)];
+        let pos = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(0.0, 1.0),
+            Vec2::new(0.5, 0.5),
+            Vec2::new(1.5, 0.5),
+            Vec2::new(1.5, 1.5),
+            Vec2::new(0.5, 1.5),
+        ];
         assert!(Mesh::from_parts(pos, vec![vec![0, 1, 2, 3], vec![4, 5, 6, 7]], None).is_err());
     }
 }

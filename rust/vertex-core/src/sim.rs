@@ -377,11 +377,15 @@ impl Simulation {
         check("t1_reset_factor", cfg.t1_reset_factor, cfg.t1_reset_factor > 1.0, "> 1 so a new edge starts longer than the threshold")?;
         check("t2_area", cfg.t2_area, cfg.t2_area >= 0.0, "≥ 0 (0 disables T2)")?;
         if cfg.t1_length > 0.0 {
-            let typical = (mesh.n_cells() as f64).recip() * (0..mesh.n_cells()).map(|c| mesh.perimeter(c) / mesh.cells()[c].len() as f64).sum::<f64>();
+            let typical = (mesh.n_cells() as f64).recip()
+                * (0..mesh.n_cells()).map(|c| mesh.perimeter(c) / mesh.cells()[c].len() as f64).sum::<f64>();
             if cfg.t1_length * cfg.t1_reset_factor >= typical {
                 return Err(invalid(
                     "t1_length",
-                    format!("{} times t1_reset_factor is not below the mean edge length {typical:.3}; use a threshold well below it", cfg.t1_length),
+                    format!(
+                        "{} times t1_reset_factor is not below the mean edge length {typical:.3}; use a threshold well below it",
+                        cfg.t1_length
+                    ),
                 ));
             }
         }
@@ -584,7 +588,18 @@ impl Simulation {
             let c = c as usize;
             let start = k.cell_off[c];
             let vs = &k.cell_vtx[start..start + k.cell_len[c] as usize];
-            scan_cell(space, model, vs, pos, &mut ring, &mut k.corner[start..start + vs.len()], c, self.cfg.t1_length, self.cfg.t2_area, &mut scan);
+            scan_cell(
+                space,
+                model,
+                vs,
+                pos,
+                &mut ring,
+                &mut k.corner[start..start + vs.len()],
+                c,
+                self.cfg.t1_length,
+                self.cfg.t2_area,
+                &mut scan,
+            );
         }
         self.finish_scan(scan)
     }
@@ -721,7 +736,10 @@ impl Simulation {
         self.kernel.fresh = true;
         if let Some((c, a)) = scan.inverted {
             self.kernel.fresh = false;
-            return Err(self.diverged(format!("cell {} is inverted or degenerate (area {a:.3e}); reduce dt or the motility", self.mesh.cell_ids()[c])));
+            return Err(self.diverged(format!(
+                "cell {} is inverted or degenerate (area {a:.3e}); reduce dt or the motility",
+                self.mesh.cell_ids()[c]
+            )));
         }
         let mut ring = Vec::new();
         for lp in &self.kernel.boundary_loops {
@@ -919,7 +937,9 @@ impl Simulation {
         }
         let boundary = self.mesh.space.is_none() && (self.mesh.is_boundary_vertex(a) || self.mesh.is_boundary_vertex(b));
         // A 2-fold corner of the free boundary has no junction to exchange: it merges.
-        let corner = [(a, b), (b, a)].into_iter().find(|&(p, _)| self.mesh.vertex_cells(p as usize).len() == 1 && self.mesh.neighbours(p).len() == 2);
+        let corner = [(a, b), (b, a)]
+            .into_iter()
+            .find(|&(p, _)| self.mesh.vertex_cells(p as usize).len() == 1 && self.mesh.neighbours(p).len() == 2);
         let result = if let Some((p, q)) = corner {
             let (removed, into) = (self.mesh.vertex_ids()[p as usize], self.mesh.vertex_ids()[q as usize]);
             merge_corner(&mut self.mesh, p, q).map(|()| {
@@ -949,7 +969,12 @@ impl Simulation {
         // triangle is collapsing, so it is extruded (T2) whatever its area.
         let result = match result {
             Err(Rejected::TooFewSides) if is_fold && self.cfg.t2_area > 0.0 => {
-                let tri = self.mesh.vertex_cells(a as usize).iter().copied().find(|&c| self.mesh.cells()[c as usize].len() == 3 && self.mesh.cells()[c as usize].contains(&b));
+                let tri = self
+                    .mesh
+                    .vertex_cells(a as usize)
+                    .iter()
+                    .copied()
+                    .find(|&c| self.mesh.cells()[c as usize].len() == 3 && self.mesh.cells()[c as usize].contains(&b));
                 match tri {
                     Some(c) => self.t2_on(c as usize),
                     None => Err(Rejected::TooFewSides),
@@ -958,7 +983,12 @@ impl Simulation {
             // Both tips on the free boundary with no cell to exchange: one side's cell hangs on
             // this edge alone, so it detaches.
             Err(Rejected::Degenerate) if self.mesh.periodic_box().is_none() => {
-                let hanging = self.mesh.vertex_cells(a as usize).iter().copied().find(|&c| self.mesh.cells()[c as usize].contains(&b) && self.hangs_on_one_edge(c as usize));
+                let hanging = self
+                    .mesh
+                    .vertex_cells(a as usize)
+                    .iter()
+                    .copied()
+                    .find(|&c| self.mesh.cells()[c as usize].contains(&b) && self.hangs_on_one_edge(c as usize));
                 match hanging {
                     Some(c) => self.detach_on(c as usize),
                     None => Err(Rejected::Degenerate),
@@ -1124,7 +1154,10 @@ impl Simulation {
             for id in cells {
                 let Some(c) = self.mesh.cell_ids().iter().position(|&x| x == id) else { continue };
                 let ring = &self.mesh.cells()[c];
-                if ring.len() != 3 || self.mesh.signed_area(c) >= self.cfg.t2_area || ring.iter().any(|&v| self.clamped.contains(&self.mesh.vertex_ids()[v as usize])) {
+                if ring.len() != 3
+                    || self.mesh.signed_area(c) >= self.cfg.t2_area
+                    || ring.iter().any(|&v| self.clamped.contains(&self.mesh.vertex_ids()[v as usize]))
+                {
                     continue;
                 }
                 match self.t2_on(c) {
@@ -1224,7 +1257,18 @@ impl VertexCtx<'_> {
 /// it in `scan` (inverted; short edge; small triangle; folded edges).
 #[allow(clippy::too_many_arguments)]
 #[inline]
-fn scan_cell<S: Space>(space: S, model: &Model, vs: &[u32], pos: &[Vec2], ring: &mut Vec<Vec2>, out: &mut [Vec2], c: usize, t1: f64, t2: f64, scan: &mut CellScan) {
+fn scan_cell<S: Space>(
+    space: S,
+    model: &Model,
+    vs: &[u32],
+    pos: &[Vec2],
+    ring: &mut Vec<Vec2>,
+    out: &mut [Vec2],
+    c: usize,
+    t1: f64,
+    t2: f64,
+    scan: &mut CellScan,
+) {
     ring.clear();
     let mut r = pos[vs[0] as usize];
     ring.push(r);
@@ -1233,6 +1277,7 @@ fn scan_cell<S: Space>(space: S, model: &Model, vs: &[u32], pos: &[Vec2], ring: 
         ring.push(r);
     }
     let g = cell_corner_forces(model, ring, out);
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // also catches a NaN area
     if !(g.area > 0.0) && scan.inverted.is_none() {
         scan.inverted = Some((c, g.area));
     }
@@ -1299,9 +1344,12 @@ fn par_vertices(out: &mut [Vec2], update: impl Fn(usize) -> Vec2 + Sync) -> Opti
             }
             bad
         })
-        .reduce(|| None, |a, b| match (a, b) {
-            (Some(x), Some(y)) => Some(x.min(y)),
-            (x, None) => x,
-            (None, y) => y,
-        })
+        .reduce(
+            || None,
+            |a, b| match (a, b) {
+                (Some(x), Some(y)) => Some(x.min(y)),
+                (x, None) => x,
+                (None, y) => y,
+            },
+        )
 }

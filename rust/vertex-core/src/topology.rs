@@ -159,9 +159,7 @@ pub fn apply_t1_at(mesh: &mut Mesh, a: u32, b: u32, new_length: f64, centre_on_n
     if mesh.neighbours(a).len() != 3 || mesh.neighbours(b).len() != 3 {
         return Err(Rejected::Valence);
     }
-    let third = |v: u32| -> Vec<u32> {
-        mesh.vcells[v as usize].iter().copied().filter(|&c| Some(c) != l && Some(c) != r).collect()
-    };
+    let third = |v: u32| -> Vec<u32> { mesh.vcells[v as usize].iter().copied().filter(|&c| Some(c) != l && Some(c) != r).collect() };
     let (ta, tb) = (third(a), third(b));
     if ta.len() > 1 || tb.len() > 1 {
         return Err(Rejected::Valence);
@@ -428,7 +426,8 @@ mod tests {
         let mut m = Mesh::hexagonal(4, 4, true).unwrap();
         let lx = m.periodic_box().unwrap().lx;
         // An edge whose end points are stored on opposite sides of the box.
-        let (a, b) = m.edges().into_iter().find(|&(a, b)| (m.positions()[a as usize] - m.positions()[b as usize]).norm() > 0.5 * lx).unwrap();
+        let (a, b) =
+            m.edges().into_iter().find(|&(a, b)| (m.positions()[a as usize] - m.positions()[b as usize]).norm() > 0.5 * lx).unwrap();
         apply_t1(&mut m, a, b, 0.05).unwrap();
         m.validate().unwrap();
     }

@@ -13,7 +13,8 @@ use vertex_core::topology::{apply_t1, apply_t2};
 fn jittered(nx: usize, ny: usize, periodic: bool, seed: u64, amount: f64) -> Mesh {
     let mut m = Mesh::hexagonal(nx, ny, periodic).unwrap();
     let mut rng = StdRng::seed_from_u64(seed);
-    let pos: Vec<Vec2> = m.positions().iter().map(|p| p + Vec2::new(rng.random_range(-amount..amount), rng.random_range(-amount..amount))).collect();
+    let pos: Vec<Vec2> =
+        m.positions().iter().map(|p| p + Vec2::new(rng.random_range(-amount..amount), rng.random_range(-amount..amount))).collect();
     m.set_positions(&pos).unwrap();
     m.validate().unwrap();
     m

@@ -52,7 +52,12 @@ impl PyMesh {
     /// Build from positions, CSR cell rings (offsets, indices) and an optional box (Lx, Ly, tilt).
     #[staticmethod]
     #[pyo3(signature = (vertices, offsets, indices, r#box=None))]
-    fn from_arrays(vertices: PyReadonlyArray2<'_, f64>, offsets: PyReadonlyArray1<'_, i64>, indices: PyReadonlyArray1<'_, i64>, r#box: Option<(f64, f64, f64)>) -> PyResult<Self> {
+    fn from_arrays(
+        vertices: PyReadonlyArray2<'_, f64>,
+        offsets: PyReadonlyArray1<'_, i64>,
+        indices: PyReadonlyArray1<'_, i64>,
+        r#box: Option<(f64, f64, f64)>,
+    ) -> PyResult<Self> {
         let pos = points(&vertices, "vertices")?;
         let (off, idx) = (offsets.as_array().to_vec(), indices.as_array().to_vec());
         let mut cells = Vec::with_capacity(off.len().saturating_sub(1));
@@ -61,7 +66,10 @@ impl PyMesh {
             if s < 0 || e < s || e as usize > idx.len() {
                 return Err(PyValueError::new_err("cells: offsets must be non-decreasing and within the index array"));
             }
-            let ring: PyResult<Vec<u32>> = idx[s as usize..e as usize].iter().map(|&v| u32::try_from(v).map_err(|_| PyValueError::new_err(format!("cells: vertex index {v} is negative or too large")))).collect();
+            let ring: PyResult<Vec<u32>> = idx[s as usize..e as usize]
+                .iter()
+                .map(|&v| u32::try_from(v).map_err(|_| PyValueError::new_err(format!("cells: vertex index {v} is negative or too large"))))
+                .collect();
             cells.push(ring?);
         }
         Ok(Self(mesh::Mesh::from_parts(pos, cells, make_box(r#box)?).map_err(to_py)?))
@@ -164,10 +172,12 @@ impl PyModel {
     }
     /// Per-cell stresses, shape (n_cells, 2, 2).
     fn cell_stresses<'py>(&self, py: Python<'py>, mesh: &PyMesh) -> Bound<'py, PyArray2<f64>> {
-        let rows: Vec<f64> = (0..mesh.0.n_cells()).flat_map(|c| {
-            let s = self.0.cell_stress(&mesh.0, c);
-            [s[(0, 0)], s[(0, 1)], s[(1, 0)], s[(1, 1)]]
-        }).collect();
+        let rows: Vec<f64> = (0..mesh.0.n_cells())
+            .flat_map(|c| {
+                let s = self.0.cell_stress(&mesh.0, c);
+                [s[(0, 0)], s[(0, 1)], s[(1, 0)], s[(1, 1)]]
+            })
+            .collect();
         Array2::from_shape_vec((mesh.0.n_cells(), 4), rows).expect("n × 4").into_pyarray(py)
     }
 }
@@ -193,7 +203,8 @@ impl PyField {
         if c.len() != amplitudes.len() || c.len() != sigmas.len() {
             return Err(PyValueError::new_err("hotspots: centers, amplitudes and sigmas must have the same length"));
         }
-        let spots = c.into_iter().zip(amplitudes).zip(sigmas).map(|((center, amplitude), sigma)| Hotspot { center, amplitude, sigma }).collect();
+        let spots =
+            c.into_iter().zip(amplitudes).zip(sigmas).map(|((center, amplitude), sigma)| Hotspot { center, amplitude, sigma }).collect();
         Ok(Self(Field::Hotspots { background, spots }))
     }
     #[staticmethod]
@@ -210,7 +221,18 @@ impl PyField {
 }
 
 fn counters_dict(c: Counters) -> HashMap<&'static str, u64> {
-    HashMap::from([("t1", c.t1), ("t1_boundary", c.t1_boundary), ("t1_rejected", c.t1_rejected), ("merges", c.merges), ("folds_reverted", c.folds_reverted), ("substeps", c.substeps), ("detached", c.detached), ("moves_rejected", c.moves_rejected), ("t2", c.t2), ("t2_rejected", c.t2_rejected)])
+    HashMap::from([
+        ("t1", c.t1),
+        ("t1_boundary", c.t1_boundary),
+        ("t1_rejected", c.t1_rejected),
+        ("merges", c.merges),
+        ("folds_reverted", c.folds_reverted),
+        ("substeps", c.substeps),
+        ("detached", c.detached),
+        ("moves_rejected", c.moves_rejected),
+        ("t2", c.t2),
+        ("t2_rejected", c.t2_rejected),
+    ])
 }
 
 /// The simulation engine. One Python thread per Simulation.
@@ -222,13 +244,39 @@ impl PySim {
     #[new]
     #[pyo3(signature = (mesh, model, *, dt, eta, motility, frame, seed, t1_length, t1_reset_factor, t2_area, threads, integrator, validate))]
     #[allow(clippy::too_many_arguments)]
-    fn new(mesh: &PyMesh, model: &PyModel, dt: f64, eta: f64, motility: &PyField, frame: &str, seed: u64, t1_length: f64, t1_reset_factor: f64, t2_area: f64, threads: Option<usize>, integrator: &str, validate: bool) -> PyResult<Self> {
+    fn new(
+        mesh: &PyMesh,
+        model: &PyModel,
+        dt: f64,
+        eta: f64,
+        motility: &PyField,
+        frame: &str,
+        seed: u64,
+        t1_length: f64,
+        t1_reset_factor: f64,
+        t2_area: f64,
+        threads: Option<usize>,
+        integrator: &str,
+        validate: bool,
+    ) -> PyResult<Self> {
         let frame = match frame {
             "material" => Frame::Material,
             "lab" => Frame::Lab,
             other => return Err(PyValueError::new_err(format!("frame must be \"material\" or \"lab\", got {other:?}"))),
         };
-        let cfg = SimConfig { dt, eta, motility: motility.0.clone(), frame, seed, t1_length, t1_reset_factor, t2_area, threads, integrator: Integrator::from_name(integrator).map_err(to_py)?, validate_every_step: validate };
+        let cfg = SimConfig {
+            dt,
+            eta,
+            motility: motility.0.clone(),
+            frame,
+            seed,
+            t1_length,
+            t1_reset_factor,
+            t2_area,
+            threads,
+            integrator: Integrator::from_name(integrator).map_err(to_py)?,
+            validate_every_step: validate,
+        };
         Ok(Self(sim::Simulation::new(mesh.0.clone(), model.0, cfg).map_err(to_py)?))
     }
 
@@ -265,12 +313,17 @@ impl PySim {
     /// merge (ids: removed vertex, the vertex it merged into), 4 = detachment of a cell
     /// hanging on one edge at the free boundary (id_a: the cell).
     fn take_events<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray2<u64>> {
-        let rows: Vec<u64> = self.0.take_events().into_iter().flat_map(|e| match e {
-            Event::T1 { step, vertices, boundary } => [1, step, vertices.0, vertices.1, u64::from(boundary)],
-            Event::T2 { step, cell, new_vertex } => [2, step, cell, new_vertex, 0],
-            Event::Merge { step, removed, into } => [3, step, removed, into, 1],
-            Event::Detach { step, cell } => [4, step, cell, 0, 1],
-        }).collect();
+        let rows: Vec<u64> = self
+            .0
+            .take_events()
+            .into_iter()
+            .flat_map(|e| match e {
+                Event::T1 { step, vertices, boundary } => [1, step, vertices.0, vertices.1, u64::from(boundary)],
+                Event::T2 { step, cell, new_vertex } => [2, step, cell, new_vertex, 0],
+                Event::Merge { step, removed, into } => [3, step, removed, into, 1],
+                Event::Detach { step, cell } => [4, step, cell, 0, 1],
+            })
+            .collect();
         Array2::from_shape_vec((rows.len() / 5, 5), rows).expect("n × 5").into_pyarray(py)
     }
     fn cell_motilities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
@@ -302,7 +355,18 @@ impl PySim {
     /// Restart from a mesh (with its stable ids), step and counters.
     fn restore(&mut self, mesh: &PyMesh, step: u64, counters: HashMap<String, u64>) -> PyResult<()> {
         let get = |k: &str| counters.get(k).copied().unwrap_or(0);
-        let c = Counters { t1: get("t1"), t1_boundary: get("t1_boundary"), t1_rejected: get("t1_rejected"), merges: get("merges"), folds_reverted: get("folds_reverted"), substeps: get("substeps"), detached: get("detached"), moves_rejected: get("moves_rejected"), t2: get("t2"), t2_rejected: get("t2_rejected") };
+        let c = Counters {
+            t1: get("t1"),
+            t1_boundary: get("t1_boundary"),
+            t1_rejected: get("t1_rejected"),
+            merges: get("merges"),
+            folds_reverted: get("folds_reverted"),
+            substeps: get("substeps"),
+            detached: get("detached"),
+            moves_rejected: get("moves_rejected"),
+            t2: get("t2"),
+            t2_rejected: get("t2_rejected"),
+        };
         self.0.restore(mesh.0.clone(), step, c).map_err(to_py)
     }
 }
