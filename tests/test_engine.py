@@ -196,3 +196,38 @@ def test_divergence_stops_with_step_time_and_cell_and_keeps_the_last_state():
     assert np.all(np.isfinite(last.vertices))
     assert np.all(last.areas() > 0)
     assert sim.time < 100.0
+
+
+def test_box_shear_streams_affinely_and_tilts_the_box():
+    t = av.Tissue.hexagonal(8, 8, periodic=True)  # regular: zero force on every vertex
+    model = av.Model()
+    sim = av.Simulation(t, model, motility=0.0, t1_length=0.0)
+    sim.set_shear("box", base=0.0, amplitude=0.02, omega=2 * np.pi / 0.01, t0=0.0)
+    sim.run_steps(1)  # ε(dt) = 0.02 sin(2π dt / 0.01) = 0.02 sin(π/2) = 0.02
+    eps = 0.02
+    assert sim.imposed_strain == pytest.approx(eps)
+    lx, ly, tilt = sim.tissue.box
+    assert tilt == pytest.approx(eps * ly)
+    expected = t.with_box((lx, ly, eps * ly), affine=True)
+    d = sim.tissue.vertices - expected.vertices
+    d -= np.round(d[:, 1:2] / ly) * np.array([eps * ly, ly])
+    d[:, 0] -= np.round(d[:, 0] / lx) * lx
+    np.testing.assert_allclose(d, 0.0, atol=1e-9)
+    np.testing.assert_allclose(sim.stress(), model.stress(expected), atol=1e-9)
+    assert sim.stress()[0, 1] > 0
+
+
+def test_clamped_shear_moves_clamped_layers_affinely():
+    t = av.Tissue.hexagonal(10, 10)
+    v = t.vertices
+    y0 = 0.5 * (v[:, 1].min() + v[:, 1].max())
+    layer = np.abs(v[:, 1] - y0) > 0.4 * np.ptp(v[:, 1])
+    sim = av.Simulation(t, av.Model(), motility=0.01, seed=2)
+    sim.clamp(t.vertex_ids[layer])
+    sim.set_shear("clamped", base=0.05, y0=y0)
+    sim.run(0.5)
+    now = sim.tissue.vertices
+    np.testing.assert_allclose(now[layer, 0], v[layer, 0] + 0.05 * (v[layer, 1] - y0), atol=1e-12)
+    np.testing.assert_allclose(now[layer, 1], v[layer, 1], atol=1e-12)
+    with pytest.raises(ValueError, match="periodic"):
+        sim.set_shear("box", base=0.1)

@@ -216,6 +216,27 @@ class Simulation:
                                  finite("tau_on", tau_on, positive=True), finite("tau_off", tau_off, nonneg=True),
                                  finite("t_start", t_start))
 
+    def set_shear(self, mode: str | None, *, base: float = 0.0, amplitude: float = 0.0, omega: float = 0.0,
+                  t0: float = 0.0, y0: float = 0.0) -> None:
+        r"""Impose simple shear :math:`\varepsilon(t) = \mathrm{base} + \varepsilon_0 \sin(\omega (t - t_0))`
+        (``base`` alone before ``t0``), evaluated every step in Rust, relative to the state now.
+
+        ``mode="box"`` (periodic tissues, Lees–Edwards): the box tilt follows ``ε L_y`` and every
+        free vertex streams affinely, ``Δx = Δε y``, each step. ``mode="clamped"``: the clamped
+        vertices (see :meth:`clamp`) follow ``x = x_ref + ε (y_ref − y0)``. ``mode=None`` stops
+        imposing the shear; the tissue keeps its deformation.
+        """
+        if mode is None:
+            self._sim.set_shear(None)
+            return
+        self._sim.set_shear(mode, finite("base", base), finite("amplitude", amplitude),
+                            finite("omega", omega, nonneg=True), finite("t0", t0), finite("y0", y0))
+
+    @property
+    def imposed_strain(self) -> float | None:
+        """Strain imposed by :meth:`set_shear` so far (``None`` without a shear)."""
+        return self._sim.imposed_strain
+
     def set_positions(self, vertices: Any) -> None:
         """Move the vertices (same topology; the result is validated)."""
         self._sim.set_positions(points("vertices", vertices, self._sim.mesh().vertices().shape[0]))

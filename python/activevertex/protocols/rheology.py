@@ -446,11 +446,14 @@ class StressRelaxation:
         Ensemble-mean bulk shear stress :math:`\sigma_{xy}(t)` [stress] and its standard error
         over members (NaN with one member).
     tau_s, tau_s_err : ndarray, shape (n_m,)
-        Relaxation time [time] of the fit (the time at which :math:`\sigma - \sigma_{res}`
-        falls to :math:`1/e` of its initial value, see :func:`activevertex.analysis.fit_stress_relaxation`)
-        and its error (jackknife over members; the fit covariance with one member).
+        Stress-relaxation time [time]: the slow (motility-driven) time :math:`\tau_s` of the
+        biexponential fit (``fit_model="biexponential"``), or τ of the stretched exponential;
+        error by jackknife over members (the fit covariance with one member).
     residual_stress, residual_stress_err : ndarray, shape (n_m,)
         Fitted plateau :math:`\sigma_{res}` [stress] and its error.
+    tau_e, tau_e_err : ndarray, shape (n_m,)
+        Model-light cross-check of τ_s: the time at which the fitted curve falls to
+        :math:`\sigma(0)/e` (NaN for a solid whose plateau stays above it).
     late_stress, late_stress_err : ndarray, shape (n_m,)
         Model-free cross-check of the plateau: mean stress over the last ``late_window``
         fraction of the record.
@@ -478,6 +481,8 @@ class StressRelaxation:
     tau_s_err: np.ndarray
     residual_stress: np.ndarray
     residual_stress_err: np.ndarray
+    tau_e: np.ndarray
+    tau_e_err: np.ndarray
     late_stress: np.ndarray
     late_stress_err: np.ndarray
     tau_fast: np.ndarray
@@ -553,7 +558,7 @@ class StressRelaxation:
             "motility": self.motility, "strain": self.strain, "geometry": self.geometry,
             "fit_model": self.fit_model, "members": list(self.members),
             "time": self.time, "stress": self.stress, "stress_err": self.stress_err,
-            "tau_s": self.tau_s, "tau_s_err": self.tau_s_err,
+            "tau_s": self.tau_s, "tau_s_err": self.tau_s_err, "tau_e": self.tau_e, "tau_e_err": self.tau_e_err,
             "residual_stress": self.residual_stress, "residual_stress_err": self.residual_stress_err,
             "late_stress": self.late_stress, "late_stress_err": self.late_stress_err,
             "tau_fast": self.tau_fast, "tau_slow": self.tau_slow, "amp_fast": self.amp_fast,
@@ -570,6 +575,28 @@ def _fit(t: np.ndarray, s: np.ndarray, model: str):
             return analysis.fit_stress_relaxation(t, s, model=model)
         except ValueError:
             return None
+
+
+def _tau_of(fit) -> float:
+    """τ_s of a fit: the slow time of a biexponential, τ of a stretched exponential."""
+    if fit is None:
+        return math.nan
+    return float(fit.params["tau_slow"] if fit.model == "biexponential" else fit.params["tau"])
+
+
+def _tau_e(fit, t: np.ndarray) -> float:
+    """Time at which the fitted curve falls to 1/e of its value at t = 0 (NaN if it does not
+    within ten times the record: e.g. a solid whose plateau is above σ(0)/e)."""
+    if fit is None:
+        return math.nan
+    from scipy import optimize
+
+    s0 = float(fit(np.array([0.0]))[0])
+    g = lambda x: float(fit(np.array([x]))[0]) - s0 / math.e  # noqa: E731
+    hi = 10.0 * t[-1]
+    if g(0.0) * g(hi) > 0:
+        return math.nan
+    return float(optimize.brentq(g, 0.0, hi, xtol=1e-10 * hi))
 
 
 def _single_fit_rms(t: np.ndarray, s: np.ndarray) -> float:
@@ -594,7 +621,7 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
                       geometry: str = "lees_edwards", n_cells: int = 100, aspect: float | None = None,
                       members: Any = 2, model: Model | None = None, dt: float = 2.5e-3, t1_length: float = 0.04,
                       relax_time: float = 100.0, age_time: float = 50.0, n_samples: int = 120,
-                      antisymmetric: bool = True, fit_model: str = "stretched", late_window: float = 0.2,
+                      antisymmetric: bool = True, fit_model: str = "biexponential", late_window: float = 0.2,
                       clamp_depth: float = 1.0, bulk_fraction: float = 0.5, seed: int = 0,
                       threads: int | None = 1, retries: int = 2, tissues: Sequence[Tissue] | None = None,
                       ) -> StressRelaxation:
@@ -606,14 +633,22 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
     :math:`\sigma_{xy}` of the bulk is sampled at ``n_samples`` log-spaced times up to
     ``duration``. With ``antisymmetric`` each member is a ± pair (module docstring).
 
-    Fit (documented model): ``fit_model="stretched"`` (default),
-    :math:`\sigma(t) = \sigma_{res} + \Delta\, e^{-(t/\tau)^b}`, gives ``tau_s`` (= τ, the
-    1/e time) and ``residual_stress`` (= :math:`\sigma_{res}`); ``"biexponential"``,
-    :math:`\sigma_{res} + A_f e^{-t/\tau_f} + A_s e^{-t/\tau_{sl}}`, can be chosen instead (τ_s is
-    then its 1/e time). The biexponential is always fitted too, with a single exponential, to
-    test biphasic decay (:attr:`StressRelaxation.biphasic`). Note that when the slow time
-    exceeds the record the fitted plateau is an extrapolation; ``late_stress`` (mean over
-    the last ``late_window`` of the record) is the model-free cross-check.
+    Fit (documented model): ``fit_model="biexponential"`` (default),
+
+    .. math:: \sigma(t) = \sigma_{res} + A_f e^{-t/\tau_f} + A_s e^{-t/\tau_s},
+       \qquad \tau_f \le \tau_s,
+
+    by :func:`activevertex.analysis.fit_stress_relaxation`. The fast phase
+    (:math:`\tau_f \sim` 1–3) is the deterministic, non-affine elastic relaxation of the
+    vertices (it is there at M = 0, see :func:`honeycomb_moduli`); the slow phase is the
+    motility-driven relaxation by rearrangements, and ``tau_s`` is its time; ``residual_stress``
+    is the plateau :math:`\sigma_{res}`. ``fit_model="stretched"``
+    (:math:`\sigma_{res} + \Delta e^{-(t/\tau)^b}`, ``tau_s`` = τ) is the alternative. The
+    biexponential and a single exponential are always fitted, to test biphasic decay
+    (:attr:`StressRelaxation.biphasic`). When the slow time exceeds the record the fitted
+    plateau is an extrapolation; ``late_stress`` (mean over the last ``late_window`` of the
+    record) is the model-free cross-check of the plateau, and ``tau_e`` (fall to
+    :math:`\sigma(0)/e`) that of τ_s.
 
     Parameters
     ----------
@@ -733,17 +768,21 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
         mean = mc.mean(axis=0)
         fit = _fit(t, mean, fit_model)
         bi = fit if fit_model == "biexponential" else _fit(t, mean, "biexponential")
+        tau = _tau_of(fit)
         if fit is not None and mc.shape[0] >= 2:
             loo = [_fit(t, np.delete(mc, j, axis=0).mean(axis=0), fit_model) for j in range(mc.shape[0])]
-            tau_err = _jackknife([f.tau_s if f else math.nan for f in loo], fit.tau_s)
+            tau_err = _jackknife([_tau_of(f) for f in loo], tau)
             res_err = _jackknife([f.residual_stress if f else math.nan for f in loo], fit.residual_stress)
+            tau_e_err = _jackknife([_tau_e(f, t) for f in loo], _tau_e(fit, t))
         elif fit is not None:
-            tau_err, res_err = fit.tau_s_err, fit.residual_stress_err
+            tau_err = fit.param_errors["tau_slow" if fit_model == "biexponential" else "tau"]
+            res_err = fit.residual_stress_err
+            tau_e_err = math.nan
         else:
-            tau_err = res_err = math.nan
+            tau_err = res_err = tau_e_err = math.nan
         late_members = mc[:, late].mean(axis=1)
         rows.append(dict(
-            tau_s=fit.tau_s if fit else math.nan, tau_s_err=tau_err,
+            tau_s=tau, tau_s_err=tau_err, tau_e=_tau_e(fit, t), tau_e_err=tau_e_err,
             residual=fit.residual_stress if fit else math.nan, residual_err=res_err,
             late=float(late_members.mean()), late_err=float(_stderr(late_members[:, None])[0]),
             tau_fast=bi.params["tau_fast"] if bi else math.nan, tau_slow=bi.params["tau_slow"] if bi else math.nan,
@@ -763,7 +802,8 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
     return StressRelaxation(
         motility=mot, strain=strain, time=t, stress=np.array([c.mean(axis=0) for c in curves]),
         stress_err=np.array([_stderr(c) for c in curves]), tau_s=col("tau_s"), tau_s_err=col("tau_s_err"),
-        residual_stress=col("residual"), residual_stress_err=col("residual_err"), late_stress=col("late"),
+        residual_stress=col("residual"), residual_stress_err=col("residual_err"), tau_e=col("tau_e"),
+        tau_e_err=col("tau_e_err"), late_stress=col("late"),
         late_stress_err=col("late_err"), tau_fast=col("tau_fast"), tau_slow=col("tau_slow"),
         amp_fast=col("amp_fast"), amp_slow=col("amp_slow"), rms_single=col("rms_single"),
         rms_biexp=col("rms_biexp"), rms_fit=col("rms_fit"), t1_rate=np.array(t1), fit_model=fit_model,
@@ -793,8 +833,10 @@ class _Schedule:
 
 
 def _schedule(omega: float, dt: float, periods: int, transient: float | None, max_chunk: float,
-              min_chunks: int, min_chunk_steps: int) -> _Schedule:
+              min_chunks: int, min_chunk_steps: int, window: float | None = None) -> _Schedule:
     period = 2.0 * math.pi / omega
+    if window is not None:
+        periods = max(periods, int(math.floor(window / period + 0.5)))
     n = max(min_chunks, math.ceil(period / max_chunk))
     k = max(min_chunk_steps, int(round(period / n / dt)))
     n = max(min_chunks, int(round(period / (k * dt))))
@@ -857,14 +899,21 @@ class OscillatoryShear:
     storage, loss : ndarray, shape (n_m, n_w)
         :math:`G'`, :math:`G''` by the study's 3×3 projection of the ensemble-mean stress.
     storage_err, loss_err : ndarray, shape (n_m, n_w)
-        Standard errors over members (NaN with one member).
+        Standard errors: over members when there are at least two, else ``noise``.
+    noise : ndarray, shape (n_m, n_w)
+        Noise estimate from the symmetric halves of the ± pairs (their projection at ω is
+        pure noise, and at least as large as that of the antisymmetric halves), as a standard
+        error of the ensemble-mean moduli; NaN if not antisymmetric.
     storage_lockin, loss_lockin : ndarray, shape (n_m, n_w)
         Lock-in (Hann-window) cross-check on the same data.
     storage_filtered, loss_filtered : ndarray, shape (n_m, n_w)
         The projection after the study's zero-phase low-pass filter (NaN if ``lowpass`` is None).
     omega_c, tau_V, tau_V_err : ndarray, shape (n_m,)
         Lowest :math:`G' = G''` crossover, :math:`\tau_V = 1/\omega_c` (NaN if no crossing in
-        the swept range) and its jackknife error over members.
+        the swept range) and its error: the standard deviation of :math:`\tau_V` over a
+        parametric bootstrap (G′, G″ redrawn from normal distributions with the errors above).
+    crossing_fraction : ndarray, shape (n_m,)
+        Fraction of bootstrap draws with a crossing in the swept range.
     linear : dict or None
         Linear-regime check: for each motility, :math:`G'` and :math:`G''` at ``omega_linear``
         for amplitudes ε0 and ``linear_factor``·ε0, and the relative change of :math:`|G^*|`.
@@ -888,6 +937,8 @@ class OscillatoryShear:
     omega_c: np.ndarray
     tau_V: np.ndarray
     tau_V_err: np.ndarray
+    crossing_fraction: np.ndarray
+    noise: np.ndarray
     t1_rate: np.ndarray
     geometry: str
     members: tuple
@@ -953,18 +1004,21 @@ class OscillatoryShear:
             "storage_lockin": self.storage_lockin, "loss_lockin": self.loss_lockin,
             "storage_filtered": self.storage_filtered, "loss_filtered": self.loss_filtered,
             "tan_delta": self.tan_delta, "omega_c": self.omega_c, "tau_V": self.tau_V,
-            "tau_V_err": self.tau_V_err, "t1_rate": self.t1_rate, "linear": self.linear, "params": self.params,
+            "tau_V_err": self.tau_V_err, "crossing_fraction": self.crossing_fraction, "noise": self.noise,
+            "t1_rate": self.t1_rate, "linear": self.linear, "params": self.params,
         })
 
 
 def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01, 0.03, 0.1, 0.3), *,
-                      strain_amplitude: float = 0.05, periods: int = 1, transient: float | None = 150.0,
+                      strain_amplitude: float = 0.05, periods: int = 1, window: float | None = None,
+                      transient: float | None = 150.0,
                       geometry: str = "lees_edwards", n_cells: int = 100, aspect: float | None = None,
                       members: Any = 1, model: Model | None = None, dt: float = 2.5e-3,
                       t1_length: float = 0.04, relax_time: float = 100.0, age_time: float = 50.0,
                       max_chunk: float = 0.5, min_chunks: int = 40, min_chunk_steps: int = 20,
                       antisymmetric: bool = True, lowpass: float | None = 4.0,
-                      linear_check: bool = True, linear_factor: float = 2.0, omega_linear: float | None = None,
+                      linear_check: bool = True, linear_factor: float = 0.5, omega_linear: float | None = None,
+                      linear_motility: Any = None,
                       clamp_depth: float = 1.0, bulk_fraction: float = 0.5, seed: int = 0,
                       threads: int | None = 1, retries: int = 2, tissues: Sequence[Tissue] | None = None,
                       ) -> OscillatoryShear:
@@ -981,8 +1035,10 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
     (:func:`activevertex.analysis.crossover_frequency`) and :math:`\tau_V = 1/\omega_c`.
 
     Linear-regime check (``linear_check``): at ``omega_linear`` (default: the swept
-    frequency nearest the geometric middle of the sweep) every motility is also run at
-    amplitude ``linear_factor``·ε0 with the same seeds; ``linear["rel_change"]`` is
+    frequency nearest the geometric middle of the sweep, near the crossovers) each motility
+    in ``linear_motility`` (default: all) is also run at amplitude ``linear_factor``·ε0 with
+    the same seeds (common noise, so the comparison is sharper than either error bar);
+    ``linear["rows"][i]["rel_change"]`` is
     :math:`|G^*(f\varepsilon_0) - G^*(\varepsilon_0)|/|G^*(\varepsilon_0)|`.
 
     Parameters
@@ -994,7 +1050,10 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
     strain_amplitude : float
         ε0 (keep it small: linear response).
     periods : int
-        Whole periods analysed after the transient.
+        Whole periods analysed after the transient (at least).
+    window : float or None
+        If given, analyse ``round(window / period)`` whole periods when that is more than
+        ``periods``: a similar analysed time, hence a similar noise, at every frequency.
     transient : float or None
         Time discarded before the analysed periods [time]; None: one period. Should exceed a
         few τ_V.
@@ -1043,8 +1102,10 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
     mot = raw[order]
     nmem = _members(members, mot.size)
     nmem = [nmem[i] for i in order]
-    scheds = [_schedule(float(w), dt, int(periods), transient, max_chunk, int(min_chunks), int(min_chunk_steps))
-              for w in w_req]
+    if window is not None:
+        window = _positive("window", window)
+    scheds = [_schedule(float(w), dt, int(periods), transient, max_chunk, int(min_chunks), int(min_chunk_steps),
+                        window) for w in w_req]
     if len({s.omega for s in scheds}) != len(scheds):
         raise ValueError("omega: two requested frequencies map to the same realised frequency; space them further")
     if tissues is None:
@@ -1080,10 +1141,12 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
                 sim = cell.simulation(aged, m, _seed(noise_seed, 3), dt, t1_length, threads)
                 n0 = sim.t1_count
                 tt, ss = _oscillate(cell, sim, sgn * amp, sch)
-                out.append(sgn * ss)
+                out.append(ss)
                 t1c += sim.t1_count - n0
             dur = tt[-1]
-            return tt, np.mean(out, axis=0), t1c / len(signs) / tissues[k].n_cells / dur
+            anti = 0.5 * (out[0] - out[1]) if antisymmetric else out[0]
+            sym = 0.5 * (out[0] + out[1]) if antisymmetric else None
+            return tt, anti, sym, t1c / len(signs) / tissues[k].n_cells / dur
         return _run_with_retries(one, base_seed, retries)
 
     def moduli(tt: np.ndarray, ss: np.ndarray, sch: _Schedule, amp: float):
@@ -1093,24 +1156,34 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
 
     nm, nw = mot.size, len(scheds)
     shape = (nm, nw)
-    G1, G2, E1, E2, L1, L2, F1, F2, T1 = (np.full(shape, np.nan) for _ in range(9))
+    G1, G2, E1, E2, L1, L2, F1, F2, T1, NZ = (np.full(shape, np.nan) for _ in range(10))
     mem1 = np.full((nm, nw, max(nmem)), np.nan)
     mem2 = np.full((nm, nw, max(nmem)), np.nan)
     for i, m in enumerate(mot):
         for j, sch in enumerate(scheds):
-            series, rates = [], []
+            series, rates, noise2 = [], [], []
             for k in range(nmem[i]):
-                (tt, ss, rate), f = run_member(float(m), k, sch, eps0, _seed(seed, 17, i, k))
+                (tt, ss, sym, rate), f = run_member(float(m), k, sch, eps0, _seed(seed, 17, i, k))
                 failures += f
                 series.append(ss)
                 rates.append(rate)
                 g, _ = moduli(tt, ss, sch, eps0)
                 mem1[i, j, k], mem2[i, j, k] = g.storage, g.loss
+                if sym is not None:
+                    # The symmetric half of a ± pair has no component at ω in the mean (even
+                    # orders only): its projection at ω is one draw of the noise.
+                    gs, _ = moduli(tt, sym, sch, eps0)
+                    noise2.append(0.5 * (gs.storage**2 + gs.loss**2))
             mean = np.mean(series, axis=0)
             g, lk = moduli(tt, mean, sch, eps0)
             G1[i, j], G2[i, j], L1[i, j], L2[i, j] = g.storage, g.loss, lk.storage, lk.loss
-            E1[i, j] = _stderr(mem1[i, j, : nmem[i]][:, None])[0]
-            E2[i, j] = _stderr(mem2[i, j, : nmem[i]][:, None])[0]
+            if noise2:
+                NZ[i, j] = math.sqrt(float(np.mean(noise2)) / nmem[i])
+            if nmem[i] >= 2:
+                E1[i, j] = _stderr(mem1[i, j, : nmem[i]][:, None])[0]
+                E2[i, j] = _stderr(mem2[i, j, : nmem[i]][:, None])[0]
+            else:
+                E1[i, j] = E2[i, j] = NZ[i, j]
             T1[i, j] = float(np.mean(rates))
             if lowpass is not None:
                 fm = _lowpass_moduli(tt, mean, eps0 * sch.gain, sch.omega, sch.periods, lowpass)
@@ -1118,18 +1191,7 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
     w = np.array([s.omega for s in scheds])
     omega_c = np.array([analysis.crossover_frequency(w, G1[i], G2[i]) for i in range(nm)])
     tau_v = 1.0 / omega_c
-    tau_err = np.full(nm, np.nan)
-    for i in range(nm):
-        n = nmem[i]
-        if n >= 2 and math.isfinite(tau_v[i]):
-            loo = []
-            for drop in range(n):
-                keep = [q for q in range(n) if q != drop]
-                # leave-one-out moduli: the projection is linear, so average the member moduli
-                g1 = mem1[i, :, keep].mean(axis=0)
-                g2 = mem2[i, :, keep].mean(axis=0)
-                loo.append(1.0 / analysis.crossover_frequency(w, g1, g2))
-            tau_err[i] = _jackknife(loo, tau_v[i])
+    tau_err, cross_frac = _crossover_bootstrap(w, G1, G2, E1, E2, _seed(seed, 23))
 
     linear = None
     if linear_check:
@@ -1141,10 +1203,13 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
         sch = scheds[jl]
         amp2 = eps0 * _positive("linear_factor", linear_factor)
         rows = []
+        check = mot if linear_motility is None else _motilities(linear_motility)
         for i, m in enumerate(mot):
+            if not np.any(np.isclose(check, m, rtol=1e-12, atol=0)):
+                continue
             series = []
             for k in range(nmem[i]):
-                (tt, ss, _), f = run_member(float(m), k, sch, amp2, _seed(seed, 17, i, k))
+                (tt, ss, _, _), f = run_member(float(m), k, sch, amp2, _seed(seed, 17, i, k))
                 failures += f
                 series.append(ss)
             g, _ = moduli(tt, np.mean(series, axis=0), sch, amp2)
@@ -1163,8 +1228,29 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
     return OscillatoryShear(
         motility=mot, omega=w, strain_amplitude=eps0, storage=G1, loss=G2, storage_err=E1, loss_err=E2,
         storage_lockin=L1, loss_lockin=L2, storage_filtered=F1, loss_filtered=F2, omega_c=omega_c, tau_V=tau_v,
-        tau_V_err=tau_err, t1_rate=T1, geometry=geometry, members=tuple(nmem), linear=linear, params=params,
+        tau_V_err=tau_err, crossing_fraction=cross_frac, noise=NZ, t1_rate=T1, geometry=geometry, members=tuple(nmem), linear=linear, params=params,
         member_storage=mem1, member_loss=mem2)
+
+
+def _crossover_bootstrap(w, G1, G2, E1, E2, seed: int, draws: int = 400) -> tuple[np.ndarray, np.ndarray]:
+    """Parametric-bootstrap error of τ_V = 1/ω_c, and the fraction of draws that cross."""
+    rng = np.random.default_rng(seed)
+    nm = G1.shape[0]
+    err, frac = np.full(nm, np.nan), np.full(nm, np.nan)
+    for i in range(nm):
+        if not (np.all(np.isfinite(E1[i])) and np.all(np.isfinite(E2[i]))):
+            continue
+        taus = []
+        for _ in range(draws):
+            g1 = G1[i] + E1[i] * rng.standard_normal(w.size)
+            g2 = G2[i] + E2[i] * rng.standard_normal(w.size)
+            wc = analysis.crossover_frequency(w, g1, g2)
+            if math.isfinite(wc):
+                taus.append(1.0 / wc)
+        frac[i] = len(taus) / draws
+        if len(taus) >= 10:
+            err[i] = float(np.std(taus, ddof=1))
+    return err, frac
 
 
 # --------------------------------------------------------------------------------------

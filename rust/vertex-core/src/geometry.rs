@@ -90,6 +90,9 @@ pub trait Space: Sync + Copy {
     fn delta(&self, a: Vec2, b: Vec2) -> Vec2;
     /// Canonical stored position of `p`.
     fn wrap(&self, p: Vec2) -> Vec2;
+    /// The same kind of space with the mesh's current box (a sheared box changes in a step).
+    #[must_use]
+    fn refreshed(self, current: Option<PeriodicBox>) -> Self;
 }
 
 /// The open plane: a free boundary.
@@ -105,6 +108,9 @@ impl Space for Plane {
     fn wrap(&self, p: Vec2) -> Vec2 {
         p
     }
+    fn refreshed(self, _: Option<PeriodicBox>) -> Self {
+        self
+    }
 }
 
 impl Space for PeriodicBox {
@@ -117,6 +123,9 @@ impl Space for PeriodicBox {
         // Fast path: a point already inside, the usual case after a small move.
         let s = p.x - p.y * self.tilt / self.ly;
         if p.y >= 0.0 && p.y < self.ly && s >= 0.0 && s < self.lx { p } else { PeriodicBox::wrap(self, p) }
+    }
+    fn refreshed(self, current: Option<PeriodicBox>) -> Self {
+        current.unwrap_or(self)
     }
 }
 

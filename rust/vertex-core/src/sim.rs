@@ -89,6 +89,72 @@ impl PulsedShearForce {
     }
 }
 
+/// How an imposed shear strain enters the tissue.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ShearMode {
+    /// Periodic box (Lees–Edwards): the box tilt follows `ε L_y` and every free vertex
+    /// streams affinely, `Δx = Δε y`, in each step.
+    Box,
+    /// Clamped vertices follow `x = x_ref + ε (y_ref − y0)`, `y = y_ref` (their positions
+    /// when the shear was set); the other vertices respond freely.
+    Clamped {
+        /// Height of the shear's fixed line.
+        y0: f64,
+    },
+}
+
+/// An imposed simple shear `ε(t) = base + amplitude · sin(ω (t − t0))` for `t ≥ t0` (and
+/// `base` before), the strain relative to the state when it is set (so `base` is a step strain,
+/// applied by the first move).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShearProtocol {
+    /// Constant part of the strain (a step strain).
+    pub base: f64,
+    /// Oscillation amplitude ε0.
+    pub amplitude: f64,
+    /// Angular frequency ω.
+    pub omega: f64,
+    /// Start time of the oscillation.
+    pub t0: f64,
+    /// Where the strain enters.
+    pub mode: ShearMode,
+}
+
+impl ShearProtocol {
+    /// Checked settings.
+    pub fn new(base: f64, amplitude: f64, omega: f64, t0: f64, mode: ShearMode) -> Result<Self> {
+        check("base", base, true, "finite")?;
+        check("amplitude", amplitude, true, "finite")?;
+        check("omega", omega, omega >= 0.0, "non-negative")?;
+        check("t0", t0, true, "finite")?;
+        if let ShearMode::Clamped { y0 } = mode {
+            check("y0", y0, true, "finite")?;
+        }
+        Ok(Self { base, amplitude, omega, t0, mode })
+    }
+
+    /// `ε(t)`.
+    #[must_use]
+    pub fn strain(&self, t: f64) -> f64 {
+        self.base + if t >= self.t0 { self.amplitude * (self.omega * (t - self.t0)).sin() } else { 0.0 }
+    }
+}
+
+/// An imposed shear in progress: the protocol, the strain applied so far, and the state it
+/// is applied relative to.
+#[derive(Debug, Clone)]
+struct ShearState {
+    protocol: ShearProtocol,
+    /// `ε` of the protocol when it was set (the reference state's strain).
+    at_set: f64,
+    /// `ε` of the protocol at the end of the last move.
+    applied: f64,
+    /// Box tilt of the reference state (box mode).
+    tilt0: f64,
+    /// Clamped vertices' reference positions by id (clamped mode).
+    reference: HashMap<u64, Vec2>,
+}
+
 /// Settings of a run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimConfig {
@@ -228,6 +294,8 @@ struct Kernel {
     fresh: bool,
     /// Free-boundary loops (vertex slots, interior on the left).
     boundary_loops: Vec<Vec<u32>>,
+    /// Reference positions of clamped vertices under a clamped shear (by slot).
+    clamp_ref: Vec<Vec2>,
     /// Slot of each vertex id at the last full rebuild.
     slot_of: HashMap<u64, u32>,
     /// Motility of each cell slot (material frame) and the cell ids it was built for.
@@ -355,6 +423,7 @@ pub struct Simulation {
     clamped: HashSet<u64>,
     external: HashMap<u64, Vec2>,
     body: Option<PulsedShearForce>,
+    shear: Option<ShearState>,
     cell_motility: HashMap<u64, f64>,
     kernel: Kernel,
     pool: Arc<rayon::ThreadPool>,
@@ -420,6 +489,7 @@ impl Simulation {
             clamped: HashSet::new(),
             external: HashMap::new(),
             body: None,
+            shear: None,
             cell_motility,
             kernel: Kernel::default(),
             pool,
@@ -510,6 +580,45 @@ impl Simulation {
         self.external = forces.iter().copied().collect();
         self.compile();
         Ok(())
+    }
+
+    /// Impose a shear protocol (replacing any previous one), relative to the current state;
+    /// `None` stops imposing it (the tissue keeps its deformation).
+    pub fn set_shear(&mut self, protocol: Option<ShearProtocol>) -> Result<()> {
+        let Some(p) = protocol else {
+            self.shear = None;
+            self.compile();
+            return Ok(());
+        };
+        let (tilt0, reference) = match p.mode {
+            ShearMode::Box => {
+                let b = self
+                    .mesh
+                    .periodic_box()
+                    .ok_or_else(|| invalid("mode", "box shear needs a periodic tissue; use clamped shear for a free one"))?;
+                (b.tilt, HashMap::new())
+            }
+            ShearMode::Clamped { .. } => {
+                if self.clamped.is_empty() {
+                    return Err(invalid("mode", "clamped shear needs clamped vertices; call clamp(...) first"));
+                }
+                let m = &self.mesh;
+                (
+                    0.0,
+                    m.vertex_ids().iter().zip(m.positions()).filter(|(id, _)| self.clamped.contains(id)).map(|(&id, &p)| (id, p)).collect(),
+                )
+            }
+        };
+        // The state now is the reference, at zero strain; the first move applies ε(t).
+        self.shear = Some(ShearState { protocol: p, at_set: 0.0, applied: 0.0, tilt0, reference });
+        self.compile();
+        Ok(())
+    }
+
+    /// The strain imposed so far by the shear protocol (relative to when it was set).
+    #[must_use]
+    pub fn imposed_strain(&self) -> Option<f64> {
+        self.shear.as_ref().map(|s| s.applied - s.at_set)
     }
 
     /// Set or remove the pulsed sinusoidal body force.
@@ -653,6 +762,12 @@ impl Simulation {
                 .collect()
         } else {
             Vec::new()
+        };
+        k.clamp_ref = match &self.shear {
+            Some(ShearState { reference, .. }) if !reference.is_empty() => {
+                m.vertex_ids().iter().zip(m.positions()).map(|(id, p)| reference.get(id).copied().unwrap_or(*p)).collect()
+            }
+            _ => Vec::new(),
         };
         k.clamped = if self.clamped.is_empty() { Vec::new() } else { m.vertex_ids().iter().map(|id| self.clamped.contains(id)).collect() };
         k.external = if self.external.is_empty() {
@@ -835,10 +950,34 @@ impl Simulation {
         let t = self.time() + iv.start * self.cfg.dt;
         let body = self.body.filter(|b| b.is_on(t));
         let lab = (self.cfg.frame == Frame::Lab && !self.cfg.motility.is_zero()).then_some(&self.cfg.motility);
+        let strain_end = self.shear.as_ref().map(|s| s.protocol.strain(t + iv.length() * self.cfg.dt));
+        let (stream, clamp_shift) = match (&self.shear, strain_end) {
+            (Some(s), Some(e)) => match s.protocol.mode {
+                ShearMode::Box => (e - s.applied, None),
+                ShearMode::Clamped { y0 } => (0.0, Some((e - s.at_set, y0))),
+            },
+            _ => (0.0, None),
+        };
+        // A box shear tilts the box with the strain the vertices stream by; positions are
+        // wrapped into the tilted box.
+        let box_before = self.mesh.space;
+        let box_after = match (&self.shear, strain_end, box_before) {
+            (Some(s), Some(e), Some(mut b)) if s.protocol.mode == ShearMode::Box => {
+                let tilt = s.tilt0 + (e - s.at_set) * b.ly;
+                b.tilt = tilt - (tilt / b.lx).round() * b.lx; // an equivalent Lees–Edwards image
+                Some(b)
+            }
+            _ => box_before,
+        };
+        let wrap_space = space.refreshed(box_after);
+        let clamp_ref = self.kernel.clamp_ref.clone(); // empty unless a clamped shear runs
         let ctx = VertexCtx {
             key: StepKey::new(self.cfg.seed, self.step, Stream::VertexNoise),
             bridge: StepKey::new(self.cfg.seed, self.step, Stream::Bridge),
             iv,
+            stream,
+            clamp_shift,
+            clamp_ref: &clamp_ref,
             dt: self.cfg.dt * iv.length(),
             eta: self.cfg.eta,
             body,
@@ -851,7 +990,7 @@ impl Simulation {
             Integrator::Euler => {
                 let mut trial = std::mem::take(&mut k.trial);
                 let (g, amp, clamped) = (Gather::new(k, ctx.body), &k.amp, &k.clamped);
-                let bad = par_vertices(&mut trial, |v| ctx.advance(space, pos[v], g.force(pos, v), v, amp, clamped));
+                let bad = par_vertices(&mut trial, |v| ctx.advance(wrap_space, pos[v], g.force(pos, v), v, amp, clamped));
                 k.trial = trial;
                 bad
             }
@@ -861,10 +1000,10 @@ impl Simulation {
                 force1.par_iter_mut().enumerate().for_each(|(v, f)| *f = g.force(pos, v));
                 k.force1 = force1;
                 let (force1, amp, clamped) = (&k.force1, &k.amp, &k.clamped);
-                let predictor_bad = par_vertices(&mut k.predictor, |v| ctx.advance(space, pos[v], force1[v], v, amp, clamped));
+                let predictor_bad = par_vertices(&mut k.predictor, |v| ctx.advance(wrap_space, pos[v], force1[v], v, amp, clamped));
                 if predictor_bad.is_none() {
                     let predictor = std::mem::take(&mut k.predictor);
-                    let scan2 = Self::cell_pass(space, &self.model, k, &predictor, 0.0, 0.0);
+                    let scan2 = Self::cell_pass(wrap_space, &self.model, k, &predictor, 0.0, 0.0);
                     if let Some((c, a)) = scan2.inverted {
                         k.predictor = predictor;
                         let id = self.mesh.cell_ids()[c];
@@ -874,7 +1013,7 @@ impl Simulation {
                     let (g, amp, clamped, force1) = (Gather::new(k, ctx.body), &k.amp, &k.clamped, &k.force1);
                     let bad = par_vertices(&mut trial, |v| {
                         let f2 = g.force(&predictor, v);
-                        ctx.advance(space, pos[v], (force1[v] + f2) * 0.5, v, amp, clamped)
+                        ctx.advance(wrap_space, pos[v], (force1[v] + f2) * 0.5, v, amp, clamped)
                     });
                     k.trial = trial;
                     k.predictor = predictor;
@@ -889,16 +1028,26 @@ impl Simulation {
             return Err(self.diverged(format!("vertex {id} moved to a non-finite position; reduce dt or the forces")));
         }
         std::mem::swap(&mut self.mesh.pos, &mut self.kernel.trial);
+        self.mesh.space = box_after;
+        let space = wrap_space;
         let scan = match self.scan(space) {
             Ok(scan) => scan,
             Err(e) => {
                 std::mem::swap(&mut self.mesh.pos, &mut self.kernel.trial);
+                self.mesh.space = box_before;
                 self.kernel.fresh = false;
                 return Err(e);
             }
         };
+        let applied = |sim: &mut Self| {
+            if let (Some(s), Some(e)) = (sim.shear.as_mut(), strain_end) {
+                s.applied = e;
+            }
+        };
         if scan.folded.is_empty() {
-            return self.settle(space, scan);
+            self.settle(space, scan)?;
+            applied(self);
+            return Ok(());
         }
         // Folds can fail to resolve: keep what is needed to undo this move, and the
         // positions before it by vertex id (for the fold guard).
@@ -907,11 +1056,15 @@ impl Simulation {
         let settled = self.settle(space, scan);
         self.pre_move = None;
         match settled {
-            Ok(()) => Ok(()),
+            Ok(()) => {
+                applied(self);
+                Ok(())
+            }
             Err(e) => {
                 let before_move = std::mem::take(&mut self.kernel.trial);
                 self.mesh = mesh;
                 self.mesh.pos = before_move;
+                self.mesh.space = box_before;
                 self.counters = Counters { substeps: self.counters.substeps, ..counters };
                 self.events.truncate(n_events);
                 self.touched.clear();
@@ -1206,6 +1359,11 @@ struct VertexCtx<'a> {
     key: StepKey,
     bridge: StepKey,
     iv: Interval,
+    /// Affine streaming `Δx = stream · y` of free vertices (box shear), 0 if none.
+    stream: f64,
+    /// Clamped vertices' target strain and fixed line `(ε, y0)` (clamped shear).
+    clamp_shift: Option<(f64, f64)>,
+    clamp_ref: &'a [Vec2],
     dt: f64,
     eta: f64,
     body: Option<PulsedShearForce>,
@@ -1238,9 +1396,16 @@ impl VertexCtx<'_> {
     #[inline]
     fn advance<S: Space>(&self, space: S, r: Vec2, f: Vec2, v: usize, amp: &[f64], clamped: &[bool]) -> Vec2 {
         if !clamped.is_empty() && clamped[v] {
-            return r;
+            return match self.clamp_shift {
+                Some((e, y0)) => {
+                    let q = self.clamp_ref[v];
+                    space.wrap(Vec2::new(q.x + e * (q.y - y0), q.y))
+                }
+                None => r,
+            };
         }
         let mut dr = f * (self.dt / self.eta);
+        dr.x += self.stream * r.y;
         let a = match self.lab {
             Some(field) => (2.0 * field.at(r).unwrap_or(0.0) * self.dt / self.iv.length() / self.eta).sqrt(),
             None if amp.is_empty() => 0.0,

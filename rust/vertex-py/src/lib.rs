@@ -10,7 +10,7 @@ use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
 use vertex_core::geometry::{PeriodicBox, Vec2};
 use vertex_core::motility::{Field, Frame, Hotspot};
-use vertex_core::sim::{Counters, Event, Integrator, PulsedShearForce, SimConfig};
+use vertex_core::sim::{Counters, Event, Integrator, PulsedShearForce, ShearMode, ShearProtocol, SimConfig};
 use vertex_core::{Error, mesh, model, sim};
 
 create_exception!(activevertex, ActiveVertexError, PyException, "Base class of activevertex errors.");
@@ -344,6 +344,22 @@ impl PySim {
         let body = f0.map(|f0| PulsedShearForce::new(f0, k0, phase, tau_on, tau_off, t_start)).transpose().map_err(to_py)?;
         self.0.set_body_force(body);
         Ok(())
+    }
+    /// Impose `ε(t) = base + amplitude sin(ω (t − t0))` through the box ("box") or the
+    /// clamped vertices ("clamped", fixed line y0); `mode=None` removes it.
+    #[pyo3(signature = (mode=None, base=0.0, amplitude=0.0, omega=0.0, t0=0.0, y0=0.0))]
+    fn set_shear(&mut self, mode: Option<&str>, base: f64, amplitude: f64, omega: f64, t0: f64, y0: f64) -> PyResult<()> {
+        let protocol = match mode {
+            None => None,
+            Some("box") => Some(ShearProtocol::new(base, amplitude, omega, t0, ShearMode::Box).map_err(to_py)?),
+            Some("clamped") => Some(ShearProtocol::new(base, amplitude, omega, t0, ShearMode::Clamped { y0 }).map_err(to_py)?),
+            Some(other) => return Err(PyValueError::new_err(format!("mode must be \"box\" or \"clamped\", got {other:?}"))),
+        };
+        self.0.set_shear(protocol).map_err(to_py)
+    }
+    #[getter]
+    fn imposed_strain(&self) -> Option<f64> {
+        self.0.imposed_strain()
     }
     fn set_positions(&mut self, vertices: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
         self.0.set_positions(&points(&vertices, "vertices")?).map_err(to_py)

@@ -1,0 +1,911 @@
+r"""Explant protocols and structural analysis (the study's Fig. 1 and its T1-count figure).
+
+Five protocols, each returning a frozen result with the time series, ``.plot(ax=None)``
+(matplotlib; returns the figure) and ``.to_dict()`` (JSON-ready, NaN → ``None``):
+
+=====================  ==================================================================
+:func:`bulging`        rectangular explant, motility decaying exponentially from the
+                       posterior (low x) to the anterior end, starting stretched so that it
+                       first contracts (Fig. 1a,b): length and end widths vs time
+:func:`rounding`       three explants, one uniform motility each (anterior, middle,
+                       posterior; Fig. 1c–e): hull circularity vs time, time to 0.9
+:func:`overlap`        overlap function :math:`Q(t)` and :math:`\tau_\alpha` vs motility
+                       (Fig. 1f,g), from periodic tissues
+:func:`green_kubo`     :math:`\eta_{GK}` vs motility from the :math:`\sigma_{xy}`
+                       autocorrelation of periodic tissues (Fig. 1g), with error bars
+:func:`t1_counts`      cumulative T1 count vs time per motility (T1-count figure)
+=====================  ==================================================================
+
+Every protocol takes ``scale="quick"`` (seconds per protocol; the whole of Fig. 1 in about a
+minute on two cores) or ``scale="paper"`` (study-scale sizes and ensembles; tens of minutes),
+and any size, duration or ensemble can be overridden by keyword. ``seeds`` is a number of
+ensemble members or an explicit list; a curve from an ensemble carries ``<name>_err``, the
+standard error of the mean over members (``None`` for a single member). Runs are advanced
+in Python-side chunks of one recorded frame (the steps of a chunk run in Rust), cell centres
+are stored by stable cell id, and a cell removed by a T2 becomes a row of NaN.
+
+Parameter choices and their reasons
+-----------------------------------
+Model — ``EXPLANT_MODEL``: :math:`\lambda = A_0 = \eta = 1` (the study's), :math:`\beta = 0.2`,
+:math:`\gamma = -1.44`, so :math:`p_0 = 3.6`. The study calibrates :math:`\beta, \gamma` on these
+explant experiments without giving them. :math:`p_0 = 3.6 < 3.81` keeps the tissue solid
+without motility and lets motility in the study's range fluidise it (periodic 100 cells:
+:math:`\tau_\alpha > 300` at M = 0.005, 164 at 0.01, 48 at 0.02, 27 at 0.03). Doubling the
+package default :math:`\beta = 0.1` (at :math:`p_0 = 3.7`) doubles the contractile tension
+:math:`2\beta(P - p_0)` of the free boundary; with the default, 40-cell explants at M = 0.02
+lost 20–38 % of their cells in 1000 time units (boundary cells extruded by T2), with this
+model 0–5 %.
+
+T1 threshold — ``T1_LENGTH = 0.15`` (reset to 1.5× that): above the 0.08 needed against
+noise-driven folds at M ≳ 0.02 on a free boundary, and lowering the T1 barrier, which made
+the explants' shape respond to motility at all (with 0.08 and the default model the
+circularity of 40-cell explants did not depend on M within 1000 time units). The same
+threshold is used for the periodic tissues so that all of Fig. 1 is one model.
+
+Motilities — rounding: 0.005 / 0.01 / 0.02 (anterior / middle / posterior), inside the
+study's 0.001–0.04. Above 0.02 free explants are not usable with the current engine: at
+0.03–0.04 they lose a quarter to two thirds of their cells within 1000 time units and fold
+irrecoverably every few tens of time units. Bulk (overlap, Green–Kubo): 0.01–0.03 (quick)
+and 0.005–0.03 (paper): periodic tissues stand 0.03; below 0.01, :math:`\tau_\alpha` exceeds
+a quick record. Bulging: :math:`M = m_0\, e^{-(x - x_p)/\ell}` with :math:`m_0 = 0.02` at the
+posterior end :math:`x_p` and :math:`\ell = L_0/2`, so M falls :math:`e^2 \approx 7.4`-fold
+along the explant (to 0.0027, the anterior regime), an exponential posterior-to-anterior
+gradient as measured for PSM cell motility. Motility is attached to cells (material frame).
+
+Contracting start — every explant is a Lloyd-relaxed Voronoi rectangle (long axis x)
+scaled by ``stretch = 1.1`` about its centre, so cells start at about 1.13 A0 (Voronoi
+boundary cells are smaller than 1) with perimeters above :math:`p_0`: area elasticity and
+contractility both pull inwards and the explant first contracts, as in the study.
+Sizes — quick: 80-cell bulging explant (aspect 3), 40-cell rounding explants (aspect 3), 64-cell
+periodic boxes; paper: 200 / 100 / 256 cells. Durations — quick: 1000 time units for
+explants (4×10^5 steps), 500 for the bulk after 20 of equilibration; paper: 3000 and 2000.
+
+Bulk dynamics from periodic tissues — :math:`Q(t)`, :math:`\tau_\alpha` and
+:math:`\eta_{GK}` are material properties at a given motility, so they are measured in a
+periodic box with uniform M: no free boundary (whose cells move differently and are lost by
+T2), no drift or rotation of a finite explant, no need to define regions, and the box area
+:math:`A` of the Green–Kubo formula is exact. Centres are unwrapped frame to frame; the
+centre-of-mass drift is removed; probe length :math:`a = 0.5` (half a cell diameter).
+
+Green–Kubo — :math:`\sigma_{xy}` (virial, :meth:`Model.stress`) sampled every 0.1 time units
+(40 steps; the fast part of the autocorrelation decays over ~1), ensemble of independent
+tissues, member-averaged autocorrelation, cut-off by Sokal's window
+(:func:`activevertex.analysis.green_kubo_viscosity`). If the window is not reached within the
+record the integral is cut at a quarter of the record and reported as a lower bound
+(``cutoff_rule``).
+
+Engine caveats (reported with every result): see :mod:`activevertex.protocols._runner` for
+the rewind-on-fold policy; ``runs`` lists rewinds, where a run stopped, T1/T2 counts and
+cells lost for every member.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from activevertex import analysis
+from activevertex.model import Model
+from activevertex.motility import ExponentialGradient
+from activevertex.protocols._runner import RecordedRun
+from activevertex.tissue import Tissue
+
+__all__ = [
+    "EXPLANT_MODEL",
+    "T1_LENGTH",
+    "BulgingResult",
+    "BulkRecording",
+    "OverlapResult",
+    "RoundingResult",
+    "Snapshot",
+    "T1CountResult",
+    "ViscosityResult",
+    "bulging",
+    "explant_tissue",
+    "green_kubo",
+    "overlap",
+    "record_bulk",
+    "rounding",
+    "t1_counts",
+]
+
+#: Mechanics of Fig. 1 (see the module docstring): p0 = 3.6.
+EXPLANT_MODEL = {"lam": 1.0, "A0": 1.0, "beta": 0.2, "gamma": -1.44, "eta": 1.0}
+#: T1 threshold of Fig. 1.
+T1_LENGTH = 0.15
+
+_SCALES: dict[str, dict[str, dict[str, Any]]] = {
+    "bulging": {
+        "quick": {"n_cells": 80, "aspect": 3.0, "duration": 1000.0, "seeds": 2, "interval": 20.0},
+        "paper": {"n_cells": 200, "aspect": 3.5, "duration": 3000.0, "seeds": 6, "interval": 20.0},
+    },
+    "rounding": {
+        "quick": {"n_cells": 40, "aspect": 3.0, "duration": 1000.0, "seeds": 2, "interval": 10.0},
+        "paper": {"n_cells": 100, "aspect": 3.0, "duration": 3000.0, "seeds": 6, "interval": 10.0},
+    },
+    "bulk": {
+        "quick": {"motilities": (0.01, 0.015, 0.02, 0.03), "n_cells": 64, "duration": 500.0, "seeds": 2,
+                  "equilibrate": 20.0},
+        "paper": {"motilities": (0.005, 0.0075, 0.01, 0.015, 0.02, 0.03), "n_cells": 256, "duration": 2000.0,
+                  "seeds": 4, "equilibrate": 50.0},
+    },
+}
+
+ROUNDING_MOTILITIES = (0.005, 0.01, 0.02)
+REGION_NAMES = ("anterior", "middle", "posterior")
+
+
+# ------------------------------------------------------------------------------------------
+# helpers
+# ------------------------------------------------------------------------------------------
+
+def _settings(protocol: str, scale: str, overrides: dict[str, Any]) -> dict[str, Any]:
+    if scale not in ("quick", "paper"):
+        raise ValueError(f"scale must be 'quick' or 'paper', got {scale!r}")
+    s = dict(_SCALES[protocol][scale])
+    s.update({k: v for k, v in overrides.items() if v is not None})
+    return s
+
+
+def _seed_list(seeds: int | Sequence[int]) -> list[int]:
+    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
+        if seeds < 1:
+            raise ValueError(f"seeds must be >= 1 or a list of seeds, got {seeds}")
+        return list(range(int(seeds)))
+    out = [int(s) for s in seeds]
+    if not out:
+        raise ValueError("seeds is empty")
+    return out
+
+
+def _model(model: Model | None) -> Model:
+    return Model(**EXPLANT_MODEL) if model is None else model
+
+
+def _steps(duration: float, dt: float, name: str) -> int:
+    n = round(duration / dt)
+    if n < 1 or abs(n * dt - duration) > 1e-9 * max(1.0, duration):
+        raise ValueError(f"{name} = {duration} must be a positive whole number of steps dt = {dt}")
+    return int(n)
+
+
+def _mean_err(x: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Mean over members and its standard error (NaN for a single member); NaN-aware."""
+    x = np.asarray(x, dtype=float)
+    with warnings.catch_warnings(), np.errstate(invalid="ignore", divide="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mean = np.nanmean(x, axis=axis)
+        n = np.sum(np.isfinite(x), axis=axis)
+        sd = np.nanstd(x, axis=axis, ddof=1)
+        err = np.where(n > 1, sd / np.sqrt(np.maximum(n, 1)), np.nan)
+    return mean, err
+
+
+def _json(x: Any) -> Any:
+    """Plain JSON types; NaN/inf → None."""
+    if isinstance(x, dict):
+        return {str(k): _json(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _json(x.tolist())
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    return x
+
+
+def _new_axes(ax: Any):
+    import matplotlib.pyplot as plt
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(5, 3.6))
+        return fig, ax
+    return ax.figure, ax
+
+
+def _colours(motilities: Sequence[float]) -> list[Any]:
+    import matplotlib
+    if len(motilities) == 3:
+        return ["tab:blue", "tab:green", "tab:red"]
+    cmap = matplotlib.colormaps["coolwarm"]
+    lo, hi = np.log(min(motilities)), np.log(max(motilities))
+    return [cmap(0.5 if hi == lo else (np.log(m) - lo) / (hi - lo)) for m in motilities]
+
+
+def explant_tissue(n_cells: int, aspect: float, seed: int = 0, stretch: float = 1.1) -> Tissue:
+    """A free rectangular explant (long axis x) of ``n_cells`` Voronoi cells, scaled by
+    ``stretch`` about its centre (``stretch > 1``: cells start larger than A0 and contract)."""
+    t = Tissue.voronoi(int(n_cells), aspect=float(aspect), seed=int(seed))
+    if stretch != 1.0:
+        if not stretch > 0:
+            raise ValueError(f"stretch must be > 0, got {stretch}")
+        v = t.vertices
+        c = v.mean(axis=0)
+        t = t.with_positions(c + (v - c) * float(stretch))
+    return t
+
+
+@dataclass(frozen=True, eq=False)
+class Snapshot:
+    """A tissue at one time, with the motility of each cell (for drawing)."""
+
+    time: float
+    vertices: np.ndarray = field(repr=False)
+    cells: list[np.ndarray] = field(repr=False)
+    motility: np.ndarray = field(repr=False)
+
+    @classmethod
+    def of(cls, run: RecordedRun) -> Snapshot:
+        t = run.tissue
+        return cls(run.time, t.vertices, t.cells, run.motilities_of(t))
+
+    def draw(self, ax: Any, offset: tuple[float, float] = (0.0, 0.0), norm: Any = None, cmap: str = "coolwarm",
+             edgecolor: str = "k", linewidth: float = 0.3):
+        """Draw the cells as a PolyCollection coloured by motility; returns the collection."""
+        from matplotlib.collections import PolyCollection
+        v = self.vertices + np.asarray(offset)
+        pc = PolyCollection([v[r] for r in self.cells], array=self.motility, cmap=cmap, norm=norm,
+                            edgecolor=edgecolor, linewidth=linewidth)
+        ax.add_collection(pc)
+        return pc
+
+    def to_dict(self) -> dict[str, Any]:
+        """Vertices, rings and per-cell motility."""
+        return _json({"time": self.time, "vertices": self.vertices, "cells": [r.tolist() for r in self.cells],
+                      "motility": self.motility})
+
+
+def _times(duration: float, interval: float, dt: float) -> tuple[np.ndarray, int]:
+    per = _steps(interval, dt, "interval")
+    total = _steps(duration, dt, "duration")
+    if total % per:
+        raise ValueError(f"duration {duration} must be a whole number of intervals {interval}")
+    n = total // per
+    return np.arange(n + 1) * per * dt, per
+
+
+# ------------------------------------------------------------------------------------------
+# explant runs (shared by bulging and rounding)
+# ------------------------------------------------------------------------------------------
+
+def _run_explant(tissue: Tissue, model: Model, motility: Any, seed: int, times: np.ndarray, per: int,
+                 label: Any, sim_kwargs: dict[str, Any], max_rewinds: int):
+    """Record centres (by stable id), T1 event times and cell counts at ``times``."""
+    run = RecordedRun(tissue, model, motility, seed=seed, max_rewinds=max_rewinds, label=label, **sim_kwargs)
+    ids = {int(i): k for k, i in enumerate(tissue.cell_ids)}
+    pos = np.full((len(times), tissue.n_cells, 2), np.nan)
+    pos[0] = tissue.centroids()
+    n_cells = np.full(len(times), np.nan)
+    n_cells[0] = tissue.n_cells
+    t1_times: list[np.ndarray] = []
+    for k in range(1, len(times)):
+        ev = run.advance(per)
+        if ev is None:
+            break
+        t = run.tissue
+        pos[k, [ids[int(i)] for i in t.cell_ids]] = t.centroids()
+        n_cells[k] = t.n_cells
+        t1_times.append(ev)
+    recorded = np.isfinite(n_cells)
+    t1 = analysis.cumulative_count(np.concatenate(t1_times) if t1_times else np.empty(0), times).astype(float)
+    t1[~recorded] = np.nan
+    return run, pos, n_cells, t1
+
+
+# ------------------------------------------------------------------------------------------
+# bulging
+# ------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class BulgingResult:
+    """Shape of an explant in a posterior→anterior motility gradient.
+
+    Attributes
+    ----------
+    time : ndarray (n_t,)
+    length, width_posterior, width_anterior : ndarray (n_t,)
+        Ensemble means of the centre-cloud length along x and the widths of its posterior
+        (low-x) and anterior fifths (:func:`activevertex.analysis.tissue_extent`), each with
+        ``*_err``.
+    length_ratio, width_ratio : float
+        Final / initial length, and final posterior / anterior width (means over members of
+        the per-member ratios), with ``*_err``.
+    motility_posterior, motility_anterior : float
+        Motility at the two ends of the initial explant.
+    snapshots : list of Snapshot
+        First member at t = 0 and at the end.
+    params, runs : dict, list of dict
+    """
+
+    time: np.ndarray
+    length: np.ndarray
+    length_err: np.ndarray
+    width_posterior: np.ndarray
+    width_posterior_err: np.ndarray
+    width_anterior: np.ndarray
+    width_anterior_err: np.ndarray
+    length_ratio: float
+    length_ratio_err: float
+    width_ratio: float
+    width_ratio_err: float
+    motility_posterior: float
+    motility_anterior: float
+    snapshots: list[Snapshot] = field(repr=False)
+    params: dict[str, Any] = field(repr=False)
+    runs: list[dict[str, Any]] = field(repr=False)
+
+    def to_dict(self, snapshots: bool = False) -> dict[str, Any]:
+        """JSON-ready dict (``snapshots=True`` adds the drawn tissues)."""
+        d = {k: getattr(self, k) for k in ("time", "length", "length_err", "width_posterior", "width_posterior_err",
+                                           "width_anterior", "width_anterior_err", "length_ratio",
+                                           "length_ratio_err", "width_ratio", "width_ratio_err",
+                                           "motility_posterior", "motility_anterior", "params", "runs")}
+        if snapshots:
+            d["snapshots"] = [s.to_dict() for s in self.snapshots]
+        return _json(d)
+
+    def plot(self, ax: Any = None, colorbar: bool = True):
+        """Initial (top) and final (bottom) explant, cells coloured by motility (log scale)."""
+        from matplotlib.colors import LogNorm
+        fig, ax = _new_axes(ax)
+        norm = LogNorm(self.motility_anterior, self.motility_posterior)
+        first, last = self.snapshots[0], self.snapshots[-1]
+        gap = np.ptp(first.vertices[:, 1]) * 1.15
+        pc = first.draw(ax, norm=norm)
+        last.draw(ax, offset=(0.0, -gap), norm=norm)
+        ax.autoscale_view()
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (posterior → anterior)")
+        ax.set_yticks([])
+        ax.set_title(f"bulging: t = 0 (top), {last.time:g} (bottom)\n"
+                     f"L/L0 = {self.length_ratio:.2f}, W_post/W_ant = {self.width_ratio:.2f}", fontsize=9)
+        if colorbar:
+            fig.colorbar(pc, ax=ax, label="motility M", shrink=0.7)
+        return fig
+
+
+def bulging(scale: str = "quick", *, n_cells: int | None = None, aspect: float | None = None,
+            duration: float | None = None, seeds: int | Sequence[int] | None = None,
+            interval: float | None = None, m0: float = 0.02, decay_length: float | None = None,
+            stretch: float = 1.1, model: Model | None = None, dt: float = 2.5e-3, t1_length: float = T1_LENGTH,
+            t2_area: float = 0.05, max_rewinds: int = 20, threads: int | None = 1) -> BulgingResult:
+    """Rectangular explant with motility ``m0 exp(−(x − x_posterior)/decay_length)``.
+
+    The explant starts stretched by ``stretch`` (it first contracts). ``decay_length``
+    defaults to half the initial length. Length and end widths are measured on cell centres
+    every ``interval``. See the module docstring for the parameter choices.
+    """
+    s = _settings("bulging", scale, {"n_cells": n_cells, "aspect": aspect, "duration": duration, "seeds": seeds,
+                                     "interval": interval})
+    model = _model(model)
+    times, per = _times(s["duration"], s["interval"], dt)
+    kwargs = {"dt": dt, "t1_length": t1_length, "t2_area": t2_area, "threads": threads}
+    L, Wp, Wa, ratios_l, ratios_w, runs, snaps = [], [], [], [], [], [], []
+    m_post = m_ant = math.nan
+    for k, seed in enumerate(_seed_list(s["seeds"])):
+        tissue = explant_tissue(s["n_cells"], s["aspect"], seed=seed, stretch=stretch)
+        v = tissue.vertices
+        x0, length0 = float(v[:, 0].min()), float(np.ptp(v[:, 0]))
+        ell = 0.5 * length0 if decay_length is None else float(decay_length)
+        gradient = ExponentialGradient(m0=m0, length=ell, origin=(x0, float(v[:, 1].mean())), direction=(1.0, 0.0))
+        run, pos, _, _ = _run_explant(tissue, model, gradient, 1000 + seed, times, per, "gradient", kwargs,
+                                      max_rewinds)
+        if k == 0:
+            m = run.motilities_of(tissue)
+            m_post, m_ant = float(m.max()), float(m.min())
+            snaps = [Snapshot(0.0, tissue.vertices, tissue.cells, m), Snapshot.of(run)]
+        ext = [analysis.tissue_extent(p) if np.isfinite(p).any() else None for p in pos]
+        L.append([e.length if e else np.nan for e in ext])
+        Wp.append([e.width_low if e else np.nan for e in ext])
+        Wa.append([e.width_high if e else np.nan for e in ext])
+        last = max(i for i, e in enumerate(ext) if e is not None)
+        ratios_l.append(L[-1][last] / L[-1][0])
+        ratios_w.append(Wp[-1][last] / Wa[-1][last])
+        runs.append(run.log.to_dict())
+    lm, le = _mean_err(np.array(L))
+    pm, pe = _mean_err(np.array(Wp))
+    am, ae = _mean_err(np.array(Wa))
+    rl, rle = _mean_err(np.array(ratios_l))
+    rw, rwe = _mean_err(np.array(ratios_w))
+    params = {**s, "scale": scale, "m0": m0, "decay_length": decay_length if decay_length is not None else "L0/2",
+              "stretch": stretch, "dt": dt, "t1_length": t1_length, "t2_area": t2_area,
+              "model": repr(model), "max_rewinds": max_rewinds}
+    return BulgingResult(times, lm, le, pm, pe, am, ae, float(rl), float(rle), float(rw), float(rwe),
+                         m_post, m_ant, snaps, params, runs)
+
+
+# ------------------------------------------------------------------------------------------
+# rounding
+# ------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class RoundingResult:
+    """Rounding of explants at uniform motilities.
+
+    Attributes
+    ----------
+    motility : ndarray (n_m,)
+        Ascending.
+    time : ndarray (n_t,)
+    circularity, circularity_err : ndarray (n_m, n_t)
+        Hull circularity of the cell centres (:func:`activevertex.analysis.hull_circularity`),
+        ensemble mean and standard error.
+    time_to_0_9, time_to_0_9_err : list of float
+        First time the mean circularity reaches ``threshold`` (NaN if never); error from the
+        members' own crossing times when all of them cross.
+    t1, t1_err : ndarray (n_m, n_t)
+        Cumulative T1 count (:func:`activevertex.analysis.cumulative_count`).
+    n_cells : ndarray (n_m, n_t)
+        Mean number of cells (T2 extrusions lower it).
+    snapshots : list of Snapshot
+        Final state of the first member at each motility.
+    """
+
+    motility: np.ndarray
+    time: np.ndarray
+    circularity: np.ndarray
+    circularity_err: np.ndarray
+    time_to_0_9: list[float]
+    time_to_0_9_err: list[float]
+    t1: np.ndarray
+    t1_err: np.ndarray
+    n_cells: np.ndarray
+    threshold: float
+    snapshots: list[Snapshot] = field(repr=False)
+    params: dict[str, Any] = field(repr=False)
+    runs: list[dict[str, Any]] = field(repr=False)
+
+    def to_dict(self, snapshots: bool = False) -> dict[str, Any]:
+        """JSON-ready dict."""
+        d = {"motility": self.motility, "time": self.time, "circularity": self.circularity,
+             "circularity_err": self.circularity_err, "time_to_0.9": self.time_to_0_9,
+             "time_to_0.9_err": self.time_to_0_9_err, "threshold": self.threshold, "t1": self.t1,
+             "t1_err": self.t1_err, "n_cells": self.n_cells, "params": self.params, "runs": self.runs}
+        if snapshots:
+            d["snapshots"] = [s.to_dict() for s in self.snapshots]
+        return _json(d)
+
+    def plot(self, ax: Any = None):
+        """Circularity vs time per motility (band: standard error)."""
+        fig, ax = _new_axes(ax)
+        for m, c, e, col in zip(self.motility, self.circularity, self.circularity_err, _colours(self.motility)):
+            ax.plot(self.time, c, color=col, label=f"M = {m:g}")
+            if np.isfinite(e).any():
+                ax.fill_between(self.time, c - e, c + e, color=col, alpha=0.25, lw=0)
+        ax.axhline(self.threshold, color="0.5", ls=":", lw=1)
+        ax.set_xlabel("time")
+        ax.set_ylabel("hull circularity")
+        ax.legend(fontsize=8)
+        return fig
+
+    def plot_snapshots(self, ax: Any = None):
+        """Final explants side by side (anterior → posterior), coloured by region."""
+        fig, ax = _new_axes(ax)
+        x = 0.0
+        for snap, col, m in zip(self.snapshots, _colours(self.motility), self.motility):
+            v = snap.vertices
+            off = (x - v[:, 0].min(), -v[:, 1].mean())
+            from matplotlib.collections import PolyCollection
+            w = v + np.asarray(off)
+            ax.add_collection(PolyCollection([w[r] for r in snap.cells], facecolor=col, alpha=0.6,
+                                             edgecolor="k", linewidth=0.3))
+            ax.text(x + np.ptp(v[:, 0]) / 2, np.ptp(v[:, 1]) / 2 + 0.8, f"M = {m:g}", ha="center", fontsize=8)
+            x += np.ptp(v[:, 0]) + 2.0
+        ax.autoscale_view()
+        ax.set_aspect("equal")
+        ax.set_axis_off()
+        ax.set_title(f"explants at t = {self.snapshots[0].time:g}", fontsize=9)
+        return fig
+
+    def t1_counts(self) -> T1CountResult:
+        """The T1 counts of these runs as a :class:`T1CountResult`."""
+        return T1CountResult(self.motility, self.time, self.t1, self.t1_err, self.t1[:, -1], self.t1_err[:, -1],
+                             "free explants (rounding)", self.params, self.runs)
+
+
+def _crossing(time: np.ndarray, y: np.ndarray, level: float) -> float:
+    hit = np.flatnonzero(np.nan_to_num(y, nan=-np.inf) >= level)
+    if hit.size == 0:
+        return math.nan
+    i = int(hit[0])
+    if i == 0:
+        return float(time[0])
+    y0, y1 = y[i - 1], y[i]
+    return float(time[i - 1] + (level - y0) * (time[i] - time[i - 1]) / (y1 - y0))
+
+
+def rounding(scale: str = "quick", *, motilities: Sequence[float] = ROUNDING_MOTILITIES,
+             n_cells: int | None = None, aspect: float | None = None, duration: float | None = None,
+             seeds: int | Sequence[int] | None = None, interval: float | None = None, stretch: float = 1.1,
+             threshold: float = 0.9, model: Model | None = None, dt: float = 2.5e-3,
+             t1_length: float = T1_LENGTH, t2_area: float = 0.05, max_rewinds: int = 20,
+             threads: int | None = 1) -> RoundingResult:
+    """Rectangular explants at uniform motilities (default anterior / middle / posterior =
+    0.005 / 0.01 / 0.02): hull circularity and cumulative T1 count every ``interval``."""
+    s = _settings("rounding", scale, {"n_cells": n_cells, "aspect": aspect, "duration": duration, "seeds": seeds,
+                                      "interval": interval})
+    mot = np.array(sorted(float(m) for m in motilities))
+    if len(mot) == 0 or np.any(mot < 0):
+        raise ValueError(f"motilities must be non-negative numbers, got {motilities!r}")
+    model = _model(model)
+    times, per = _times(s["duration"], s["interval"], dt)
+    kwargs = {"dt": dt, "t1_length": t1_length, "t2_area": t2_area, "threads": threads}
+    seeds_ = _seed_list(s["seeds"])
+    circ = np.full((len(mot), len(seeds_), len(times)), np.nan)
+    t1 = np.full_like(circ, np.nan)
+    ncell = np.full_like(circ, np.nan)
+    runs, snaps = [], []
+    for i, m in enumerate(mot):
+        for j, seed in enumerate(seeds_):
+            tissue = explant_tissue(s["n_cells"], s["aspect"], seed=seed, stretch=stretch)
+            run, pos, nc, t1_ = _run_explant(tissue, model, float(m), 2000 + 97 * i + seed, times, per, float(m),
+                                             kwargs, max_rewinds)
+            ok = np.isfinite(nc)
+            circ[i, j, ok] = analysis.hull_circularity(pos[ok])
+            t1[i, j], ncell[i, j] = t1_, nc
+            runs.append(run.log.to_dict())
+            if j == 0:
+                snaps.append(Snapshot.of(run))
+    cm, ce = _mean_err(circ, axis=1)
+    t1m, t1e = _mean_err(t1, axis=1)
+    ncm, _ = _mean_err(ncell, axis=1)
+    ttc, ttc_err = [], []
+    for i in range(len(mot)):
+        ttc.append(_crossing(times, cm[i], threshold))
+        own = np.array([_crossing(times, circ[i, j], threshold) for j in range(len(seeds_))])
+        ttc_err.append(float(_mean_err(own)[1]) if np.all(np.isfinite(own)) else math.nan)
+    params = {**s, "scale": scale, "stretch": stretch, "dt": dt, "t1_length": t1_length, "t2_area": t2_area,
+              "model": repr(model), "max_rewinds": max_rewinds, "regions": list(REGION_NAMES) if len(mot) == 3 else None}
+    return RoundingResult(mot, times, cm, ce, ttc, ttc_err, t1m, t1e, ncm, float(threshold), snaps, params, runs)
+
+
+# ------------------------------------------------------------------------------------------
+# T1 counts
+# ------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class T1CountResult:
+    """Cumulative T1 count vs time per motility.
+
+    Attributes
+    ----------
+    motility : ndarray (n_m,)
+    time : ndarray (n_t,)
+    count, count_err : ndarray (n_m, n_t)
+        Ensemble mean cumulative count and its standard error.
+    count_final, count_final_err : ndarray (n_m,)
+        At the end of the record (members that stopped early are left out).
+    source : str
+        Which runs the counts come from.
+    """
+
+    motility: np.ndarray
+    time: np.ndarray
+    count: np.ndarray
+    count_err: np.ndarray
+    count_final: np.ndarray
+    count_final_err: np.ndarray
+    source: str
+    params: dict[str, Any] = field(repr=False)
+    runs: list[dict[str, Any]] = field(repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return _json({"motility": self.motility, "time": self.time, "count": self.count, "count_err": self.count_err,
+                      "count_final": self.count_final, "count_final_err": self.count_final_err,
+                      "source": self.source, "params": self.params, "runs": self.runs})
+
+    def plot(self, ax: Any = None):
+        """Cumulative T1 count vs time (band: standard error)."""
+        fig, ax = _new_axes(ax)
+        for m, c, e, col in zip(self.motility, self.count, self.count_err, _colours(self.motility)):
+            ax.plot(self.time, c, color=col, label=f"M = {m:g}")
+            if np.isfinite(e).any():
+                ax.fill_between(self.time, c - e, c + e, color=col, alpha=0.25, lw=0)
+        ax.set_xlabel("time")
+        ax.set_ylabel("cumulative T1 count")
+        ax.legend(fontsize=8)
+        return fig
+
+
+def t1_counts(scale: str = "quick", *, rounding_result: RoundingResult | None = None,
+              **rounding_kwargs: Any) -> T1CountResult:
+    """Cumulative T1 counts of free explants at uniform motilities. Pass the result of
+    :func:`rounding` to reuse its runs; otherwise :func:`rounding` is run with
+    ``rounding_kwargs``."""
+    r = rounding_result if rounding_result is not None else rounding(scale, **rounding_kwargs)
+    return r.t1_counts()
+
+
+# ------------------------------------------------------------------------------------------
+# periodic bulk: shared recording for overlap and Green-Kubo
+# ------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class BulkRecording:
+    """Periodic tissues at uniform motilities: tracked centres and shear stress.
+
+    Attributes
+    ----------
+    motility : ndarray (n_m,)
+    positions : list of ndarray (n_seeds, n_frames, n_cells, 2)
+        Unwrapped cell centres every ``frame_interval`` (NaN: cell gone).
+    stress_xy : list of ndarray (n_seeds, n_samples)
+        Virial :math:`\\sigma_{xy}` every ``stress_interval`` (NaN after a run stopped).
+    area : float
+        Box area.
+    t1 : ndarray (n_m, n_seeds)
+        T1 count over the record.
+    """
+
+    motility: np.ndarray
+    positions: list[np.ndarray] = field(repr=False)
+    stress_xy: list[np.ndarray] = field(repr=False)
+    frame_interval: float
+    stress_interval: float
+    area: float
+    t1: np.ndarray
+    params: dict[str, Any] = field(repr=False)
+    runs: list[dict[str, Any]] = field(repr=False)
+
+
+def record_bulk(scale: str = "quick", *, motilities: Sequence[float] | None = None, n_cells: int | None = None,
+                duration: float | None = None, seeds: int | Sequence[int] | None = None,
+                equilibrate: float | None = None, frame_interval: float = 1.0, stress_interval: float = 0.1,
+                model: Model | None = None, dt: float = 2.5e-3, t1_length: float = T1_LENGTH,
+                t2_area: float = 0.05, max_rewinds: int = 20, threads: int | None = 1) -> BulkRecording:
+    """Run periodic Voronoi tissues (square box, ``n_cells`` unit cells) at each motility:
+    ``equilibrate`` unrecorded, then ``duration`` with stress every ``stress_interval`` and
+    centres every ``frame_interval``."""
+    s = _settings("bulk", scale, {"motilities": motilities, "n_cells": n_cells, "duration": duration,
+                                  "seeds": seeds, "equilibrate": equilibrate})
+    mot = np.array(sorted(float(m) for m in s["motilities"]))
+    if len(mot) == 0 or np.any(mot <= 0):
+        raise ValueError(f"motilities must be positive (Green-Kubo divides by M), got {s['motilities']!r}")
+    model = _model(model)
+    per_s = _steps(stress_interval, dt, "stress_interval")
+    per_f = _steps(frame_interval, dt, "frame_interval")
+    if per_f % per_s:
+        raise ValueError("frame_interval must be a whole number of stress_interval")
+    n_samples = _steps(s["duration"], dt, "duration") // per_s
+    every = per_f // per_s
+    n_frames = n_samples // every + 1
+    kwargs = {"dt": dt, "t1_length": t1_length, "t2_area": t2_area, "threads": threads}
+    seeds_ = _seed_list(s["seeds"])
+    positions, stresses, runs = [], [], []
+    t1 = np.zeros((len(mot), len(seeds_)))
+    area = math.nan
+    for i, m in enumerate(mot):
+        P = np.full((len(seeds_), n_frames, int(s["n_cells"]), 2), np.nan)
+        S = np.full((len(seeds_), n_samples), np.nan)
+        for j, seed in enumerate(seeds_):
+            tissue = Tissue.voronoi(int(s["n_cells"]), periodic=True, seed=seed)
+            box = np.array(tissue.box[:2])
+            area = float(box[0] * box[1])
+            run = RecordedRun(tissue, model, float(m), seed=3000 + 97 * i + seed, max_rewinds=max_rewinds,
+                              label=float(m), **kwargs)
+            if s["equilibrate"] > 0 and run.advance(_steps(s["equilibrate"], dt, "equilibrate")) is None:
+                runs.append(run.log.to_dict())
+                continue
+            ids = {int(c): k for k, c in enumerate(tissue.cell_ids)}
+            t = run.tissue
+            prev = np.full((tissue.n_cells, 2), np.nan)
+            prev[[ids[int(c)] for c in t.cell_ids]] = t.centroids()
+            unwrapped = prev.copy()
+            P[j, 0] = unwrapped
+            t1_start = run.t1_count
+            for k in range(n_samples):
+                if run.advance(per_s) is None:
+                    break
+                t = run.tissue
+                S[j, k] = model.stress(t)[0, 1]
+                if (k + 1) % every == 0:
+                    cur = np.full_like(prev, np.nan)
+                    cur[[ids[int(c)] for c in t.cell_ids]] = t.centroids()
+                    d = cur - prev
+                    d -= np.round(d / box) * box            # minimum image between frames
+                    unwrapped = unwrapped + d
+                    prev = cur
+                    P[j, (k + 1) // every] = unwrapped
+            t1[i, j] = run.t1_count - t1_start
+            runs.append(run.log.to_dict())
+        positions.append(P)
+        stresses.append(S)
+    params = {**s, "motilities": list(mot), "scale": scale, "frame_interval": frame_interval,
+              "stress_interval": stress_interval, "dt": dt, "t1_length": t1_length, "t2_area": t2_area,
+              "model": repr(model), "max_rewinds": max_rewinds, "seeds": seeds_}
+    return BulkRecording(mot, positions, stresses, frame_interval, stress_interval, area, t1, params, runs)
+
+
+# ------------------------------------------------------------------------------------------
+# overlap function
+# ------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class OverlapResult:
+    """Overlap function and alpha-relaxation time per motility.
+
+    Attributes
+    ----------
+    motility : ndarray (n_m,)
+    lag : ndarray (n_lag,)
+        Lag times.
+    Q, Q_err : ndarray (n_m, n_lag)
+        Ensemble mean of each member's :math:`Q(t)` and its standard error.
+    tau_alpha, tau_alpha_err : ndarray (n_m,)
+        :math:`\\tau_\\alpha` of the mean :math:`Q` (NaN: Q did not fall to 1/e within the
+        record, i.e. :math:`\\tau_\\alpha` exceeds ``lag[-1]``); error from the members' own
+        :math:`\\tau_\\alpha` (NaN unless all of them are finite).
+    msd, msd_err : ndarray (n_m, n_lag)
+        Mean square displacement (drift removed).
+    a : float
+        Probe length.
+    """
+
+    motility: np.ndarray
+    lag: np.ndarray
+    Q: np.ndarray
+    Q_err: np.ndarray
+    tau_alpha: np.ndarray
+    tau_alpha_err: np.ndarray
+    msd: np.ndarray
+    msd_err: np.ndarray
+    a: float
+    params: dict[str, Any] = field(repr=False)
+    runs: list[dict[str, Any]] = field(repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return _json({"motility": self.motility, "lag": self.lag, "Q": self.Q, "Q_err": self.Q_err,
+                      "tau_alpha": self.tau_alpha, "tau_alpha_err": self.tau_alpha_err, "msd": self.msd,
+                      "msd_err": self.msd_err, "a": self.a, "params": self.params, "runs": self.runs})
+
+    def plot(self, ax: Any = None):
+        """Q(t) per motility (log time), with the 1/e level dotted."""
+        fig, ax = _new_axes(ax)
+        for m, q, e, col in zip(self.motility, self.Q, self.Q_err, _colours(self.motility)):
+            ax.plot(self.lag[1:], q[1:], color=col, label=f"M = {m:g}")
+            if np.isfinite(e).any():
+                ax.fill_between(self.lag[1:], (q - e)[1:], (q + e)[1:], color=col, alpha=0.25, lw=0)
+        ax.axhline(1 / math.e, color="0.4", ls=":", lw=1)
+        ax.set_xscale("log")
+        ax.set_xlabel("lag time")
+        ax.set_ylabel("Q(t)")
+        ax.legend(fontsize=8)
+        return fig
+
+    def plot_tau(self, ax: Any = None, **kw: Any):
+        """tau_alpha vs motility."""
+        fig, ax = _new_axes(ax)
+        ax.errorbar(self.motility, self.tau_alpha, yerr=np.nan_to_num(self.tau_alpha_err), marker="o",
+                    capsize=3, **({"color": "k"} | kw))
+        ax.set_xlabel("motility M")
+        ax.set_ylabel(r"$\tau_\alpha$")
+        return fig
+
+
+def overlap(scale: str = "quick", *, recording: BulkRecording | None = None, a: float = 0.5,
+            origin_stride: int | None = None, **record_kwargs: Any) -> OverlapResult:
+    """:math:`Q(t)` (probe ``a``) and :math:`\\tau_\\alpha` per motility from periodic tissues
+    (:func:`record_bulk`; pass ``recording`` to reuse one)."""
+    rec = recording if recording is not None else record_bulk(scale, **record_kwargs)
+    n_frames = rec.positions[0].shape[1]
+    stride = origin_stride or max(1, n_frames // 100)
+    lag = np.arange(n_frames) * rec.frame_interval
+    Qs, Qe, Ms, Me, tau, tau_e = [], [], [], [], [], []
+    for P in rec.positions:
+        q = np.array([analysis.overlap_function(p, a=a, origins=stride, remove_drift=True) for p in P])
+        msd = np.array([analysis.mean_square_displacement(p, origins=stride, remove_drift=True) for p in P])
+        qm, qe = _mean_err(q)
+        mm, me = _mean_err(msd)
+        ok = np.isfinite(qm)
+        tau.append(analysis.tau_alpha(lag[ok], qm[ok]) if ok.sum() >= 2 else math.nan)
+        own = []
+        for row in q:
+            good = np.isfinite(row)
+            own.append(analysis.tau_alpha(lag[good], row[good]) if good.sum() >= 2 else math.nan)
+        own = np.array(own)
+        tau_e.append(float(_mean_err(own)[1]) if np.all(np.isfinite(own)) else math.nan)
+        Qs.append(qm)
+        Qe.append(qe)
+        Ms.append(mm)
+        Me.append(me)
+    params = {**rec.params, "a": a, "origin_stride": stride}
+    return OverlapResult(rec.motility, lag, np.array(Qs), np.array(Qe), np.array(tau), np.array(tau_e),
+                         np.array(Ms), np.array(Me), float(a), params, rec.runs)
+
+
+# ------------------------------------------------------------------------------------------
+# Green-Kubo viscosity
+# ------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class ViscosityResult:
+    """Green–Kubo viscosity per motility.
+
+    Attributes
+    ----------
+    motility : ndarray (n_m,)
+    viscosity, viscosity_err : ndarray (n_m,)
+        :math:`\\eta_{GK}` and its standard error (ensemble members, or blocks for one member).
+    cutoff_time : ndarray (n_m,)
+    cutoff_rule : list of str
+        ``"auto"`` (Sokal window reached) or ``"quarter-record"`` (not reached: a lower bound).
+    lag, acf : ndarray (n_lag,), (n_m, n_lag)
+        Normalised stress autocorrelation :math:`C(t)/C(0)` up to three cut-off times of the
+        largest (for plotting).
+    """
+
+    motility: np.ndarray
+    viscosity: np.ndarray
+    viscosity_err: np.ndarray
+    cutoff_time: np.ndarray
+    cutoff_rule: list[str]
+    lag: np.ndarray
+    acf: np.ndarray
+    params: dict[str, Any] = field(repr=False)
+    runs: list[dict[str, Any]] = field(repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return _json({"motility": self.motility, "viscosity": self.viscosity, "viscosity_err": self.viscosity_err,
+                      "cutoff_time": self.cutoff_time, "cutoff_rule": self.cutoff_rule, "lag": self.lag,
+                      "acf": self.acf, "params": self.params, "runs": self.runs})
+
+    def plot(self, ax: Any = None, **kw: Any):
+        """eta_GK vs motility (open markers: lower bounds)."""
+        fig, ax = _new_axes(ax)
+        ax.errorbar(self.motility, self.viscosity, yerr=np.nan_to_num(self.viscosity_err), marker="s", capsize=3,
+                    **({"color": "tab:purple"} | kw))
+        low = np.array([r != "auto" for r in self.cutoff_rule])
+        if low.any():
+            ax.plot(self.motility[low], self.viscosity[low], "^", mfc="none", color="tab:purple", ms=10,
+                    label="lower bound")
+            ax.legend(fontsize=8)
+        ax.set_xlabel("motility M")
+        ax.set_ylabel(r"$\eta_{GK}$")
+        return fig
+
+
+def green_kubo(scale: str = "quick", *, recording: BulkRecording | None = None, window_factor: float = 5.0,
+               **record_kwargs: Any) -> ViscosityResult:
+    """:math:`\\eta_{GK} = (A/M)\\int \\langle\\delta\\sigma_{xy}(0)\\delta\\sigma_{xy}(t)\\rangle dt` per
+    motility from periodic tissues (:func:`record_bulk`; pass ``recording`` to reuse one)."""
+    rec = recording if recording is not None else record_bulk(scale, **record_kwargs)
+    eta, err, tc, rules, acfs = [], [], [], [], []
+    dts = rec.stress_interval
+    for m, S in zip(rec.motility, rec.stress_xy):
+        complete = S[np.all(np.isfinite(S), axis=1)]
+        if len(complete) == 0:               # every member stopped early: the common finite prefix
+            n = min(int(np.argmin(np.isfinite(row))) if not np.isfinite(row).all() else len(row) for row in S)
+            complete = S[:, :n]
+        data = complete if len(complete) > 1 else complete[0]
+        blocks = {"n_blocks": 2} if data.ndim == 1 else {}
+        try:
+            g = analysis.green_kubo_viscosity(data, dts, rec.area, float(m), cutoff="auto",
+                                              window_factor=window_factor, **blocks)
+            rule = "auto"
+        except ValueError:
+            quarter = dts * max(1, data.shape[-1] // 4)
+            g = analysis.green_kubo_viscosity(data, dts, rec.area, float(m), cutoff=quarter,
+                                              **({"n_blocks": 2} if data.ndim == 1 else {}))
+            rule = "quarter-record"
+        eta.append(g.value)
+        err.append(g.error)
+        tc.append(g.cutoff_time)
+        rules.append(rule)
+        acfs.append(g.acf / g.acf[0])
+    n_lag = min(len(acfs[0]), int(round(3 * max(tc) / dts)) + 1)
+    stride = max(1, n_lag // 300)
+    lag = np.arange(n_lag)[::stride] * dts
+    acf = np.array([a[:n_lag:stride] for a in acfs])
+    params = {**rec.params, "window_factor": window_factor}
+    return ViscosityResult(rec.motility, np.array(eta), np.array(err), np.array(tc), rules, lag, acf, params,
+                           rec.runs)
