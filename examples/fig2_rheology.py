@@ -60,8 +60,8 @@ def findings(sr: rh.StressRelaxation, osc: rh.OscillatoryShear) -> dict:
     return {
         "biphasic_relaxation": {
             "holds": bool(np.all(sr.biphasic)), "per_motility": [bool(b) for b in sr.biphasic],
-            "tau_fast": sr.tau_fast.tolist(), "tau_slow": sr.tau_slow.tolist(),
-            "rms_single_over_biexp": (sr.rms_single / sr.rms_biexp).tolist()},
+            "tau_el": sr.tau_el.tolist(), "elastic_drop": sr.elastic_drop.tolist(), "tau_s": sr.tau_s.tolist(),
+            "rms_single_exponential_over_fit": (sr.rms_single / sr.rms_fit).tolist()},
         "tau_s_falls_with_motility": {"holds": decreasing(sr.tau_s), "tau_s": sr.tau_s.tolist(),
                                       "tau_s_err": sr.tau_s_err.tolist(), "tau_e": sr.tau_e.tolist()},
         "residual_stress_falls_with_motility": {
@@ -151,7 +151,7 @@ def main() -> None:
     print(f"stress relaxation ({a.relax_geometry}, {t1 - t0:.0f} s): M = {sr.motility.tolist()}")
     print(f"  tau_s = {np.round(sr.tau_s, 1).tolist()} ± {np.round(sr.tau_s_err, 1).tolist()}")
     print(f"  residual = {np.round(sr.residual_stress, 5).tolist()} ± {np.round(sr.residual_stress_err, 5).tolist()}")
-    print(f"  biphasic = {[bool(b) for b in sr.biphasic]}  tau_fast = {np.round(sr.tau_fast, 2).tolist()}")
+    print(f"  biphasic = {[bool(b) for b in sr.biphasic]}  tau_el = {np.round(sr.tau_el, 2).tolist()}")
     print(f"oscillatory ({t2 - t1:.0f} s): M = {osc.motility.tolist()}, omega = {np.round(osc.omega, 4).tolist()}")
     print(f"  tau_V = {np.round(osc.tau_V, 1).tolist()} ± {np.round(osc.tau_V_err, 1).tolist()}")
     for k, v in f.items():

@@ -425,6 +425,8 @@ def _jackknife(values: Sequence[float], full: float) -> float:
 # stress relaxation
 # --------------------------------------------------------------------------------------
 
+FIT_MODELS = ("elastic_template", "biexponential", "stretched")
+
 
 def _single_exponential(t, residual, amplitude, tau):
     return residual + amplitude * np.exp(-t / tau)
@@ -445,31 +447,41 @@ class StressRelaxation:
     stress, stress_err : ndarray, shape (n_m, n_t)
         Ensemble-mean bulk shear stress :math:`\sigma_{xy}(t)` [stress] and its standard error
         over members (NaN with one member).
+    elastic : ndarray, shape (n_m, n_t)
+        Ensemble-mean elastic template :math:`\sigma_{el}(t)`: the same aged tissues, stepped
+        the same way, relaxed at M = 0 (held at its last value after ``elastic_time``).
+    fit_curve : ndarray, shape (n_m, n_t)
+        The fitted curve of ``fit_model``.
     tau_s, tau_s_err : ndarray, shape (n_m,)
-        Stress-relaxation time [time]: the slow (motility-driven) time :math:`\tau_s` of the
-        biexponential fit (``fit_model="biexponential"``), or τ of the stretched exponential;
-        error by jackknife over members (the fit covariance with one member).
+        Stress-relaxation time of the slow, motility-driven phase [time] (inf at M = 0) and
+        its error (jackknife over members; the fit covariance with one member).
     residual_stress, residual_stress_err : ndarray, shape (n_m,)
         Fitted plateau :math:`\sigma_{res}` [stress] and its error.
+    residual_fraction : ndarray, shape (n_m,)
+        ``elastic_template`` only: the fraction r of the elastic plateau that is never relaxed.
+    tau_el, elastic_drop : ndarray, shape (n_m,)
+        Fast (elastic, non-affine) phase: the 1/e time of :math:`\sigma_{el} - \sigma_{el}(\infty)`
+        and the fraction of :math:`\sigma(0)` it relaxes.
     tau_e, tau_e_err : ndarray, shape (n_m,)
         Model-light cross-check of τ_s: the time at which the fitted curve falls to
-        :math:`\sigma(0)/e` (NaN for a solid whose plateau stays above it).
+        :math:`\sigma(0)/e` (NaN if it does not within ten records: a solid).
     late_stress, late_stress_err : ndarray, shape (n_m,)
-        Model-free cross-check of the plateau: mean stress over the last ``late_window``
-        fraction of the record.
-    tau_fast, tau_slow, amp_fast, amp_slow : ndarray, shape (n_m,)
-        The two components of the biexponential fit (always made, for the biphasic test).
-    rms_single, rms_biexp, rms_fit : ndarray, shape (n_m,)
-        RMS misfit of a single exponential, of the biexponential, and of ``fit_model``.
+        Model-free cross-check of the plateau: mean stress over the last ``late_window`` of
+        the record.
+    rms_single, rms_fit : ndarray, shape (n_m,)
+        RMS misfit of a single exponential with plateau, and of ``fit_model``.
+    biphasic : ndarray of bool, shape (n_m,)
+        Two phases resolved: an elastic drop of at least 10 % of σ(0), a slow phase at least
+        three times slower than the elastic one (τ_s ≥ 3 τ_el, or a plateau), and a two-phase
+        fit at least 1.5 times better (RMS) than one exponential.
     t1_rate : ndarray, shape (n_m,)
         T1 transitions per cell per unit time after the step (mean over runs).
     fit_model : str
-        Model used for ``tau_s`` and ``residual_stress``.
     geometry : str
     members : tuple of int
         Members (± pairs if antisymmetric) per motility.
     params : dict
-        Every setting of the run (sizes, durations, seeds…).
+        Every setting of the run.
     """
 
     motility: np.ndarray
@@ -477,126 +489,166 @@ class StressRelaxation:
     time: np.ndarray
     stress: np.ndarray
     stress_err: np.ndarray
+    elastic: np.ndarray
+    fit_curve: np.ndarray
     tau_s: np.ndarray
     tau_s_err: np.ndarray
     residual_stress: np.ndarray
     residual_stress_err: np.ndarray
+    residual_fraction: np.ndarray
+    tau_el: np.ndarray
+    elastic_drop: np.ndarray
     tau_e: np.ndarray
     tau_e_err: np.ndarray
     late_stress: np.ndarray
     late_stress_err: np.ndarray
-    tau_fast: np.ndarray
-    tau_slow: np.ndarray
-    amp_fast: np.ndarray
-    amp_slow: np.ndarray
     rms_single: np.ndarray
-    rms_biexp: np.ndarray
     rms_fit: np.ndarray
+    biphasic: np.ndarray
     t1_rate: np.ndarray
     fit_model: str
     geometry: str
     members: tuple
     params: dict = field(repr=False)
-    fits: tuple = field(repr=False)
     member_stress: tuple = field(repr=False)
+    member_elastic: tuple = field(repr=False)
 
     @property
     def modulus(self) -> np.ndarray:
         r"""Relaxation modulus :math:`G(t) = \sigma_{xy}(t)/\varepsilon`, shape (n_m, n_t)."""
         return self.stress / self.strain
 
-    @property
-    def biphasic(self) -> np.ndarray:
-        """Whether each curve is biphasic: the biexponential fits at least twice as well (RMS)
-        as one exponential, its two times differ by at least a factor 5 and both amplitudes
-        are positive and at least 10 % of the total decay."""
-        total = self.amp_fast + self.amp_slow
-        with np.errstate(invalid="ignore", divide="ignore"):
-            return ((self.rms_single >= 2 * self.rms_biexp) & (self.tau_slow >= 5 * self.tau_fast)
-                    & (self.amp_fast >= 0.1 * total) & (self.amp_slow >= 0.1 * total))
-
-    def plot(self, ax: Any = None, *, kind: str = "curves", normalized: bool = False):
-        """Plot ``kind="curves"`` (σ_xy(t) with fits, log time: Fig. 2a), ``"tau_s"`` (2b) or
-        ``"residual"`` (2c). Returns the axes."""
+    def plot(self, ax: Any = None, *, kind: str = "curves", normalized: bool = True):
+        """Plot ``kind="curves"`` (σ_xy(t), normalised by σ_xy(0) unless ``normalized=False``,
+        with the fits dashed and the elastic templates dotted, log time: Fig. 2a), ``"tau_s"``
+        (2b) or ``"residual"`` (2c). Returns the axes."""
         ax = _axes(ax)
         m = self.motility
         if kind == "curves":
             t = self.time
             tt = np.maximum(t, t[t > 0].min() * 0.5) if np.any(t > 0) else t
             for i, c in enumerate(_colors(m.size)):
-                y = self.stress[i] / (self.stress[i, 0] if normalized else 1.0)
+                norm = self.stress[i, 0] if normalized else 1.0
+                y = self.stress[i] / norm
                 ax.plot(tt, y, color=c, lw=1.2, label=f"M = {m[i]:g}")
-                if np.all(np.isfinite(self.stress_err[i])) and not normalized:
-                    ax.fill_between(tt, y - self.stress_err[i], y + self.stress_err[i], color=c, alpha=0.2, lw=0)
-                fit = self.fits[i]
-                if fit is not None:
-                    f = fit(t) / (self.stress[i, 0] if normalized else 1.0)
-                    ax.plot(tt, f, color=c, lw=0.8, ls="--")
+                if np.all(np.isfinite(self.stress_err[i])):
+                    e = self.stress_err[i] / abs(norm)
+                    ax.fill_between(tt, y - e, y + e, color=c, alpha=0.2, lw=0)
+                ax.plot(tt, self.fit_curve[i] / norm, color=c, lw=0.8, ls="--")
+                ax.plot(tt, self.elastic[i] / norm, color=c, lw=0.8, ls=":")
             ax.set_xscale("log")
             ax.set_xlabel("time since step")
-            ax.set_ylabel(r"$\sigma_{xy}/\sigma_{xy}(0)$" if normalized else r"bulk $\sigma_{xy}$")
-            ax.legend(fontsize=7, frameon=False)
+            ax.set_ylabel(r"$\sigma_{xy}(t)/\sigma_{xy}(0)$" if normalized else r"bulk $\sigma_{xy}$")
+            ax.legend(fontsize=7, frameon=False, loc="lower left")
         elif kind in ("tau_s", "residual"):
             y, e = (self.tau_s, self.tau_s_err) if kind == "tau_s" else (self.residual_stress, self.residual_stress_err)
-            ax.errorbar(m, y, yerr=np.where(np.isfinite(e), e, 0), marker="o", capsize=3)
+            ax.errorbar(m, y, yerr=np.where(np.isfinite(e), e, 0), marker="o", capsize=3, label="fit")
             if kind == "tau_s":
+                ax.plot(m, self.tau_e, "s", mfc="none", color="grey", label=r"fall to $\sigma(0)/e$")
                 ax.set_yscale("log")
                 ax.set_ylabel(r"$\tau_s$")
             else:
                 ax.plot(m, self.late_stress, "s", mfc="none", color="grey", label="late-time mean")
                 ax.axhline(0, color="k", lw=0.5)
                 ax.set_ylabel("residual stress")
-                ax.legend(fontsize=7, frameon=False)
+            ax.legend(fontsize=7, frameon=False)
             ax.set_xlabel("motility M")
         else:
             raise ValueError(f"kind must be 'curves', 'tau_s' or 'residual', got {kind!r}")
         return ax
 
     def to_dict(self) -> dict:
-        """JSON-ready summary (NaN → None)."""
+        """JSON-ready summary (NaN and inf → None)."""
         return _nan_to_none({
             "motility": self.motility, "strain": self.strain, "geometry": self.geometry,
             "fit_model": self.fit_model, "members": list(self.members),
-            "time": self.time, "stress": self.stress, "stress_err": self.stress_err,
-            "tau_s": self.tau_s, "tau_s_err": self.tau_s_err, "tau_e": self.tau_e, "tau_e_err": self.tau_e_err,
+            "time": self.time, "stress": self.stress, "stress_err": self.stress_err, "elastic": self.elastic,
+            "fit_curve": self.fit_curve, "tau_s": self.tau_s, "tau_s_err": self.tau_s_err,
             "residual_stress": self.residual_stress, "residual_stress_err": self.residual_stress_err,
+            "residual_fraction": self.residual_fraction, "tau_el": self.tau_el, "elastic_drop": self.elastic_drop,
+            "tau_e": self.tau_e, "tau_e_err": self.tau_e_err,
             "late_stress": self.late_stress, "late_stress_err": self.late_stress_err,
-            "tau_fast": self.tau_fast, "tau_slow": self.tau_slow, "amp_fast": self.amp_fast,
-            "amp_slow": self.amp_slow, "rms_single": self.rms_single, "rms_biexp": self.rms_biexp,
+            "rms_single": self.rms_single, "rms_fit": self.rms_fit,
             "biphasic": [bool(b) for b in self.biphasic], "t1_rate": self.t1_rate, "params": self.params,
         })
 
 
+def _template_model(el: np.ndarray):
+    def f(t, r, tau):
+        return el * (r + (1.0 - r) * np.exp(-t / tau))
+    return f
+
+
+class _Fit:
+    """One fit of a relaxation curve: parameters, errors, the curve, τ_s and the plateau."""
+
+    def __init__(self, t: np.ndarray, s: np.ndarray, el: np.ndarray, model: str, motility: float):
+        from scipy import optimize
+
+        self.ok = True
+        self.curve = np.full_like(s, np.nan)
+        self.tau_s = self.tau_s_err = self.residual = self.residual_err = self.r = math.nan
+        self.rms = math.nan
+        if model == "elastic_template":
+            plateau = float(el[-1])
+            if motility == 0:
+                # No motility: nothing relaxes the elastic plateau.
+                self.curve, self.tau_s, self.tau_s_err, self.r = el.copy(), math.inf, math.nan, 1.0
+                self.residual, self.residual_err = plateau, math.nan
+            else:
+                f = _template_model(el)
+                try:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        p, cov = optimize.curve_fit(f, t, s, p0=[0.2, 0.2 * t[-1]],
+                                                    bounds=([-1.0, 1e-3 * (t[1] - t[0] + 1e-12)], [2.0, 1e4 * t[-1]]),
+                                                    max_nfev=20000)
+                except (RuntimeError, ValueError):
+                    self.ok = False
+                    return
+                err = np.sqrt(np.abs(np.diag(cov)))
+                self.r, self.tau_s, self.tau_s_err = float(p[0]), float(p[1]), float(err[1])
+                self.residual, self.residual_err = self.r * plateau, float(err[0]) * abs(plateau)
+                self.curve = f(t, *p)
+        else:
+            fit = _fit(t, s, model)
+            if fit is None:
+                self.ok = False
+                return
+            key = "tau_slow" if model == "biexponential" else "tau"
+            self.tau_s, self.tau_s_err = float(fit.params[key]), float(fit.param_errors[key])
+            self.residual, self.residual_err = fit.residual_stress, fit.residual_stress_err
+            self.curve = fit(t)
+        self.rms = float(np.sqrt(np.mean((self.curve - s) ** 2)))
+
+    def tau_e(self, t: np.ndarray) -> float:
+        """Time at which the fitted curve falls to σ(0)/e (linear interpolation; beyond the
+        record the single-exponential tail of the fit is extrapolated)."""
+        if not self.ok:
+            return math.nan
+        c = self.curve
+        target = c[0] / math.e
+        below = np.flatnonzero(c <= target) if c[0] > 0 else np.flatnonzero(c >= target)
+        if below.size:
+            i = int(below[0])
+            return float(t[i - 1] + (target - c[i - 1]) * (t[i] - t[i - 1]) / (c[i] - c[i - 1]))
+        if math.isfinite(self.tau_s) and math.isfinite(self.residual) and abs(self.residual) < abs(target):
+            # extrapolate the slow exponential from the end of the record
+            a = c[-1] - self.residual
+            if a != 0 and (target - self.residual) / a > 0:
+                x = t[-1] + self.tau_s * math.log(a / (target - self.residual))
+                return float(x) if x < 10 * t[-1] else math.nan
+        return math.nan
+
+
 def _fit(t: np.ndarray, s: np.ndarray, model: str):
-    """Fit quietly; ``None`` if it fails (the caller reports NaN)."""
+    """analysis.fit_stress_relaxation, quietly; ``None`` if it fails."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
             return analysis.fit_stress_relaxation(t, s, model=model)
         except ValueError:
             return None
-
-
-def _tau_of(fit) -> float:
-    """τ_s of a fit: the slow time of a biexponential, τ of a stretched exponential."""
-    if fit is None:
-        return math.nan
-    return float(fit.params["tau_slow"] if fit.model == "biexponential" else fit.params["tau"])
-
-
-def _tau_e(fit, t: np.ndarray) -> float:
-    """Time at which the fitted curve falls to 1/e of its value at t = 0 (NaN if it does not
-    within ten times the record: e.g. a solid whose plateau is above σ(0)/e)."""
-    if fit is None:
-        return math.nan
-    from scipy import optimize
-
-    s0 = float(fit(np.array([0.0]))[0])
-    g = lambda x: float(fit(np.array([x]))[0]) - s0 / math.e  # noqa: E731
-    hi = 10.0 * t[-1]
-    if g(0.0) * g(hi) > 0:
-        return math.nan
-    return float(optimize.brentq(g, 0.0, hi, xtol=1e-10 * hi))
 
 
 def _single_fit_rms(t: np.ndarray, s: np.ndarray) -> float:
@@ -617,11 +669,25 @@ def _single_fit_rms(t: np.ndarray, s: np.ndarray) -> float:
     return float(np.sqrt(np.mean((_single_exponential(t, *p) - s) ** 2)))
 
 
+def _elastic_time(t: np.ndarray, el: np.ndarray) -> tuple[float, float]:
+    """1/e time of el − el(∞) and the fraction of el(0) that relaxes."""
+    d = el - el[-1]
+    drop = float(d[0] / el[0]) if el[0] != 0 else math.nan
+    if d[0] <= 0:
+        return math.nan, drop
+    below = np.flatnonzero(d <= d[0] / math.e)
+    i = int(below[0])
+    if i == 0:
+        return 0.0, drop
+    return float(t[i - 1] + (d[0] / math.e - d[i - 1]) * (t[i] - t[i - 1]) / (d[i] - d[i - 1])), drop
+
+
 def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0.1, duration: float = 300.0,
                       geometry: str = "lees_edwards", n_cells: int = 100, aspect: float | None = None,
                       members: Any = 2, model: Model | None = None, dt: float = 2.5e-3, t1_length: float = 0.04,
-                      relax_time: float = 100.0, age_time: float = 50.0, n_samples: int = 120,
-                      antisymmetric: bool = True, fit_model: str = "biexponential", late_window: float = 0.2,
+                      relax_time: float = 100.0, age_time: float = 50.0, elastic_time: float = 80.0,
+                      n_samples: int = 100, sample_every: float = 1.0, antisymmetric: bool = True,
+                      fit_model: str = "elastic_template", late_window: float = 0.2,
                       clamp_depth: float = 1.0, bulk_fraction: float = 0.5, seed: int = 0,
                       threads: int | None = 1, retries: int = 2, tissues: Sequence[Tissue] | None = None,
                       ) -> StressRelaxation:
@@ -629,26 +695,32 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
 
     For each motility and member: a prepared tissue (:func:`prepare_tissue`, one per member,
     shared by the motilities) is aged at the motility for ``age_time`` (clamped layers held
-    in the clamped geometry), sheared affinely by ``strain`` at :math:`t = 0`, and held;
-    :math:`\sigma_{xy}` of the bulk is sampled at ``n_samples`` log-spaced times up to
-    ``duration``. With ``antisymmetric`` each member is a ± pair (module docstring).
+    in the clamped geometry), sheared affinely by ``strain`` at :math:`t = 0` and held;
+    :math:`\sigma_{xy}` of the bulk is sampled at ``n_samples`` log-spaced times and every
+    ``sample_every`` up to ``duration``. With ``antisymmetric`` each member is a ± pair
+    (module docstring). The same aged tissue is also stepped and relaxed at M = 0 for
+    ``elastic_time``: the *elastic template* :math:`\sigma_{el}(t)`, the purely mechanical
+    (non-affine) relaxation of that very configuration.
 
-    Fit (documented model): ``fit_model="biexponential"`` (default),
+    Fit (documented model), ``fit_model="elastic_template"`` (default):
 
-    .. math:: \sigma(t) = \sigma_{res} + A_f e^{-t/\tau_f} + A_s e^{-t/\tau_s},
-       \qquad \tau_f \le \tau_s,
+    .. math:: \sigma(t) = \sigma_{el}(t)\,\big[r + (1 - r)\,e^{-t/\tau_s}\big],
 
-    by :func:`activevertex.analysis.fit_stress_relaxation`. The fast phase
-    (:math:`\tau_f \sim` 1–3) is the deterministic, non-affine elastic relaxation of the
-    vertices (it is there at M = 0, see :func:`honeycomb_moduli`); the slow phase is the
-    motility-driven relaxation by rearrangements, and ``tau_s`` is its time; ``residual_stress``
-    is the plateau :math:`\sigma_{res}`. ``fit_model="stretched"``
-    (:math:`\sigma_{res} + \Delta e^{-(t/\tau)^b}`, ``tau_s`` = τ) is the alternative. The
-    biexponential and a single exponential are always fitted, to test biphasic decay
-    (:attr:`StressRelaxation.biphasic`). When the slow time exceeds the record the fitted
-    plateau is an extrapolation; ``late_stress`` (mean over the last ``late_window`` of the
-    record) is the model-free cross-check of the plateau, and ``tau_e`` (fall to
-    :math:`\sigma(0)/e`) that of τ_s.
+    two parameters fitted by least squares to the ensemble mean. The relaxation is biphasic
+    by construction of the tissue, and the fit keeps the phases apart: the fast phase is the
+    deterministic elastic relaxation (measured, not fitted: its time is ``tau_el``, ≈ 1–10);
+    the slow phase is the motility-driven relaxation of the stored elastic stress by
+    rearrangements, with time ``tau_s`` and never-relaxed fraction ``r``. The residual stress
+    is :math:`\sigma_{res} = r\,\sigma_{el}(\infty)`. The product form is exact when the two
+    times are well apart and the standard factorisation of independent relaxation channels
+    otherwise. Alternatives: ``"biexponential"``
+    (:math:`\sigma_{res} + A_f e^{-t/\tau_f} + A_s e^{-t/\tau_s}`, ``tau_s`` = the slow time) and
+    ``"stretched"`` (:math:`\sigma_{res} + \Delta e^{-(t/\tau)^b}`, ``tau_s`` = τ), both by
+    :func:`activevertex.analysis.fit_stress_relaxation`; they fit the elastic phase too,
+    and on noisy records at high motility the biexponential becomes degenerate.
+
+    Cross-checks: ``late_stress`` (mean over the last ``late_window`` of the record, the
+    model-free plateau) and ``tau_e`` (fall of the fitted curve to σ(0)/e).
 
     Parameters
     ----------
@@ -670,15 +742,18 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
     relax_time, age_time : float
         Deterministic relaxation of each prepared tissue, and ageing at the motility before
         the step [time].
-    n_samples : int
-        Number of log-spaced sample times (plus t = 0).
+    elastic_time : float
+        Length of the M = 0 template run [time] (the deterministic relaxation is complete
+        well within 80 time units at the default mechanics; later values are held).
+    n_samples, sample_every
+        Log-spaced sample times (plus t = 0), and a uniform grid of this spacing [time].
     antisymmetric : bool
         ± pairs with common noise (see the module docstring).
-    fit_model : {"stretched", "biexponential"}
+    fit_model : {"elastic_template", "biexponential", "stretched"}
     late_window : float
         Fraction of the record (in time) averaged for ``late_stress``.
     clamp_depth, bulk_fraction : float
-        Clamped geometry only: thickness (in units of length, ≈ cell diameters) of the
+        Clamped geometry only: thickness (in units of length, about one cell diameter) of the
         clamped top/bottom layers, measured on cell centroids; central fraction of the
         unclamped height and of the width whose cells make the bulk.
     seed : int
@@ -697,11 +772,13 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
     """
     if geometry not in GEOMETRIES:
         raise ValueError(f"geometry must be one of {GEOMETRIES}, got {geometry!r}")
-    if fit_model not in ("stretched", "biexponential"):
-        raise ValueError(f"fit_model must be 'stretched' or 'biexponential', got {fit_model!r}")
+    if fit_model not in FIT_MODELS:
+        raise ValueError(f"fit_model must be one of {FIT_MODELS}, got {fit_model!r}")
     strain = _positive("strain", strain)
     duration = _positive("duration", duration)
     age_time = _positive("age_time", age_time, allow_zero=True)
+    elastic_time = min(_positive("elastic_time", elastic_time), duration)
+    sample_every = _positive("sample_every", sample_every)
     if not 0 < late_window < 1:
         raise ValueError(f"late_window must be in (0, 1), got {late_window!r}")
     if not 0 < bulk_fraction <= 1:
@@ -709,9 +786,10 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
     if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 8:
         raise ValueError(f"n_samples must be an integer >= 8, got {n_samples!r}")
     model = Model() if model is None else model
-    mot = np.sort(_motilities(motility))
+    raw = _motilities(motility)
+    order = np.argsort(raw)
+    mot = raw[order]
     nmem = _members(members, mot.size)
-    order = np.argsort(_motilities(motility))
     nmem = [nmem[i] for i in order]
     if tissues is None:
         tissues = [prepare_tissue(geometry, n_cells, aspect=aspect, model=model, seed=_seed(seed, 11, k),
@@ -720,94 +798,106 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
     elif len(tissues) < max(nmem):
         raise ValueError(f"tissues: need at least max(members) = {max(nmem)} prepared tissues, got {len(tissues)}")
 
-    steps = np.unique(np.round(np.concatenate([[0.0], np.geomspace(dt, duration, n_samples)]) / dt).astype(np.int64))
+    grid = np.concatenate([[0.0], np.geomspace(dt, duration, n_samples), np.arange(0.0, duration, sample_every),
+                           [duration]])
+    steps = np.unique(np.round(grid / dt).astype(np.int64))
     steps = steps[steps <= _steps(duration, dt)]
     t = steps * dt
+    n_el = int(np.searchsorted(steps, _steps(elastic_time, dt), side="right"))
     signs = (1.0, -1.0) if antisymmetric else (1.0,)
 
-    curves, fits, rows, t1 = [], [], [], []
+    def record(sim: Simulation, cell: _Cell, upto: int) -> np.ndarray:
+        rec = np.empty(upto)
+        done = 0
+        for j, s in enumerate(steps[:upto]):
+            if s > done:
+                sim.run_steps(int(s - done))
+                done = int(s)
+            rec[j] = cell.stress(sim)
+        return rec
+
+    curves, elastics, t1 = [], [], []
     failures = 0
     for i, m in enumerate(mot):
-        member_curves, t1_m = [], []
+        member_curves, member_el, t1_m = [], [], []
         for k in range(nmem[i]):
             base = tissues[k]
 
-            def one(noise_seed: int, base=base, m=m, k=k):
+            def one(noise_seed: int, base=base, m=float(m)):
                 cell = _Cell(base, geometry, model, clamp_depth, bulk_fraction)
                 aged = base
                 if age_time > 0 and m > 0:
                     pre = cell.simulation(base, m, _seed(noise_seed, 2), dt, t1_length, threads)
                     pre.run(_steps(age_time, dt) * dt)
                     aged = pre.tissue
-                out, t1c = [], 0
+                out, el, t1c = [], [], 0
                 for sgn in signs:
                     sim = cell.simulation(aged, m, _seed(noise_seed, 3), dt, t1_length, threads)
                     cell.set_strain(sim, sgn * strain, 0.0)
-                    rec = np.empty(steps.size)
-                    done = 0
                     n0 = sim.t1_count
-                    for j, s in enumerate(steps):
-                        if s > done:
-                            sim.run_steps(int(s - done))
-                            done = int(s)
-                        rec[j] = cell.stress(sim)
-                    out.append(sgn * rec)
+                    out.append(sgn * record(sim, cell, steps.size))
                     t1c += sim.t1_count - n0
-                return np.mean(out, axis=0), t1c / len(signs) / max(base.n_cells, 1) / (steps[-1] * dt)
+                    if m > 0:
+                        sim0 = cell.simulation(aged, 0.0, 0, dt, t1_length, threads)
+                        cell.set_strain(sim0, sgn * strain, 0.0)
+                        e = sgn * record(sim0, cell, n_el)
+                        el.append(np.concatenate([e, np.full(steps.size - n_el, e[-1])]))
+                curve = np.mean(out, axis=0)
+                return curve, (np.mean(el, axis=0) if el else curve), \
+                    t1c / len(signs) / max(base.n_cells, 1) / (steps[-1] * dt)
 
-            (curve, rate), f = _run_with_retries(one, _seed(seed, 13, i, k), retries)
+            (curve, el, rate), f = _run_with_retries(one, _seed(seed, 13, i, k), retries)
             failures += f
             member_curves.append(curve)
+            member_el.append(el)
             t1_m.append(rate)
-        member_curves = np.array(member_curves)
-        curves.append(member_curves)
+        curves.append(np.array(member_curves))
+        elastics.append(np.array(member_el))
         t1.append(float(np.mean(t1_m)))
 
     late = t >= t[-1] * (1.0 - late_window)
-    for i, mc in enumerate(curves):
-        mean = mc.mean(axis=0)
-        fit = _fit(t, mean, fit_model)
-        bi = fit if fit_model == "biexponential" else _fit(t, mean, "biexponential")
-        tau = _tau_of(fit)
-        if fit is not None and mc.shape[0] >= 2:
-            loo = [_fit(t, np.delete(mc, j, axis=0).mean(axis=0), fit_model) for j in range(mc.shape[0])]
-            tau_err = _jackknife([_tau_of(f) for f in loo], tau)
-            res_err = _jackknife([f.residual_stress if f else math.nan for f in loo], fit.residual_stress)
-            tau_e_err = _jackknife([_tau_e(f, t) for f in loo], _tau_e(fit, t))
-        elif fit is not None:
-            tau_err = fit.param_errors["tau_slow" if fit_model == "biexponential" else "tau"]
-            res_err = fit.residual_stress_err
-            tau_e_err = math.nan
+    rows = []
+    for i, (mc, me) in enumerate(zip(curves, elastics, strict=True)):
+        mean, el = mc.mean(axis=0), me.mean(axis=0)
+        fit = _Fit(t, mean, el, fit_model, float(mot[i]))
+        n = mc.shape[0]
+        if n >= 2 and fit.ok:
+            loo = [_Fit(t, np.delete(mc, j, axis=0).mean(axis=0), np.delete(me, j, axis=0).mean(axis=0),
+                        fit_model, float(mot[i])) for j in range(n)]
+            tau_err = _jackknife([f.tau_s if f.ok else math.nan for f in loo], fit.tau_s)
+            res_err = _jackknife([f.residual if f.ok else math.nan for f in loo], fit.residual)
+            tau_e_err = _jackknife([f.tau_e(t) for f in loo], fit.tau_e(t))
         else:
-            tau_err = res_err = tau_e_err = math.nan
+            tau_err, res_err, tau_e_err = fit.tau_s_err, fit.residual_err, math.nan
         late_members = mc[:, late].mean(axis=1)
+        tau_el, drop = _elastic_time(t, el)
+        rms_single = _single_fit_rms(t, mean)
+        slow_ok = (not math.isfinite(fit.tau_s)) or (math.isfinite(tau_el) and fit.tau_s >= 3 * tau_el)
         rows.append(dict(
-            tau_s=tau, tau_s_err=tau_err, tau_e=_tau_e(fit, t), tau_e_err=tau_e_err,
-            residual=fit.residual_stress if fit else math.nan, residual_err=res_err,
+            tau_s=fit.tau_s, tau_s_err=tau_err, residual=fit.residual, residual_err=res_err, r=fit.r,
+            tau_el=tau_el, drop=drop, tau_e=fit.tau_e(t), tau_e_err=tau_e_err,
             late=float(late_members.mean()), late_err=float(_stderr(late_members[:, None])[0]),
-            tau_fast=bi.params["tau_fast"] if bi else math.nan, tau_slow=bi.params["tau_slow"] if bi else math.nan,
-            amp_fast=bi.params["a_fast"] if bi else math.nan, amp_slow=bi.params["a_slow"] if bi else math.nan,
-            rms_single=_single_fit_rms(t, mean), rms_biexp=bi.rms_residual if bi else math.nan,
-            rms_fit=fit.rms_residual if fit else math.nan))
-        fits.append(fit)
+            rms_single=rms_single, rms_fit=fit.rms, curve=fit.curve,
+            biphasic=bool(fit.ok and drop >= 0.1 and slow_ok and rms_single >= 1.5 * fit.rms)))
 
     def col(key: str) -> np.ndarray:
         return np.array([r[key] for r in rows], dtype=float)
 
     params = dict(n_cells=n_cells, aspect=aspect, duration=duration, dt=dt, t1_length=t1_length,
-                  relax_time=relax_time, age_time=age_time, antisymmetric=antisymmetric, seed=seed,
-                  clamp_depth=clamp_depth if geometry == "clamped" else None,
+                  relax_time=relax_time, age_time=age_time, elastic_time=elastic_time, antisymmetric=antisymmetric,
+                  seed=seed, clamp_depth=clamp_depth if geometry == "clamped" else None,
                   bulk_fraction=bulk_fraction if geometry == "clamped" else None,
                   model=repr(model), diverged_and_rerun=failures, late_window=late_window)
     return StressRelaxation(
         motility=mot, strain=strain, time=t, stress=np.array([c.mean(axis=0) for c in curves]),
-        stress_err=np.array([_stderr(c) for c in curves]), tau_s=col("tau_s"), tau_s_err=col("tau_s_err"),
-        residual_stress=col("residual"), residual_stress_err=col("residual_err"), tau_e=col("tau_e"),
-        tau_e_err=col("tau_e_err"), late_stress=col("late"),
-        late_stress_err=col("late_err"), tau_fast=col("tau_fast"), tau_slow=col("tau_slow"),
-        amp_fast=col("amp_fast"), amp_slow=col("amp_slow"), rms_single=col("rms_single"),
-        rms_biexp=col("rms_biexp"), rms_fit=col("rms_fit"), t1_rate=np.array(t1), fit_model=fit_model,
-        geometry=geometry, members=tuple(nmem), params=params, fits=tuple(fits), member_stress=tuple(curves))
+        stress_err=np.array([_stderr(c) for c in curves]), elastic=np.array([e.mean(axis=0) for e in elastics]),
+        fit_curve=np.array([r["curve"] for r in rows]), tau_s=col("tau_s"), tau_s_err=col("tau_s_err"),
+        residual_stress=col("residual"), residual_stress_err=col("residual_err"), residual_fraction=col("r"),
+        tau_el=col("tau_el"), elastic_drop=col("drop"), tau_e=col("tau_e"), tau_e_err=col("tau_e_err"),
+        late_stress=col("late"), late_stress_err=col("late_err"), rms_single=col("rms_single"),
+        rms_fit=col("rms_fit"), biphasic=np.array([r["biphasic"] for r in rows]), t1_rate=np.array(t1),
+        fit_model=fit_model, geometry=geometry, members=tuple(nmem), params=params,
+        member_stress=tuple(curves), member_elastic=tuple(elastics))
 
 
 # --------------------------------------------------------------------------------------

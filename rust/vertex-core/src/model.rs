@@ -116,34 +116,40 @@ impl Model {
 #[inline]
 pub fn cell_corner_forces(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGeometry {
     let n = r.len();
-    let mut area2 = 0.0;
-    let mut perimeter = 0.0;
-    let mut min_edge = f64::INFINITY;
+    let out = &mut out[..n];
+    let (mut area2, mut perimeter, mut min_edge) = (0.0, 0.0, f64::INFINITY);
     // Unit vectors of edges i → i+1 are stored temporarily in `out`.
-    for i in 0..n {
-        let j = if i + 1 == n { 0 } else { i + 1 };
-        let e = r[j] - r[i];
+    let mut edge = |a: &Vec2, b: &Vec2| {
+        let e = b - a;
         let l = e.norm();
-        area2 += r[i].perp(&r[j]);
+        area2 += a.perp(b);
         perimeter += l;
         min_edge = min_edge.min(l);
-        out[i] = e * l.max(f64::MIN_POSITIVE).recip(); // a zero edge gives a zero vector
+        e * l.max(f64::MIN_POSITIVE).recip() // a zero edge gives a zero vector
+    };
+    for (o, w) in out.iter_mut().zip(r.windows(2)) {
+        *o = edge(&w[0], &w[1]);
     }
+    out[n - 1] = edge(&r[n - 1], &r[0]);
     let area = 0.5 * area2;
     let ka = -model.lam * (area - model.a0); // −2λ(A−A0) · ½
     let kp = -(2.0 * model.beta * perimeter + model.gamma);
-    let mut u_prev = out[n - 1];
     let mut sharp = 0u64;
-    for i in 0..n {
+    let corner = |p: Vec2, q: Vec2, u_prev: Vec2, u_next: Vec2| Vec2::new(q.y - p.y, p.x - q.x) * ka + (u_prev - u_next) * kp;
+    let u_last = out[n - 1];
+    let mut u_prev = u_last;
+    for i in 0..n - 1 {
         let u_next = out[i];
         if u_prev.dot(&u_next) < 0.0 {
             sharp |= 1 << i.min(63);
         }
-        let (p, q) = (r[if i == 0 { n - 1 } else { i - 1 }], r[if i + 1 == n { 0 } else { i + 1 }]);
-        let da = Vec2::new(q.y - p.y, p.x - q.x);
-        let f = da * ka + (u_prev - u_next) * kp;
+        let p = if i == 0 { r[n - 1] } else { r[i - 1] };
+        out[i] = corner(p, r[i + 1], u_prev, u_next);
         u_prev = u_next;
-        out[i] = f;
     }
+    if u_prev.dot(&u_last) < 0.0 {
+        sharp |= 1 << (n - 1).min(63);
+    }
+    out[n - 1] = corner(r[n - 2], r[0], u_prev, u_last);
     CellGeometry { area, perimeter, min_edge, sharp }
 }
