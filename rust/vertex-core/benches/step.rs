@@ -1,5 +1,7 @@
-//! Throughput of one step: 4096-cell periodic tissue, motility noise and T1 detection on,
-//! on one and two threads, beside a deterministic step without T1 (the baseline).
+//! Throughput of one step of a 4096-cell periodic tissue with motility noise (M = 0.01) and
+//! T1 detection on, one and two threads, in two scenes: a fluid tissue at the package's
+//! default p0 = 3.7 (about 1.5 T1 per step in steady state) and a solid one at p0 = 3.6
+//! (T1 detection, rare T1s); beside a deterministic step without T1 (the baseline).
 //! Each iteration runs `STEPS` steps in one call (as `run` does), so the thread pool's
 //! hand-off is amortised; criterion reports elements/s = vertex-steps/s.
 
@@ -13,12 +15,12 @@ use vertex_core::{
 
 const STEPS: u64 = 20;
 
-fn tissue(threads: usize, motility: f64, t1: f64) -> Simulation {
+fn tissue(threads: usize, motility: f64, t1: f64, p0: f64) -> Simulation {
     let mesh = Mesh::hexagonal(64, 64, true).expect("mesh");
-    let model = Model::new(1.0, 1.0, 0.1, -0.74).expect("model"); // the package defaults, p0 = 3.7
+    let model = Model::new(1.0, 1.0, 0.1, -2.0 * 0.1 * p0).expect("model");
     let cfg = SimConfig { motility: Field::Uniform(motility), t1_length: t1, threads: Some(threads), seed: 1, ..SimConfig::default() };
     let mut sim = Simulation::new(mesh, model, cfg).expect("sim");
-    sim.run_steps(200).expect("warm-up"); // leave the perfect lattice
+    sim.run_steps(3000).expect("warm-up"); // leave the perfect lattice for the steady state
     sim
 }
 
