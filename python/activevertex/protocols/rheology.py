@@ -425,7 +425,7 @@ def _jackknife(values: Sequence[float], full: float) -> float:
 # stress relaxation
 # --------------------------------------------------------------------------------------
 
-FIT_MODELS = ("elastic_template", "biexponential", "stretched")
+FIT_MODELS = ("two_phase", "biexponential", "stretched")
 
 
 def _single_exponential(t, residual, amplitude, tau):
@@ -447,21 +447,16 @@ class StressRelaxation:
     stress, stress_err : ndarray, shape (n_m, n_t)
         Ensemble-mean bulk shear stress :math:`\sigma_{xy}(t)` [stress] and its standard error
         over members (NaN with one member).
-    elastic : ndarray, shape (n_m, n_t)
-        Ensemble-mean elastic template :math:`\sigma_{el}(t)`: the same aged tissues, stepped
-        the same way, relaxed at M = 0 (held at its last value after ``elastic_time``).
     fit_curve : ndarray, shape (n_m, n_t)
         The fitted curve of ``fit_model``.
     tau_s, tau_s_err : ndarray, shape (n_m,)
-        Stress-relaxation time of the slow, motility-driven phase [time] (inf at M = 0) and
-        its error (jackknife over members; the fit covariance with one member).
+        Time of the slow phase [time] and its error (jackknife over members; the fit
+        covariance with one member).
     residual_stress, residual_stress_err : ndarray, shape (n_m,)
         Fitted plateau :math:`\sigma_{res}` [stress] and its error.
-    residual_fraction : ndarray, shape (n_m,)
-        ``elastic_template`` only: the fraction r of the elastic plateau that is never relaxed.
-    tau_el, elastic_drop : ndarray, shape (n_m,)
-        Fast (elastic, non-affine) phase: the 1/e time of :math:`\sigma_{el} - \sigma_{el}(\infty)`
-        and the fraction of :math:`\sigma(0)` it relaxes.
+    tau_fast, amp_fast, amp_slow : ndarray, shape (n_m,)
+        Fast phase: its 1/e time [time] and amplitude :math:`A_f`; amplitude :math:`A_s` of
+        the slow phase [stress].
     tau_e, tau_e_err : ndarray, shape (n_m,)
         Model-light cross-check of τ_s: the time at which the fitted curve falls to
         :math:`\sigma(0)/e` (NaN if it does not within ten records: a solid).
@@ -471,9 +466,9 @@ class StressRelaxation:
     rms_single, rms_fit : ndarray, shape (n_m,)
         RMS misfit of a single exponential with plateau, and of ``fit_model``.
     biphasic : ndarray of bool, shape (n_m,)
-        Two phases resolved: an elastic drop of at least 10 % of σ(0), a slow phase at least
-        three times slower than the elastic one (τ_s ≥ 3 τ_el, or a plateau), and a two-phase
-        fit at least 1.5 times better (RMS) than one exponential.
+        Two phases resolved (``two_phase`` and ``biexponential``): a fast phase carrying at
+        least 10 % of σ(0), a slow phase or plateau carrying at least 10 %, and
+        τ_s ≥ 3 τ_fast.
     t1_rate : ndarray, shape (n_m,)
         T1 transitions per cell per unit time after the step (mean over runs).
     fit_model : str
@@ -489,15 +484,14 @@ class StressRelaxation:
     time: np.ndarray
     stress: np.ndarray
     stress_err: np.ndarray
-    elastic: np.ndarray
     fit_curve: np.ndarray
     tau_s: np.ndarray
     tau_s_err: np.ndarray
     residual_stress: np.ndarray
     residual_stress_err: np.ndarray
-    residual_fraction: np.ndarray
-    tau_el: np.ndarray
-    elastic_drop: np.ndarray
+    tau_fast: np.ndarray
+    amp_fast: np.ndarray
+    amp_slow: np.ndarray
     tau_e: np.ndarray
     tau_e_err: np.ndarray
     late_stress: np.ndarray
@@ -511,7 +505,6 @@ class StressRelaxation:
     members: tuple
     params: dict = field(repr=False)
     member_stress: tuple = field(repr=False)
-    member_elastic: tuple = field(repr=False)
 
     @property
     def modulus(self) -> np.ndarray:
@@ -520,7 +513,7 @@ class StressRelaxation:
 
     def plot(self, ax: Any = None, *, kind: str = "curves", normalized: bool = True):
         """Plot ``kind="curves"`` (σ_xy(t), normalised by σ_xy(0) unless ``normalized=False``,
-        with the fits dashed and the elastic templates dotted, log time: Fig. 2a), ``"tau_s"``
+        with the fits dashed, log time: Fig. 2a), ``"tau_s"``
         (2b) or ``"residual"`` (2c). Returns the axes."""
         ax = _axes(ax)
         m = self.motility
@@ -535,7 +528,6 @@ class StressRelaxation:
                     e = self.stress_err[i] / abs(norm)
                     ax.fill_between(tt, y - e, y + e, color=c, alpha=0.2, lw=0)
                 ax.plot(tt, self.fit_curve[i] / norm, color=c, lw=0.8, ls="--")
-                ax.plot(tt, self.elastic[i] / norm, color=c, lw=0.8, ls=":")
             ax.set_xscale("log")
             ax.set_xlabel("time since step")
             ax.set_ylabel(r"$\sigma_{xy}(t)/\sigma_{xy}(0)$" if normalized else r"bulk $\sigma_{xy}$")
@@ -562,10 +554,10 @@ class StressRelaxation:
         return _nan_to_none({
             "motility": self.motility, "strain": self.strain, "geometry": self.geometry,
             "fit_model": self.fit_model, "members": list(self.members),
-            "time": self.time, "stress": self.stress, "stress_err": self.stress_err, "elastic": self.elastic,
+            "time": self.time, "stress": self.stress, "stress_err": self.stress_err,
             "fit_curve": self.fit_curve, "tau_s": self.tau_s, "tau_s_err": self.tau_s_err,
             "residual_stress": self.residual_stress, "residual_stress_err": self.residual_stress_err,
-            "residual_fraction": self.residual_fraction, "tau_el": self.tau_el, "elastic_drop": self.elastic_drop,
+            "tau_fast": self.tau_fast, "amp_fast": self.amp_fast, "amp_slow": self.amp_slow,
             "tau_e": self.tau_e, "tau_e_err": self.tau_e_err,
             "late_stress": self.late_stress, "late_stress_err": self.late_stress_err,
             "rms_single": self.rms_single, "rms_fit": self.rms_fit,
@@ -573,43 +565,47 @@ class StressRelaxation:
         })
 
 
-def _template_model(el: np.ndarray):
-    def f(t, r, tau):
-        return el * (r + (1.0 - r) * np.exp(-t / tau))
-    return f
-
-
 class _Fit:
-    """One fit of a relaxation curve: parameters, errors, the curve, τ_s and the plateau."""
+    """One fit of a relaxation curve: the curve, τ_s, the plateau and the fast phase."""
 
-    def __init__(self, t: np.ndarray, s: np.ndarray, el: np.ndarray, model: str, motility: float):
+    def __init__(self, t: np.ndarray, s: np.ndarray, model: str, t_split: float):
         from scipy import optimize
 
         self.ok = True
         self.curve = np.full_like(s, np.nan)
-        self.tau_s = self.tau_s_err = self.residual = self.residual_err = self.r = math.nan
-        self.rms = math.nan
-        if model == "elastic_template":
-            plateau = float(el[-1])
-            if motility == 0:
-                # No motility: nothing relaxes the elastic plateau.
-                self.curve, self.tau_s, self.tau_s_err, self.r = el.copy(), math.inf, math.nan, 1.0
-                self.residual, self.residual_err = plateau, math.nan
-            else:
-                f = _template_model(el)
-                try:
-                    with warnings.catch_warnings():
-                        warnings.simplefilter("ignore")
-                        p, cov = optimize.curve_fit(f, t, s, p0=[0.2, 0.2 * t[-1]],
-                                                    bounds=([-1.0, 1e-3 * (t[1] - t[0] + 1e-12)], [2.0, 1e4 * t[-1]]),
-                                                    max_nfev=20000)
-                except (RuntimeError, ValueError):
-                    self.ok = False
-                    return
-                err = np.sqrt(np.abs(np.diag(cov)))
-                self.r, self.tau_s, self.tau_s_err = float(p[0]), float(p[1]), float(err[1])
-                self.residual, self.residual_err = self.r * plateau, float(err[0]) * abs(plateau)
-                self.curve = f(t, *p)
+        self.tau_s = self.tau_s_err = self.residual = self.residual_err = math.nan
+        self.tau_fast = self.amp_fast = self.amp_slow = self.rms = math.nan
+        if model == "two_phase":
+            tail = t >= t_split
+            if tail.sum() < 5:
+                raise ValueError(f"split_time {t_split} leaves fewer than 5 samples for the slow phase; "
+                                 "lower it or record longer")
+            tt, ss = t[tail], s[tail]
+            res0 = float(ss[-max(1, ss.size // 10):].mean())
+            tau0 = max(0.3 * (t[-1] - t_split), t_split)
+            a0 = float(ss[0] - res0) * math.exp(t_split / tau0)
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    p, cov = optimize.curve_fit(_single_exponential, tt, ss, p0=[res0, a0, tau0],
+                                                bounds=([-np.inf, -np.inf, 1e-3 * t_split], [np.inf, np.inf, 10 * t[-1]]),
+                                                x_scale=[abs(s[0]) or 1.0, abs(s[0]) or 1.0, tau0], max_nfev=20000)
+            except (RuntimeError, ValueError):
+                self.ok = False
+                return
+            err = np.sqrt(np.abs(np.diag(cov)))
+            self.residual, self.amp_slow, self.tau_s = map(float, p)
+            self.residual_err, self.tau_s_err = float(err[0]), float(err[2])
+            slow = _single_exponential(t, *p)
+            fast = s - slow
+            self.amp_fast = float(fast[0])
+            head = np.flatnonzero(t < t_split)
+            target = self.amp_fast / math.e
+            cross = head[np.flatnonzero((fast[head] - target) * np.sign(self.amp_fast) <= 0)] if self.amp_fast else []
+            if len(cross) and cross[0] > 0:
+                i = int(cross[0])
+                self.tau_fast = float(t[i - 1] + (target - fast[i - 1]) * (t[i] - t[i - 1]) / (fast[i] - fast[i - 1]))
+            self.curve = slow + (self.amp_fast * np.exp(-t / self.tau_fast) if math.isfinite(self.tau_fast) else 0.0)
         else:
             fit = _fit(t, s, model)
             if fit is None:
@@ -618,12 +614,21 @@ class _Fit:
             key = "tau_slow" if model == "biexponential" else "tau"
             self.tau_s, self.tau_s_err = float(fit.params[key]), float(fit.param_errors[key])
             self.residual, self.residual_err = fit.residual_stress, fit.residual_stress_err
+            if model == "biexponential":
+                self.tau_fast, self.amp_fast = fit.params["tau_fast"], fit.params["a_fast"]
+                self.amp_slow = fit.params["a_slow"]
             self.curve = fit(t)
         self.rms = float(np.sqrt(np.mean((self.curve - s) ** 2)))
 
+    def biphasic(self, s0: float) -> bool:
+        if not (self.ok and math.isfinite(self.tau_fast) and math.isfinite(self.tau_s)):
+            return False
+        return bool(self.amp_fast >= 0.1 * s0 and self.amp_slow + self.residual >= 0.1 * s0
+                    and self.tau_s >= 3 * self.tau_fast)
+
     def tau_e(self, t: np.ndarray) -> float:
         """Time at which the fitted curve falls to σ(0)/e (linear interpolation; beyond the
-        record the single-exponential tail of the fit is extrapolated)."""
+        record the slow exponential of the fit is extrapolated, up to ten records)."""
         if not self.ok:
             return math.nan
         c = self.curve
@@ -631,12 +636,12 @@ class _Fit:
         below = np.flatnonzero(c <= target) if c[0] > 0 else np.flatnonzero(c >= target)
         if below.size:
             i = int(below[0])
-            return float(t[i - 1] + (target - c[i - 1]) * (t[i] - t[i - 1]) / (c[i] - c[i - 1]))
-        if math.isfinite(self.tau_s) and math.isfinite(self.residual) and abs(self.residual) < abs(target):
-            # extrapolate the slow exponential from the end of the record
+            return float(t[i - 1] + (target - c[i - 1]) * (t[i] - t[i - 1]) / (c[i] - c[i - 1])) if i else 0.0
+        if math.isfinite(self.tau_s) and math.isfinite(self.residual):
             a = c[-1] - self.residual
-            if a != 0 and (target - self.residual) / a > 0:
-                x = t[-1] + self.tau_s * math.log(a / (target - self.residual))
+            q = (target - self.residual) / a if a else -1.0
+            if 0 < q < 1:
+                x = t[-1] - self.tau_s * math.log(q)
                 return float(x) if x < 10 * t[-1] else math.nan
         return math.nan
 
@@ -669,25 +674,12 @@ def _single_fit_rms(t: np.ndarray, s: np.ndarray) -> float:
     return float(np.sqrt(np.mean((_single_exponential(t, *p) - s) ** 2)))
 
 
-def _elastic_time(t: np.ndarray, el: np.ndarray) -> tuple[float, float]:
-    """1/e time of el − el(∞) and the fraction of el(0) that relaxes."""
-    d = el - el[-1]
-    drop = float(d[0] / el[0]) if el[0] != 0 else math.nan
-    if d[0] <= 0:
-        return math.nan, drop
-    below = np.flatnonzero(d <= d[0] / math.e)
-    i = int(below[0])
-    if i == 0:
-        return 0.0, drop
-    return float(t[i - 1] + (d[0] / math.e - d[i - 1]) * (t[i] - t[i - 1]) / (d[i] - d[i - 1])), drop
-
-
 def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0.1, duration: float = 300.0,
                       geometry: str = "lees_edwards", n_cells: int = 100, aspect: float | None = None,
                       members: Any = 2, model: Model | None = None, dt: float = 2.5e-3, t1_length: float = 0.04,
-                      relax_time: float = 100.0, age_time: float = 50.0, elastic_time: float = 80.0,
+                      relax_time: float = 100.0, age_time: float = 50.0, split_time: float = 20.0,
                       n_samples: int = 100, sample_every: float = 1.0, antisymmetric: bool = True,
-                      fit_model: str = "elastic_template", late_window: float = 0.2,
+                      fit_model: str = "two_phase", late_window: float = 0.2,
                       clamp_depth: float = 1.0, bulk_fraction: float = 0.5, seed: int = 0,
                       threads: int | None = 1, retries: int = 2, tissues: Sequence[Tissue] | None = None,
                       ) -> StressRelaxation:
@@ -698,26 +690,26 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
     in the clamped geometry), sheared affinely by ``strain`` at :math:`t = 0` and held;
     :math:`\sigma_{xy}` of the bulk is sampled at ``n_samples`` log-spaced times and every
     ``sample_every`` up to ``duration``. With ``antisymmetric`` each member is a ± pair
-    (module docstring). The same aged tissue is also stepped and relaxed at M = 0 for
-    ``elastic_time``: the *elastic template* :math:`\sigma_{el}(t)`, the purely mechanical
-    (non-affine) relaxation of that very configuration.
+    (module docstring).
 
-    Fit (documented model), ``fit_model="elastic_template"`` (default):
+    Fit (documented model), ``fit_model="two_phase"`` (default): the classic peeling of a
+    biphasic decay. The slow phase is fitted on :math:`t \ge t_{split}` (``split_time``) by
 
-    .. math:: \sigma(t) = \sigma_{el}(t)\,\big[r + (1 - r)\,e^{-t/\tau_s}\big],
+    .. math:: \sigma(t) = \sigma_{res} + A_s\, e^{-t/\tau_s},
 
-    two parameters fitted by least squares to the ensemble mean. The relaxation is biphasic
-    by construction of the tissue, and the fit keeps the phases apart: the fast phase is the
-    deterministic elastic relaxation (measured, not fitted: its time is ``tau_el``, ≈ 1–10);
-    the slow phase is the motility-driven relaxation of the stored elastic stress by
-    rearrangements, with time ``tau_s`` and never-relaxed fraction ``r``. The residual stress
-    is :math:`\sigma_{res} = r\,\sigma_{el}(\infty)`. The product form is exact when the two
-    times are well apart and the standard factorisation of independent relaxation channels
-    otherwise. Alternatives: ``"biexponential"``
-    (:math:`\sigma_{res} + A_f e^{-t/\tau_f} + A_s e^{-t/\tau_s}`, ``tau_s`` = the slow time) and
-    ``"stretched"`` (:math:`\sigma_{res} + \Delta e^{-(t/\tau)^b}`, ``tau_s`` = τ), both by
-    :func:`activevertex.analysis.fit_stress_relaxation`; they fit the elastic phase too,
-    and on noisy records at high motility the biexponential becomes degenerate.
+    which gives ``tau_s``, the plateau ``residual_stress`` = :math:`\sigma_{res}` and
+    :math:`A_s`; the fast phase is what remains at early times,
+    :math:`\sigma(t) - \sigma_{res} - A_s e^{-t/\tau_s}`, with amplitude
+    :math:`A_f = \sigma(0) - \sigma_{res} - A_s` and 1/e time ``tau_fast``. The fast phase
+    is the deterministic, non-affine elastic relaxation of the vertices (it is there at M = 0,
+    see :func:`honeycomb_moduli`; at the default mechanics it is about 90 % complete after
+    20 time units, hence the default split); the slow phase is the motility-driven relaxation
+    by rearrangements. A full five-parameter biexponential fit is offered too
+    (``"biexponential"``, ``tau_s`` = its slow time), as is a stretched exponential
+    (``"stretched"``, :math:`\sigma_{res} + \Delta e^{-(t/\tau)^b}`, ``tau_s`` = τ), both by
+    :func:`activevertex.analysis.fit_stress_relaxation`; on noisy records the biexponential
+    becomes degenerate, which is why the peeling is the default. When ``tau_s`` exceeds the
+    record the plateau is an extrapolation (large error bar).
 
     Cross-checks: ``late_stress`` (mean over the last ``late_window`` of the record, the
     model-free plateau) and ``tau_e`` (fall of the fitted curve to σ(0)/e).
@@ -742,14 +734,13 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
     relax_time, age_time : float
         Deterministic relaxation of each prepared tissue, and ageing at the motility before
         the step [time].
-    elastic_time : float
-        Length of the M = 0 template run [time] (the deterministic relaxation is complete
-        well within 80 time units at the default mechanics; later values are held).
+    split_time : float
+        ``two_phase``: start of the slow-phase fit [time].
     n_samples, sample_every
         Log-spaced sample times (plus t = 0), and a uniform grid of this spacing [time].
     antisymmetric : bool
         ± pairs with common noise (see the module docstring).
-    fit_model : {"elastic_template", "biexponential", "stretched"}
+    fit_model : {"two_phase", "biexponential", "stretched"}
     late_window : float
         Fraction of the record (in time) averaged for ``late_stress``.
     clamp_depth, bulk_fraction : float
@@ -777,7 +768,7 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
     strain = _positive("strain", strain)
     duration = _positive("duration", duration)
     age_time = _positive("age_time", age_time, allow_zero=True)
-    elastic_time = min(_positive("elastic_time", elastic_time), duration)
+    split_time = _positive("split_time", split_time)
     sample_every = _positive("sample_every", sample_every)
     if not 0 < late_window < 1:
         raise ValueError(f"late_window must be in (0, 1), got {late_window!r}")
@@ -803,7 +794,6 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
     steps = np.unique(np.round(grid / dt).astype(np.int64))
     steps = steps[steps <= _steps(duration, dt)]
     t = steps * dt
-    n_el = int(np.searchsorted(steps, _steps(elastic_time, dt), side="right"))
     signs = (1.0, -1.0) if antisymmetric else (1.0,)
 
     def record(sim: Simulation, cell: _Cell, upto: int) -> np.ndarray:
@@ -816,10 +806,10 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
             rec[j] = cell.stress(sim)
         return rec
 
-    curves, elastics, t1 = [], [], []
+    curves, t1 = [], []
     failures = 0
     for i, m in enumerate(mot):
-        member_curves, member_el, t1_m = [], [], []
+        member_curves, t1_m = [], []
         for k in range(nmem[i]):
             base = tissues[k]
 
@@ -830,74 +820,62 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
                     pre = cell.simulation(base, m, _seed(noise_seed, 2), dt, t1_length, threads)
                     pre.run(_steps(age_time, dt) * dt)
                     aged = pre.tissue
-                out, el, t1c = [], [], 0
+                out, t1c = [], 0
                 for sgn in signs:
                     sim = cell.simulation(aged, m, _seed(noise_seed, 3), dt, t1_length, threads)
                     cell.set_strain(sim, sgn * strain, 0.0)
                     n0 = sim.t1_count
                     out.append(sgn * record(sim, cell, steps.size))
                     t1c += sim.t1_count - n0
-                    if m > 0:
-                        sim0 = cell.simulation(aged, 0.0, 0, dt, t1_length, threads)
-                        cell.set_strain(sim0, sgn * strain, 0.0)
-                        e = sgn * record(sim0, cell, n_el)
-                        el.append(np.concatenate([e, np.full(steps.size - n_el, e[-1])]))
-                curve = np.mean(out, axis=0)
-                return curve, (np.mean(el, axis=0) if el else curve), \
-                    t1c / len(signs) / max(base.n_cells, 1) / (steps[-1] * dt)
+                return np.mean(out, axis=0), t1c / len(signs) / max(base.n_cells, 1) / (steps[-1] * dt)
 
-            (curve, el, rate), f = _run_with_retries(one, _seed(seed, 13, i, k), retries)
+            (curve, rate), f = _run_with_retries(one, _seed(seed, 13, i, k), retries)
             failures += f
             member_curves.append(curve)
-            member_el.append(el)
             t1_m.append(rate)
         curves.append(np.array(member_curves))
-        elastics.append(np.array(member_el))
         t1.append(float(np.mean(t1_m)))
 
     late = t >= t[-1] * (1.0 - late_window)
     rows = []
-    for i, (mc, me) in enumerate(zip(curves, elastics, strict=True)):
-        mean, el = mc.mean(axis=0), me.mean(axis=0)
-        fit = _Fit(t, mean, el, fit_model, float(mot[i]))
+    for mc in curves:
+        mean = mc.mean(axis=0)
+        fit = _Fit(t, mean, fit_model, split_time)
         n = mc.shape[0]
         if n >= 2 and fit.ok:
-            loo = [_Fit(t, np.delete(mc, j, axis=0).mean(axis=0), np.delete(me, j, axis=0).mean(axis=0),
-                        fit_model, float(mot[i])) for j in range(n)]
+            loo = [_Fit(t, np.delete(mc, j, axis=0).mean(axis=0), fit_model, split_time) for j in range(n)]
             tau_err = _jackknife([f.tau_s if f.ok else math.nan for f in loo], fit.tau_s)
             res_err = _jackknife([f.residual if f.ok else math.nan for f in loo], fit.residual)
             tau_e_err = _jackknife([f.tau_e(t) for f in loo], fit.tau_e(t))
         else:
             tau_err, res_err, tau_e_err = fit.tau_s_err, fit.residual_err, math.nan
         late_members = mc[:, late].mean(axis=1)
-        tau_el, drop = _elastic_time(t, el)
-        rms_single = _single_fit_rms(t, mean)
-        slow_ok = (not math.isfinite(fit.tau_s)) or (math.isfinite(tau_el) and fit.tau_s >= 3 * tau_el)
         rows.append(dict(
-            tau_s=fit.tau_s, tau_s_err=tau_err, residual=fit.residual, residual_err=res_err, r=fit.r,
-            tau_el=tau_el, drop=drop, tau_e=fit.tau_e(t), tau_e_err=tau_e_err,
+            tau_s=fit.tau_s, tau_s_err=tau_err, residual=fit.residual, residual_err=res_err,
+            tau_fast=fit.tau_fast, amp_fast=fit.amp_fast, amp_slow=fit.amp_slow,
+            tau_e=fit.tau_e(t), tau_e_err=tau_e_err,
             late=float(late_members.mean()), late_err=float(_stderr(late_members[:, None])[0]),
-            rms_single=rms_single, rms_fit=fit.rms, curve=fit.curve,
-            biphasic=bool(fit.ok and drop >= 0.1 and slow_ok and rms_single >= 1.5 * fit.rms)))
+            rms_single=_single_fit_rms(t, mean), rms_fit=fit.rms, curve=fit.curve,
+            biphasic=fit.biphasic(float(mean[0]))))
 
     def col(key: str) -> np.ndarray:
         return np.array([r[key] for r in rows], dtype=float)
 
     params = dict(n_cells=n_cells, aspect=aspect, duration=duration, dt=dt, t1_length=t1_length,
-                  relax_time=relax_time, age_time=age_time, elastic_time=elastic_time, antisymmetric=antisymmetric,
+                  relax_time=relax_time, age_time=age_time, split_time=split_time, antisymmetric=antisymmetric,
                   seed=seed, clamp_depth=clamp_depth if geometry == "clamped" else None,
                   bulk_fraction=bulk_fraction if geometry == "clamped" else None,
                   model=repr(model), diverged_and_rerun=failures, late_window=late_window)
     return StressRelaxation(
         motility=mot, strain=strain, time=t, stress=np.array([c.mean(axis=0) for c in curves]),
-        stress_err=np.array([_stderr(c) for c in curves]), elastic=np.array([e.mean(axis=0) for e in elastics]),
+        stress_err=np.array([_stderr(c) for c in curves]),
         fit_curve=np.array([r["curve"] for r in rows]), tau_s=col("tau_s"), tau_s_err=col("tau_s_err"),
-        residual_stress=col("residual"), residual_stress_err=col("residual_err"), residual_fraction=col("r"),
-        tau_el=col("tau_el"), elastic_drop=col("drop"), tau_e=col("tau_e"), tau_e_err=col("tau_e_err"),
+        residual_stress=col("residual"), residual_stress_err=col("residual_err"),
+        tau_fast=col("tau_fast"), amp_fast=col("amp_fast"), amp_slow=col("amp_slow"), tau_e=col("tau_e"), tau_e_err=col("tau_e_err"),
         late_stress=col("late"), late_stress_err=col("late_err"), rms_single=col("rms_single"),
         rms_fit=col("rms_fit"), biphasic=np.array([r["biphasic"] for r in rows]), t1_rate=np.array(t1),
         fit_model=fit_model, geometry=geometry, members=tuple(nmem), params=params,
-        member_stress=tuple(curves), member_elastic=tuple(elastics))
+        member_stress=tuple(curves))
 
 
 # --------------------------------------------------------------------------------------

@@ -26,10 +26,14 @@ fn tissue(threads: usize, motility: f64, t1: f64, p0: f64) -> Simulation {
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("step_4096_cells");
-    for (name, threads, motility, t1) in
-        [("noise_t1_1thread", 1, 0.01, 0.04), ("noise_t1_2threads", 2, 0.01, 0.04), ("deterministic_no_t1_1thread", 1, 0.0, 0.0)]
-    {
-        let mut sim = tissue(threads, motility, t1);
+    for (name, threads, motility, t1, p0) in [
+        ("fluid_noise_t1_1thread", 1, 0.01, 0.04, 3.7),
+        ("fluid_noise_t1_2threads", 2, 0.01, 0.04, 3.7),
+        ("solid_noise_t1_1thread", 1, 0.01, 0.04, 3.6),
+        ("solid_noise_t1_2threads", 2, 0.01, 0.04, 3.6),
+        ("deterministic_no_t1_1thread", 1, 0.0, 0.0, 3.7),
+    ] {
+        let mut sim = tissue(threads, motility, t1, p0);
         g.throughput(Throughput::Elements(sim.mesh().n_vertices() as u64 * STEPS));
         g.bench_function(name, |b| b.iter(|| sim.run_steps(STEPS).expect("step")));
     }

@@ -398,7 +398,7 @@ mod tests {
 
     #[test]
     fn boundary_t1_and_valence_rule() {
-        let mut m = Mesh::hexagonal(4, 4, false).unwrap();
+        let m = Mesh::hexagonal(4, 4, false).unwrap();
         let mut applied = 0;
         let mut rejected_valence = 0;
         for (a, b) in m.edges() {
