@@ -30,22 +30,21 @@ import pathlib
 import time
 
 import numpy as np
-
 from activevertex.protocols import rheology as rh
 
-QUICK = dict(
-    relax=dict(motility=[0.001, 0.003, 0.01], strain=0.1, duration=300.0, members=2, n_cells=100,
-               age_time=50.0, n_samples=100),
-    osc=dict(motility=[0.005, 0.0075, 0.01], omega=[0.01, 0.03, 0.1, 0.3], strain_amplitude=0.1, members=1,
-             n_cells=100, window=300.0, transient=75.0, age_time=50.0, linear_motility=[0.01], linear_factor=0.5),
-)
-FULL = dict(
-    relax=dict(motility=[0.001, 0.002, 0.003, 0.005, 0.0075, 0.01], strain=0.1, duration=600.0, members=8,
-               n_cells=100, age_time=200.0, n_samples=160),
-    osc=dict(motility=[0.003, 0.005, 0.0075, 0.01], omega=[0.003, 0.01, 0.02, 0.05, 0.1, 0.3, 1.0],
-             strain_amplitude=0.05, members=[4, 4, 6, 8], n_cells=100, window=600.0, transient=150.0,
-             age_time=200.0, linear_motility=None, linear_factor=2.0),
-)
+QUICK = {
+    "relax": {"motility": [0.001, 0.003, 0.01], "strain": 0.1, "duration": 300.0, "members": 3, "n_cells": 100,
+               "age_time": 50.0, "n_samples": 100},
+    "osc": {"motility": [0.005, 0.0075, 0.01], "omega": [0.01, 0.03, 0.1, 0.3], "strain_amplitude": 0.1, "members": 1,
+             "n_cells": 100, "window": 300.0, "transient": 75.0, "age_time": 50.0, "linear_motility": [0.01], "linear_factor": 0.5},
+}
+FULL = {
+    "relax": {"motility": [0.001, 0.002, 0.003, 0.005, 0.0075, 0.01], "strain": 0.1, "duration": 600.0, "members": 8,
+               "n_cells": 100, "age_time": 200.0, "n_samples": 160},
+    "osc": {"motility": [0.003, 0.005, 0.0075, 0.01], "omega": [0.003, 0.01, 0.02, 0.05, 0.1, 0.3, 1.0],
+             "strain_amplitude": 0.05, "members": [4, 4, 6, 8], "n_cells": 100, "window": 600.0, "transient": 150.0,
+             "age_time": 200.0, "linear_motility": None, "linear_factor": 2.0},
+}
 
 
 def findings(sr: rh.StressRelaxation, osc: rh.OscillatoryShear) -> dict:
@@ -60,10 +59,12 @@ def findings(sr: rh.StressRelaxation, osc: rh.OscillatoryShear) -> dict:
     return {
         "biphasic_relaxation": {
             "holds": bool(np.all(sr.biphasic)), "per_motility": [bool(b) for b in sr.biphasic],
-            "tau_el": sr.tau_el.tolist(), "elastic_drop": sr.elastic_drop.tolist(), "tau_s": sr.tau_s.tolist(),
+            "tau_fast": sr.tau_fast.tolist(), "amp_fast": sr.amp_fast.tolist(), "amp_slow": sr.amp_slow.tolist(),
+            "tau_s": sr.tau_s.tolist(),
             "rms_single_exponential_over_fit": (sr.rms_single / sr.rms_fit).tolist()},
         "tau_s_falls_with_motility": {"holds": decreasing(sr.tau_s), "tau_s": sr.tau_s.tolist(),
-                                      "tau_s_err": sr.tau_s_err.tolist(), "tau_e": sr.tau_e.tolist()},
+                                      "tau_s_err": sr.tau_s_err.tolist(), "tau_slow": sr.tau_slow.tolist(),
+                                      "tau_s_times_motility": (sr.tau_s * sr.motility).tolist()},
         "residual_stress_falls_with_motility": {
             "holds": decreasing(sr.residual_stress), "residual_stress": sr.residual_stress.tolist(),
             "late_stress": sr.late_stress.tolist(), "late_stress_falls": decreasing(sr.late_stress)},
@@ -90,16 +91,17 @@ def plot(sr: rh.StressRelaxation, osc: rh.OscillatoryShear, path: pathlib.Path) 
     a = axes[0, 0]
     sr.plot(a, kind="curves")
     a.set_title("(a) stress relaxation after a step shear", fontsize=9)
-    inset = a.inset_axes([0.52, 0.5, 0.45, 0.35])
-    late = sr.time >= 0.3 * sr.time[-1]
+    inset = a.inset_axes([0.55, 0.55, 0.42, 0.4])
+    edges = np.linspace(0.3 * sr.time[-1], sr.time[-1] * 1.0001, 15)
     for i, c in enumerate(rh._colors(sr.motility.size)):
-        inset.plot(sr.time[late], sr.stress[i, late], color=c, lw=0.8)
+        tb, yb = rh._binned(sr.time, sr.stress[i], edges)
+        inset.plot(tb, yb, color=c, lw=0.9)
         inset.axhline(sr.residual_stress[i], color=c, lw=0.6, ls=":")
     inset.axhline(0, color="k", lw=0.4)
     inset.tick_params(labelsize=6)
-    inset.set_title("long times (dotted: fitted plateau)", fontsize=6)
+    inset.set_title(r"long times: $\sigma_{xy}$ (dotted: plateau)", fontsize=6)
     sr.plot(axes[0, 1], kind="tau_s")
-    axes[0, 1].set_title(r"(b) relaxation time $\tau_s$ (slow phase)", fontsize=9)
+    axes[0, 1].set_title(r"(b) relaxation time $\tau_s$ ($\sigma_{xy}$ falls to $\sigma_{xy}(0)/e$)", fontsize=9)
     sr.plot(axes[0, 2], kind="residual")
     axes[0, 2].set_title("(c) residual stress", fontsize=9)
     osc.plot(axes[1, 0], kind="moduli")
@@ -151,7 +153,7 @@ def main() -> None:
     print(f"stress relaxation ({a.relax_geometry}, {t1 - t0:.0f} s): M = {sr.motility.tolist()}")
     print(f"  tau_s = {np.round(sr.tau_s, 1).tolist()} ± {np.round(sr.tau_s_err, 1).tolist()}")
     print(f"  residual = {np.round(sr.residual_stress, 5).tolist()} ± {np.round(sr.residual_stress_err, 5).tolist()}")
-    print(f"  biphasic = {[bool(b) for b in sr.biphasic]}  tau_el = {np.round(sr.tau_el, 2).tolist()}")
+    print(f"  biphasic = {[bool(b) for b in sr.biphasic]}  tau_fast = {np.round(sr.tau_fast, 2).tolist()}")
     print(f"oscillatory ({t2 - t1:.0f} s): M = {osc.motility.tolist()}, omega = {np.round(osc.omega, 4).tolist()}")
     print(f"  tau_V = {np.round(osc.tau_V, 1).tolist()} ± {np.round(osc.tau_V_err, 1).tolist()}")
     for k, v in f.items():

@@ -16,6 +16,21 @@ def test_forces_are_minus_energy_gradient(disordered_free, disordered_periodic, 
         assert testing.energy(t, model) == pytest.approx(model.energy(t), rel=1e-12)
 
 
+def test_boundary_tension_forces_and_stress(disordered_free):
+    m = av.Model(boundary_tension=0.3)
+    testing.check_forces(disordered_free, m, atol=1e-6)
+    testing.check_stress(disordered_free, m, atol=1e-7)
+    assert m.energy(disordered_free) > av.Model().energy(disordered_free)
+    a = disordered_free.areas()
+    np.testing.assert_allclose((m.cell_stresses(disordered_free) * a[:, None, None]).sum(0) / a.sum(),
+                               m.stress(disordered_free), atol=1e-12)
+    # The engine's step uses the same forces: one deterministic Euler step moves by dt F / η.
+    sim = av.Simulation(disordered_free, m, dt=1e-3, motility=0.0, t1_length=0.0, t2_area=0.0)
+    sim.run_steps(1)
+    np.testing.assert_allclose(sim.tissue.vertices - disordered_free.vertices, 1e-3 * m.forces(disordered_free),
+                               atol=1e-12)
+
+
 def test_forces_in_a_sheared_box(disordered_periodic):
     lx, ly, _ = disordered_periodic.box
     t = disordered_periodic.with_box((lx, ly, 0.3 * lx), affine=True)

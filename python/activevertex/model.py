@@ -34,6 +34,11 @@ class Model:
         :math:`p_0 = -\gamma / (2 \beta \sqrt{A_0})`.
     eta : float
         Vertex friction :math:`\eta` (> 0), used by the dynamics.
+    boundary_tension : float
+        Extra line tension :math:`\Lambda_b \ge 0` of free-boundary edges,
+        :math:`U \mathrel{+}= \Lambda_b \sum_{e \in \partial} |l_e|` (0: the study's model). In
+        that model an edge on the free boundary belongs to one cell only, so a fluidised explant
+        has almost no surface tension; ``Λ_b`` restores it (used by the explant protocols).
 
     Examples
     --------
@@ -43,16 +48,18 @@ class Model:
     3.7
     """
 
-    __slots__ = ("A0", "_core", "beta", "eta", "gamma", "lam")
+    __slots__ = ("A0", "_core", "beta", "boundary_tension", "eta", "gamma", "lam")
 
     def __init__(self, lam: float = 1.0, A0: float = 1.0, beta: float = DEFAULT_BETA,
-                 gamma: float = DEFAULT_GAMMA, eta: float = 1.0) -> None:
+                 gamma: float = DEFAULT_GAMMA, eta: float = 1.0, boundary_tension: float = 0.0) -> None:
         self.lam = finite("lam", lam, positive=True)
         self.A0 = finite("A0", A0, positive=True)
         self.beta = finite("beta", beta, nonneg=True)
         self.gamma = finite("gamma", gamma)
         self.eta = finite("eta", eta, positive=True)
-        self._core = _core.Model(lam=self.lam, a0=self.A0, beta=self.beta, gamma=self.gamma)
+        self.boundary_tension = finite("boundary_tension", boundary_tension, nonneg=True)
+        self._core = _core.Model(lam=self.lam, a0=self.A0, beta=self.beta, gamma=self.gamma,
+                                 boundary_tension=self.boundary_tension)
 
     @property
     def p0(self) -> float:
@@ -83,7 +90,8 @@ class Model:
         return self._core.cell_stresses(_mesh(tissue)).reshape(-1, 2, 2)
 
     def __repr__(self) -> str:
-        return f"Model(lam={self.lam!r}, A0={self.A0!r}, beta={self.beta!r}, gamma={self.gamma!r}, eta={self.eta!r})"
+        return (f"Model(lam={self.lam!r}, A0={self.A0!r}, beta={self.beta!r}, gamma={self.gamma!r}, "
+                f"eta={self.eta!r}, boundary_tension={self.boundary_tension!r})")
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Model) and repr(self) == repr(other)
@@ -92,7 +100,7 @@ class Model:
         return hash(repr(self))
 
     def __reduce__(self):  # noqa: D105
-        return (Model, (self.lam, self.A0, self.beta, self.gamma, self.eta))
+        return (Model, (self.lam, self.A0, self.beta, self.gamma, self.eta, self.boundary_tension))
 
 
 def _mesh(tissue: Tissue) -> _core.Mesh:

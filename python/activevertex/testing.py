@@ -40,9 +40,22 @@ def _cell_energy(p: np.ndarray, model: Model) -> float:
     return model.lam * (area - model.A0) ** 2 + model.beta * perim**2 + model.gamma * perim
 
 
+def _boundary_edges(tissue: Tissue) -> list[tuple[int, int]]:
+    """Free-boundary edges ``(a, b)``: directed ring edges whose reverse is in no cell."""
+    if tissue.periodic:
+        return []
+    directed = {(int(a), int(b)) for ring in tissue.cells for a, b in zip(ring, np.roll(ring, -1))}
+    return [(a, b) for a, b in directed if (b, a) not in directed]
+
+
+def _boundary_energy(v: np.ndarray, edges: list[tuple[int, int]], model: Model) -> float:
+    return model.boundary_tension * float(sum(np.hypot(*(v[b] - v[a])) for a, b in edges))
+
+
 def energy(tissue: Tissue, model: Model) -> float:
     """Energy ``U`` computed in NumPy (independent of the engine)."""
-    return float(sum(_cell_energy(p, model) for p in _unwrapped_rings(tissue)))
+    cells = sum(_cell_energy(p, model) for p in _unwrapped_rings(tissue))
+    return float(cells + _boundary_energy(tissue.vertices, _boundary_edges(tissue), model))
 
 
 def finite_difference_forces(tissue: Tissue, model: Model, h: float = 1e-6) -> np.ndarray:
@@ -57,6 +70,14 @@ def finite_difference_forces(tissue: Tissue, model: Model, h: float = 1e-6) -> n
                 plus[k, a] += h
                 minus[k, a] -= h
                 f[v, a] -= (_cell_energy(plus, model) - _cell_energy(minus, model)) / (2 * h)
+    v = tissue.vertices
+    for a, b in _boundary_edges(tissue):  # free tissues only; d|b − a|/da = −û
+        for k in range(2):
+            for s_, idx in ((1.0, a), (-1.0, b)):
+                plus, minus = v.copy(), v.copy()
+                plus[idx, k] += h
+                minus[idx, k] -= h
+                f[idx, k] -= model.boundary_tension * (np.hypot(*(plus[b] - plus[a])) - np.hypot(*(minus[b] - minus[a]))) / (2 * h)
     return f
 
 
@@ -70,8 +91,10 @@ def finite_difference_stress(tissue: Tissue, model: Model, h: float = 1e-6) -> n
         for j in range(2):
             e = np.zeros((2, 2))
             e[i, j] = h
-            up = sum(_cell_energy(p @ (np.eye(2) + e).T, model) for p in rings)
-            dn = sum(_cell_energy(p @ (np.eye(2) - e).T, model) for p in rings)
+            v = tissue.vertices
+            edges = _boundary_edges(tissue)
+            up = sum(_cell_energy(p @ (np.eye(2) + e).T, model) for p in rings) + _boundary_energy(v @ (np.eye(2) + e).T, edges, model)
+            dn = sum(_cell_energy(p @ (np.eye(2) - e).T, model) for p in rings) + _boundary_energy(v @ (np.eye(2) - e).T, edges, model)
             s[i, j] = (up - dn) / (2 * h) / area
     return s
 

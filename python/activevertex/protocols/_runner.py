@@ -49,10 +49,18 @@ class RunLog:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready copy."""
-        return {"seed": self.seed, "motility": self.motility, "rewinds": self.rewinds,
-                "rewind_times": [round(t, 6) for t in self.rewind_times], "stopped_at": self.stopped_at,
-                "message": self.message, "t1": self.t1, "t2": self.t2,
-                "n_cells_initial": self.n_cells_initial, "n_cells_final": self.n_cells_final}
+        return {
+            "seed": self.seed,
+            "motility": self.motility,
+            "rewinds": self.rewinds,
+            "rewind_times": [round(t, 6) for t in self.rewind_times],
+            "stopped_at": self.stopped_at,
+            "message": self.message,
+            "t1": self.t1,
+            "t2": self.t2,
+            "n_cells_initial": self.n_cells_initial,
+            "n_cells_final": self.n_cells_final,
+        }
 
 
 class RecordedRun:
@@ -70,8 +78,17 @@ class RecordedRun:
         Passed to :class:`Simulation` (dt, t1_length, t2_area, threads, frame, ...).
     """
 
-    def __init__(self, tissue: Tissue, model: Model, motility: Any, seed: int, *, max_rewinds: int = 20,
-                 label: float | str = "", **sim_kwargs: Any) -> None:
+    def __init__(
+        self,
+        tissue: Tissue,
+        model: Model,
+        motility: Any,
+        seed: int,
+        *,
+        max_rewinds: int = 20,
+        label: float | str = "",
+        **sim_kwargs: Any,
+    ) -> None:
         self.model = model
         self.seed = int(seed)
         self.max_rewinds = int(max_rewinds)
@@ -80,9 +97,10 @@ class RecordedRun:
         self.field = motility
         self.dt = self.sim.dt
         self.cell_motility = {int(i): float(m) for i, m in zip(tissue.cell_ids, self.sim.cell_motilities())}
-        self.log = RunLog(seed=self.seed, motility=label, n_cells_initial=tissue.n_cells,
-                          n_cells_final=tissue.n_cells)
-        self._frame = (tissue, 0, 0, 0)        # tissue, step offset, t1 offset, t2 offset
+        self.log = RunLog(
+            seed=self.seed, motility=label, n_cells_initial=tissue.n_cells, n_cells_final=tissue.n_cells
+        )
+        self._frame = (tissue, 0, 0, 0)  # tissue, step offset, t1 offset, t2 offset
         self._offset = (0, 0, 0)
         self.stopped = False
 
@@ -131,7 +149,7 @@ class RecordedRun:
                     self.stopped = True
                     self.log.stopped_at = self._frame[1] * self.dt
                     self.log.message = str(err)
-                    self._restore(self.seed)      # back to the last recorded frame
+                    self._restore(self.seed)  # back to the last recorded frame
                     return None
                 self.log.rewinds += 1
                 self.log.rewind_times.append(self._frame[1] * self.dt)
@@ -150,12 +168,14 @@ class RecordedRun:
         tissue, step, t1, t2 = self._frame
         if self.kwargs.get("frame", "material") == "material":
             field_: Any = PerCell({int(i): self.cell_motility[int(i)] for i in tissue.cell_ids})
-        else:                                     # lab frame: the field stays in space
+        else:  # lab frame: the field stays in space
             field_ = self.field
         self.sim = Simulation(tissue, self.model, motility=field_, seed=seed, **self.kwargs)
         self._offset = (step, t1, t2)
 
 
 def _derived_seed(seed: int, k: int) -> int:
-    return int(np.random.SeedSequence([int(seed), int(k)]).generate_state(2, dtype=np.uint32).view(np.uint64)[0]
-               % (2**63))
+    return int(
+        np.random.SeedSequence([int(seed), int(k)]).generate_state(2, dtype=np.uint32).view(np.uint64)[0]
+        % (2**63)
+    )

@@ -13,69 +13,90 @@ Five protocols, each returning a frozen result with the time series, ``.plot(ax=
                        (Fig. 1f,g), from periodic tissues
 :func:`green_kubo`     :math:`\eta_{GK}` vs motility from the :math:`\sigma_{xy}`
                        autocorrelation of periodic tissues (Fig. 1g), with error bars
-:func:`t1_counts`      cumulative T1 count vs time per motility (T1-count figure)
+:func:`t1_counts`      cumulative T1 count vs time per motility (T1-count figure), from the
+                       rounding explants
 =====================  ==================================================================
 
-Every protocol takes ``scale="quick"`` (seconds per protocol; the whole of Fig. 1 in about a
-minute on two cores) or ``scale="paper"`` (study-scale sizes and ensembles; tens of minutes),
-and any size, duration or ensemble can be overridden by keyword. ``seeds`` is a number of
-ensemble members or an explicit list; a curve from an ensemble carries ``<name>_err``, the
-standard error of the mean over members (``None`` for a single member). Runs are advanced
-in Python-side chunks of one recorded frame (the steps of a chunk run in Rust), cell centres
-are stored by stable cell id, and a cell removed by a T2 becomes a row of NaN.
+:func:`record_bulk` runs the periodic tissues once; pass its result as ``recording=`` to both
+:func:`overlap` and :func:`green_kubo`. Every protocol takes ``scale="quick"`` (the whole of
+Fig. 1 in about a minute on two cores) or ``scale="paper"`` (study-scale sizes and ensembles,
+about a quarter of an hour), and any size, duration or ensemble can be overridden by keyword.
+``seeds`` is a number of ensemble members or a list of seeds; a curve from an ensemble
+carries ``<name>_err``, the standard error of the mean over members (``None`` for a single
+member). Runs are advanced in Python-side chunks of one recorded frame (the steps of a chunk
+run in Rust); cell centres are stored by stable cell id, and a cell removed by a T2 becomes a
+row of NaN.
 
 Parameter choices and their reasons
 -----------------------------------
-Model — ``EXPLANT_MODEL``: :math:`\lambda = A_0 = \eta = 1` (the study's), :math:`\beta = 0.2`,
+Model, ``EXPLANT_MODEL``: :math:`\lambda = A_0 = \eta = 1` (the study's), :math:`\beta = 0.2`,
 :math:`\gamma = -1.44`, so :math:`p_0 = 3.6`. The study calibrates :math:`\beta, \gamma` on these
-explant experiments without giving them. :math:`p_0 = 3.6 < 3.81` keeps the tissue solid
-without motility and lets motility in the study's range fluidise it (periodic 100 cells:
-:math:`\tau_\alpha > 300` at M = 0.005, 164 at 0.01, 48 at 0.02, 27 at 0.03). Doubling the
-package default :math:`\beta = 0.1` (at :math:`p_0 = 3.7`) doubles the contractile tension
-:math:`2\beta(P - p_0)` of the free boundary; with the default, 40-cell explants at M = 0.02
-lost 20–38 % of their cells in 1000 time units (boundary cells extruded by T2), with this
-model 0–5 %.
+explants without giving them. :math:`p_0 = 3.6 < 3.81` keeps the tissue solid without
+motility and lets motility in the study's range fluidise it (periodic, 100 cells:
+:math:`\tau_\alpha > 300` at M = 0.005, 164 at 0.01, 48 at 0.02, 27 at 0.03). Twice the
+package's default contractility (:math:`\beta = 0.1`, :math:`p_0 = 3.7`) doubles the tension
+:math:`2\beta(P - p_0)` along the free boundary: with the default, 40-cell explants at
+M = 0.02 lost 20–38 % of their cells (extruded at the boundary by T2) within 1000 time units,
+with this model 0–5 %.
 
-T1 threshold — ``T1_LENGTH = 0.15`` (reset to 1.5× that): above the 0.08 needed against
-noise-driven folds at M ≳ 0.02 on a free boundary, and lowering the T1 barrier, which made
-the explants' shape respond to motility at all (with 0.08 and the default model the
-circularity of 40-cell explants did not depend on M within 1000 time units). The same
-threshold is used for the periodic tissues so that all of Fig. 1 is one model.
+T1 threshold, ``T1_LENGTH = 0.15`` (reset to 1.5× that): above the 0.08 that free explants
+need against noise-driven folds at M ≳ 0.02, and a lower T1 barrier; with 0.08 the explants
+lost more cells and their shape did not depend on M at all. Periodic tissues use the same
+threshold so that all of Fig. 1 is one model.
 
-Motilities — rounding: 0.005 / 0.01 / 0.02 (anterior / middle / posterior), inside the
-study's 0.001–0.04. Above 0.02 free explants are not usable with the current engine: at
-0.03–0.04 they lose a quarter to two thirds of their cells within 1000 time units and fold
-irrecoverably every few tens of time units. Bulk (overlap, Green–Kubo): 0.01–0.03 (quick)
-and 0.005–0.03 (paper): periodic tissues stand 0.03; below 0.01, :math:`\tau_\alpha` exceeds
-a quick record. Bulging: :math:`M = m_0\, e^{-(x - x_p)/\ell}` with :math:`m_0 = 0.02` at the
-posterior end :math:`x_p` and :math:`\ell = L_0/2`, so M falls :math:`e^2 \approx 7.4`-fold
-along the explant (to 0.0027, the anterior regime), an exponential posterior-to-anterior
-gradient as measured for PSM cell motility. Motility is attached to cells (material frame).
+Motilities. Rounding: 0.005 / 0.01 / 0.02 (anterior / middle / posterior), inside the study's
+0.001–0.04. Free explants above 0.02 are not usable: at 0.03–0.04 they lose a quarter to two
+thirds of their cells within 1000 time units and fold irrecoverably every few tens of time
+units. Bulk (overlap, Green–Kubo): 0.01–0.03 (quick) and 0.005–0.03 (paper); periodic tissues
+stand 0.03, and below 0.01 :math:`\tau_\alpha` exceeds a quick record. Bulging:
+:math:`M = m_0\, e^{-(x - x_p)/\ell}` with :math:`m_0 = 0.02` at the posterior end
+:math:`x_p` and :math:`\ell = L_0/2`, so M falls :math:`e^2 \approx 7.4`-fold along the
+explant (to 0.0027, the anterior regime): the exponential posterior-to-anterior decay of PSM
+cell motility, with the posterior at the largest usable value. Motility is attached to cells
+(material frame).
 
-Contracting start — every explant is a Lloyd-relaxed Voronoi rectangle (long axis x)
-scaled by ``stretch = 1.1`` about its centre, so cells start at about 1.13 A0 (Voronoi
-boundary cells are smaller than 1) with perimeters above :math:`p_0`: area elasticity and
-contractility both pull inwards and the explant first contracts, as in the study.
-Sizes — quick: 80-cell bulging explant (aspect 3), 40-cell rounding explants (aspect 3), 64-cell
-periodic boxes; paper: 200 / 100 / 256 cells. Durations — quick: 1000 time units for
-explants (4×10^5 steps), 500 for the bulk after 20 of equilibration; paper: 3000 and 2000.
+Contracting start: every explant is a Lloyd-relaxed Voronoi rectangle (long axis x) scaled by
+``stretch = 1.1`` about its centre, so cells start at about 1.13 A0 (Voronoi boundary cells
+are a little smaller than 1) with perimeters above :math:`p_0`: area elasticity and
+contractility both pull inwards, and the explant first contracts, as in the study.
 
-Bulk dynamics from periodic tissues — :math:`Q(t)`, :math:`\tau_\alpha` and
+Sizes and durations. Quick: 60-cell bulging explant (aspect 3, 2000 time units, 3 members),
+40-cell rounding explants (aspect 3, 2000, 3 members), 48-cell periodic boxes (400 after 20 of
+equilibration, 3 members). Paper: 200 (aspect 3.5) / 100 / 144 cells, 6000 / 6000 / 1500, 4
+members each. Explant shapes change over thousands of time units in this model (see below),
+so durations are set by the cost budget, not by the study.
+
+Bulk dynamics from periodic tissues: :math:`Q(t)`, :math:`\tau_\alpha` and
 :math:`\eta_{GK}` are material properties at a given motility, so they are measured in a
-periodic box with uniform M: no free boundary (whose cells move differently and are lost by
-T2), no drift or rotation of a finite explant, no need to define regions, and the box area
-:math:`A` of the Green–Kubo formula is exact. Centres are unwrapped frame to frame; the
-centre-of-mass drift is removed; probe length :math:`a = 0.5` (half a cell diameter).
+periodic box with uniform M: no free boundary (whose cells move differently and can be lost
+by T2), no drift or rotation of a finite explant, no arbitrary regions, and the area
+:math:`A` of the Green–Kubo formula is exactly the box area. Centres are unwrapped frame to
+frame; the centre-of-mass drift is removed; probe length :math:`a = 0.5` (half a cell
+diameter); frames every time unit.
 
-Green–Kubo — :math:`\sigma_{xy}` (virial, :meth:`Model.stress`) sampled every 0.1 time units
-(40 steps; the fast part of the autocorrelation decays over ~1), ensemble of independent
-tissues, member-averaged autocorrelation, cut-off by Sokal's window
-(:func:`activevertex.analysis.green_kubo_viscosity`). If the window is not reached within the
-record the integral is cut at a quarter of the record and reported as a lower bound
-(``cutoff_rule``).
+Green–Kubo: :math:`\sigma_{xy}` (virial, :meth:`Model.stress`) sampled every 0.2 time units
+(80 steps; the fast part of the autocorrelation decays over about one time unit, the slow
+part over :math:`\sim\tau_\alpha`); member-averaged autocorrelation of independent tissues;
+cut-off by Sokal's window (:func:`activevertex.analysis.green_kubo_viscosity`). If the window
+is not reached within the record, the integral is cut at a quarter of the record and marked
+``"quarter-record"`` in ``cutoff_rule``: a lower bound.
 
-Engine caveats (reported with every result): see :mod:`activevertex.protocols._runner` for
-the rewind-on-fold policy; ``runs`` lists rewinds, where a run stopped, T1/T2 counts and
+What this model does and does not show
+--------------------------------------
+Quick run: :math:`\tau_\alpha` = 138, 71, 47, 29 at M = 0.01, 0.015, 0.02, 0.03, and the T1
+count of the 40-cell explants over 2000 time units is 8.7k, 23k, 52k at M = 0.005, 0.01, 0.02;
+:math:`\eta_{GK}` falls only weakly (1.16 ± 0.37 to 0.84 ± 0.08 from M = 0.01 to 0.03), because
+the stress fluctuations per unit M grow with M while their correlation time falls. Explant
+rounding is weak: the energy :math:`\sum_c U(A_c, P_c)` has no cost for exposing boundary, so a
+fluidised explant has almost no surface tension and its shape wanders. The most motile
+explants are the roundest on average, but the circularity of 40-cell explants stays below 0.8
+(a disc-shaped 40-cell explant itself fluctuates around 0.86 at M = 0.02 and 0.90 at 0.01), and
+the bulging explant shortens only by its initial contraction and does not become pear-shaped
+beyond the member-to-member scatter. Rounding and a pear shape as in the study need a line
+tension on free-boundary edges, which the model does not have.
+
+Engine caveats, reported with every result: see :mod:`activevertex.protocols._runner` for the
+rewind-on-fold policy; ``runs`` lists the rewinds, where a run stopped, T1/T2 counts and the
 cells lost for every member.
 """
 
@@ -108,6 +129,7 @@ __all__ = [
     "bulging",
     "explant_tissue",
     "green_kubo",
+    "jsonable",
     "overlap",
     "record_bulk",
     "rounding",
@@ -121,18 +143,28 @@ T1_LENGTH = 0.15
 
 _SCALES: dict[str, dict[str, dict[str, Any]]] = {
     "bulging": {
-        "quick": {"n_cells": 80, "aspect": 3.0, "duration": 1000.0, "seeds": 2, "interval": 20.0},
-        "paper": {"n_cells": 200, "aspect": 3.5, "duration": 3000.0, "seeds": 6, "interval": 20.0},
+        "quick": {"n_cells": 60, "aspect": 3.0, "duration": 2000.0, "seeds": 3, "interval": 50.0},
+        "paper": {"n_cells": 200, "aspect": 3.5, "duration": 6000.0, "seeds": 4, "interval": 50.0},
     },
     "rounding": {
-        "quick": {"n_cells": 40, "aspect": 3.0, "duration": 1000.0, "seeds": 2, "interval": 10.0},
-        "paper": {"n_cells": 100, "aspect": 3.0, "duration": 3000.0, "seeds": 6, "interval": 10.0},
+        "quick": {"n_cells": 40, "aspect": 3.0, "duration": 2000.0, "seeds": 3, "interval": 20.0},
+        "paper": {"n_cells": 100, "aspect": 3.0, "duration": 6000.0, "seeds": 4, "interval": 20.0},
     },
     "bulk": {
-        "quick": {"motilities": (0.01, 0.015, 0.02, 0.03), "n_cells": 64, "duration": 500.0, "seeds": 2,
-                  "equilibrate": 20.0},
-        "paper": {"motilities": (0.005, 0.0075, 0.01, 0.015, 0.02, 0.03), "n_cells": 256, "duration": 2000.0,
-                  "seeds": 4, "equilibrate": 50.0},
+        "quick": {
+            "motilities": (0.01, 0.015, 0.02, 0.03),
+            "n_cells": 48,
+            "duration": 400.0,
+            "seeds": 3,
+            "equilibrate": 20.0,
+        },
+        "paper": {
+            "motilities": (0.005, 0.0075, 0.01, 0.015, 0.02, 0.03),
+            "n_cells": 144,
+            "duration": 1500.0,
+            "seeds": 4,
+            "equilibrate": 50.0,
+        },
     },
 }
 
@@ -143,6 +175,7 @@ REGION_NAMES = ("anterior", "middle", "posterior")
 # ------------------------------------------------------------------------------------------
 # helpers
 # ------------------------------------------------------------------------------------------
+
 
 def _settings(protocol: str, scale: str, overrides: dict[str, Any]) -> dict[str, Any]:
     if scale not in ("quick", "paper"):
@@ -186,15 +219,17 @@ def _mean_err(x: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return mean, err
 
 
-def _json(x: Any) -> Any:
-    """Plain JSON types; NaN/inf → None."""
+def jsonable(x: Any) -> Any:
+    """``x`` with plain JSON types only: arrays to lists, NumPy scalars to Python, NaN/inf → None."""
     if isinstance(x, dict):
-        return {str(k): _json(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_json(v) for v in x]
+        return [jsonable(v) for v in x]
     if isinstance(x, np.ndarray):
-        return _json(x.tolist())
-    if isinstance(x, (np.integer,)):
+        return jsonable(x.tolist())
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, np.integer):
         return int(x)
     if isinstance(x, (float, np.floating)):
         v = float(x)
@@ -204,6 +239,7 @@ def _json(x: Any) -> Any:
 
 def _new_axes(ax: Any):
     import matplotlib.pyplot as plt
+
     if ax is None:
         fig, ax = plt.subplots(figsize=(5, 3.6))
         return fig, ax
@@ -212,6 +248,7 @@ def _new_axes(ax: Any):
 
 def _colours(motilities: Sequence[float]) -> list[Any]:
     import matplotlib
+
     if len(motilities) == 3:
         return ["tab:blue", "tab:green", "tab:red"]
     cmap = matplotlib.colormaps["coolwarm"]
@@ -246,20 +283,40 @@ class Snapshot:
         t = run.tissue
         return cls(run.time, t.vertices, t.cells, run.motilities_of(t))
 
-    def draw(self, ax: Any, offset: tuple[float, float] = (0.0, 0.0), norm: Any = None, cmap: str = "coolwarm",
-             edgecolor: str = "k", linewidth: float = 0.3):
+    def draw(
+        self,
+        ax: Any,
+        offset: tuple[float, float] = (0.0, 0.0),
+        norm: Any = None,
+        cmap: str = "coolwarm",
+        edgecolor: str = "k",
+        linewidth: float = 0.3,
+    ):
         """Draw the cells as a PolyCollection coloured by motility; returns the collection."""
         from matplotlib.collections import PolyCollection
+
         v = self.vertices + np.asarray(offset)
-        pc = PolyCollection([v[r] for r in self.cells], array=self.motility, cmap=cmap, norm=norm,
-                            edgecolor=edgecolor, linewidth=linewidth)
+        pc = PolyCollection(
+            [v[r] for r in self.cells],
+            array=self.motility,
+            cmap=cmap,
+            norm=norm,
+            edgecolor=edgecolor,
+            linewidth=linewidth,
+        )
         ax.add_collection(pc)
         return pc
 
     def to_dict(self) -> dict[str, Any]:
         """Vertices, rings and per-cell motility."""
-        return _json({"time": self.time, "vertices": self.vertices, "cells": [r.tolist() for r in self.cells],
-                      "motility": self.motility})
+        return jsonable(
+            {
+                "time": self.time,
+                "vertices": self.vertices,
+                "cells": [r.tolist() for r in self.cells],
+                "motility": self.motility,
+            }
+        )
 
 
 def _times(duration: float, interval: float, dt: float) -> tuple[np.ndarray, int]:
@@ -275,8 +332,18 @@ def _times(duration: float, interval: float, dt: float) -> tuple[np.ndarray, int
 # explant runs (shared by bulging and rounding)
 # ------------------------------------------------------------------------------------------
 
-def _run_explant(tissue: Tissue, model: Model, motility: Any, seed: int, times: np.ndarray, per: int,
-                 label: Any, sim_kwargs: dict[str, Any], max_rewinds: int):
+
+def _run_explant(
+    tissue: Tissue,
+    model: Model,
+    motility: Any,
+    seed: int,
+    times: np.ndarray,
+    per: int,
+    label: Any,
+    sim_kwargs: dict[str, Any],
+    max_rewinds: int,
+):
     """Record centres (by stable id), T1 event times and cell counts at ``times``."""
     run = RecordedRun(tissue, model, motility, seed=seed, max_rewinds=max_rewinds, label=label, **sim_kwargs)
     ids = {int(i): k for k, i in enumerate(tissue.cell_ids)}
@@ -303,6 +370,7 @@ def _run_explant(tissue: Tissue, model: Model, motility: Any, seed: int, times: 
 # bulging
 # ------------------------------------------------------------------------------------------
 
+
 @dataclass(frozen=True, eq=False)
 class BulgingResult:
     """Shape of an explant in a posterior→anterior motility gradient.
@@ -311,14 +379,17 @@ class BulgingResult:
     ----------
     time : ndarray (n_t,)
     length, width_posterior, width_anterior : ndarray (n_t,)
-        Ensemble means of the centre-cloud length along x and the widths of its posterior
-        (low-x) and anterior fifths (:func:`activevertex.analysis.tissue_extent`), each with
-        ``*_err``.
+        Ensemble means of the centre-cloud length along the explant's axis and the widths of
+        its posterior and anterior fifths (:func:`activevertex.analysis.tissue_extent`), each
+        with ``*_err``; measured after removing the explant's rigid rotation and translation
+        relative to t = 0 (:func:`activevertex.analysis.rigid_rotation`).
     length_ratio, width_ratio : float
         Final / initial length, and final posterior / anterior width (means over members of
         the per-member ratios), with ``*_err``.
     motility_posterior, motility_anterior : float
         Motility at the two ends of the initial explant.
+    rotation, rotation_err : ndarray (n_t,)
+        Mean absolute rigid rotation angle [rad] removed before measuring.
     snapshots : list of Snapshot
         First member at t = 0 and at the end.
     params, runs : dict, list of dict
@@ -337,23 +408,44 @@ class BulgingResult:
     width_ratio_err: float
     motility_posterior: float
     motility_anterior: float
+    rotation: np.ndarray = field(repr=False)
+    rotation_err: np.ndarray = field(repr=False)
     snapshots: list[Snapshot] = field(repr=False)
     params: dict[str, Any] = field(repr=False)
     runs: list[dict[str, Any]] = field(repr=False)
 
     def to_dict(self, snapshots: bool = False) -> dict[str, Any]:
         """JSON-ready dict (``snapshots=True`` adds the drawn tissues)."""
-        d = {k: getattr(self, k) for k in ("time", "length", "length_err", "width_posterior", "width_posterior_err",
-                                           "width_anterior", "width_anterior_err", "length_ratio",
-                                           "length_ratio_err", "width_ratio", "width_ratio_err",
-                                           "motility_posterior", "motility_anterior", "params", "runs")}
+        d = {
+            k: getattr(self, k)
+            for k in (
+                "time",
+                "length",
+                "length_err",
+                "width_posterior",
+                "width_posterior_err",
+                "width_anterior",
+                "width_anterior_err",
+                "length_ratio",
+                "length_ratio_err",
+                "width_ratio",
+                "width_ratio_err",
+                "motility_posterior",
+                "motility_anterior",
+                "rotation",
+                "rotation_err",
+                "params",
+                "runs",
+            )
+        }
         if snapshots:
             d["snapshots"] = [s.to_dict() for s in self.snapshots]
-        return _json(d)
+        return jsonable(d)
 
     def plot(self, ax: Any = None, colorbar: bool = True):
         """Initial (top) and final (bottom) explant, cells coloured by motility (log scale)."""
         from matplotlib.colors import LogNorm
+
         fig, ax = _new_axes(ax)
         norm = LogNorm(self.motility_anterior, self.motility_posterior)
         first, last = self.snapshots[0], self.snapshots[-1]
@@ -364,44 +456,77 @@ class BulgingResult:
         ax.set_aspect("equal")
         ax.set_xlabel("x (posterior → anterior)")
         ax.set_yticks([])
-        ax.set_title(f"bulging: t = 0 (top), {last.time:g} (bottom)\n"
-                     f"L/L0 = {self.length_ratio:.2f}, W_post/W_ant = {self.width_ratio:.2f}", fontsize=9)
+        ax.set_title(
+            f"bulging: t = 0 (top), {last.time:g} (bottom)\n"
+            f"L/L0 = {self.length_ratio:.2f}, W_post/W_ant = {self.width_ratio:.2f}",
+            fontsize=9,
+        )
         if colorbar:
             fig.colorbar(pc, ax=ax, label="motility M", shrink=0.7)
         return fig
 
 
-def bulging(scale: str = "quick", *, n_cells: int | None = None, aspect: float | None = None,
-            duration: float | None = None, seeds: int | Sequence[int] | None = None,
-            interval: float | None = None, m0: float = 0.02, decay_length: float | None = None,
-            stretch: float = 1.1, model: Model | None = None, dt: float = 2.5e-3, t1_length: float = T1_LENGTH,
-            t2_area: float = 0.05, max_rewinds: int = 20, threads: int | None = 1) -> BulgingResult:
+def bulging(
+    scale: str = "quick",
+    *,
+    n_cells: int | None = None,
+    aspect: float | None = None,
+    duration: float | None = None,
+    seeds: int | Sequence[int] | None = None,
+    interval: float | None = None,
+    m0: float = 0.02,
+    decay_length: float | None = None,
+    stretch: float = 1.1,
+    model: Model | None = None,
+    dt: float = 2.5e-3,
+    t1_length: float = T1_LENGTH,
+    t2_area: float = 0.05,
+    max_rewinds: int = 20,
+    threads: int | None = 1,
+) -> BulgingResult:
     """Rectangular explant with motility ``m0 exp(−(x − x_posterior)/decay_length)``.
 
     The explant starts stretched by ``stretch`` (it first contracts). ``decay_length``
     defaults to half the initial length. Length and end widths are measured on cell centres
     every ``interval``. See the module docstring for the parameter choices.
     """
-    s = _settings("bulging", scale, {"n_cells": n_cells, "aspect": aspect, "duration": duration, "seeds": seeds,
-                                     "interval": interval})
+    s = _settings(
+        "bulging",
+        scale,
+        {"n_cells": n_cells, "aspect": aspect, "duration": duration, "seeds": seeds, "interval": interval},
+    )
     model = _model(model)
     times, per = _times(s["duration"], s["interval"], dt)
     kwargs = {"dt": dt, "t1_length": t1_length, "t2_area": t2_area, "threads": threads}
-    L, Wp, Wa, ratios_l, ratios_w, runs, snaps = [], [], [], [], [], [], []
+    L, Wp, Wa, ratios_l, ratios_w, runs, snaps, angles = [], [], [], [], [], [], [], []
     m_post = m_ant = math.nan
     for k, seed in enumerate(_seed_list(s["seeds"])):
         tissue = explant_tissue(s["n_cells"], s["aspect"], seed=seed, stretch=stretch)
         v = tissue.vertices
         x0, length0 = float(v[:, 0].min()), float(np.ptp(v[:, 0]))
         ell = 0.5 * length0 if decay_length is None else float(decay_length)
-        gradient = ExponentialGradient(m0=m0, length=ell, origin=(x0, float(v[:, 1].mean())), direction=(1.0, 0.0))
-        run, pos, _, _ = _run_explant(tissue, model, gradient, 1000 + seed, times, per, "gradient", kwargs,
-                                      max_rewinds)
+        gradient = ExponentialGradient(
+            m0=m0, length=ell, origin=(x0, float(v[:, 1].mean())), direction=(1.0, 0.0)
+        )
+        run, pos, _, _ = _run_explant(
+            tissue, model, gradient, 1000 + seed, times, per, "gradient", kwargs, max_rewinds
+        )
         if k == 0:
             m = run.motilities_of(tissue)
             m_post, m_ant = float(m.max()), float(m.min())
             snaps = [Snapshot(0.0, tissue.vertices, tissue.cells, m), Snapshot.of(run)]
-        ext = [analysis.tissue_extent(p) if np.isfinite(p).any() else None for p in pos]
+        # Measure in the explant's own frame: undo its rigid rotation and translation
+        # (best fit to the initial centres), so that x stays the posterior→anterior axis.
+        ext, ang = [], []
+        for p in pos:
+            if not np.isfinite(p).any():
+                ext.append(None)
+                ang.append(np.nan)
+                continue
+            rot = analysis.rigid_rotation(pos[0], p)
+            ext.append(analysis.tissue_extent(rot.remove(p)))
+            ang.append(rot.angle)
+        angles.append(ang)
         L.append([e.length if e else np.nan for e in ext])
         Wp.append([e.width_low if e else np.nan for e in ext])
         Wa.append([e.width_high if e else np.nan for e in ext])
@@ -414,16 +539,45 @@ def bulging(scale: str = "quick", *, n_cells: int | None = None, aspect: float |
     am, ae = _mean_err(np.array(Wa))
     rl, rle = _mean_err(np.array(ratios_l))
     rw, rwe = _mean_err(np.array(ratios_w))
-    params = {**s, "scale": scale, "m0": m0, "decay_length": decay_length if decay_length is not None else "L0/2",
-              "stretch": stretch, "dt": dt, "t1_length": t1_length, "t2_area": t2_area,
-              "model": repr(model), "max_rewinds": max_rewinds}
-    return BulgingResult(times, lm, le, pm, pe, am, ae, float(rl), float(rle), float(rw), float(rwe),
-                         m_post, m_ant, snaps, params, runs)
+    rot, rot_e = _mean_err(np.abs(np.array(angles)))
+    params = {
+        **s,
+        "scale": scale,
+        "m0": m0,
+        "decay_length": decay_length if decay_length is not None else "L0/2",
+        "stretch": stretch,
+        "dt": dt,
+        "t1_length": t1_length,
+        "t2_area": t2_area,
+        "model": repr(model),
+        "max_rewinds": max_rewinds,
+    }
+    return BulgingResult(
+        times,
+        lm,
+        le,
+        pm,
+        pe,
+        am,
+        ae,
+        float(rl),
+        float(rle),
+        float(rw),
+        float(rwe),
+        m_post,
+        m_ant,
+        rot,
+        rot_e,
+        snaps,
+        params,
+        runs,
+    )
 
 
 # ------------------------------------------------------------------------------------------
 # rounding
 # ------------------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True, eq=False)
 class RoundingResult:
@@ -462,20 +616,39 @@ class RoundingResult:
     params: dict[str, Any] = field(repr=False)
     runs: list[dict[str, Any]] = field(repr=False)
 
+    def time_to(self, level: float) -> list[float]:
+        """First time the smoothed ensemble-mean circularity reaches ``level`` (NaN if never)."""
+        w = int(self.params.get("smooth", 1))
+        return [_crossing(self.time, _smooth(c, w), level) for c in self.circularity]
+
     def to_dict(self, snapshots: bool = False) -> dict[str, Any]:
         """JSON-ready dict."""
-        d = {"motility": self.motility, "time": self.time, "circularity": self.circularity,
-             "circularity_err": self.circularity_err, "time_to_0.9": self.time_to_0_9,
-             "time_to_0.9_err": self.time_to_0_9_err, "threshold": self.threshold, "t1": self.t1,
-             "t1_err": self.t1_err, "n_cells": self.n_cells, "params": self.params, "runs": self.runs}
+        d = {
+            "motility": self.motility,
+            "time": self.time,
+            "circularity": self.circularity,
+            "circularity_err": self.circularity_err,
+            "time_to_0.9": self.time_to_0_9,
+            "time_to_0.9_err": self.time_to_0_9_err,
+            "time_to_0.8": self.time_to(0.8),
+            "final_circularity": self.circularity[:, -1],
+            "threshold": self.threshold,
+            "t1": self.t1,
+            "t1_err": self.t1_err,
+            "n_cells": self.n_cells,
+            "params": self.params,
+            "runs": self.runs,
+        }
         if snapshots:
             d["snapshots"] = [s.to_dict() for s in self.snapshots]
-        return _json(d)
+        return jsonable(d)
 
     def plot(self, ax: Any = None):
         """Circularity vs time per motility (band: standard error)."""
         fig, ax = _new_axes(ax)
-        for m, c, e, col in zip(self.motility, self.circularity, self.circularity_err, _colours(self.motility)):
+        for m, c, e, col in zip(
+            self.motility, self.circularity, self.circularity_err, _colours(self.motility)
+        ):
             ax.plot(self.time, c, color=col, label=f"M = {m:g}")
             if np.isfinite(e).any():
                 ax.fill_between(self.time, c - e, c + e, color=col, alpha=0.25, lw=0)
@@ -487,16 +660,27 @@ class RoundingResult:
 
     def plot_snapshots(self, ax: Any = None):
         """Final explants side by side (anterior → posterior), coloured by region."""
+        from matplotlib.collections import PolyCollection
+
         fig, ax = _new_axes(ax)
         x = 0.0
         for snap, col, m in zip(self.snapshots, _colours(self.motility), self.motility):
             v = snap.vertices
             off = (x - v[:, 0].min(), -v[:, 1].mean())
-            from matplotlib.collections import PolyCollection
             w = v + np.asarray(off)
-            ax.add_collection(PolyCollection([w[r] for r in snap.cells], facecolor=col, alpha=0.6,
-                                             edgecolor="k", linewidth=0.3))
-            ax.text(x + np.ptp(v[:, 0]) / 2, np.ptp(v[:, 1]) / 2 + 0.8, f"M = {m:g}", ha="center", fontsize=8)
+            ax.add_collection(
+                PolyCollection(
+                    [w[r] for r in snap.cells], facecolor=col, alpha=0.6, edgecolor="k", linewidth=0.3
+                )
+            )
+            ax.text(
+                x + np.ptp(v[:, 0]) / 2,
+                -np.ptp(v[:, 1]) / 2 - 1.0,
+                f"M = {m:g}",
+                ha="center",
+                va="top",
+                fontsize=8,
+            )
             x += np.ptp(v[:, 0]) + 2.0
         ax.autoscale_view()
         ax.set_aspect("equal")
@@ -506,8 +690,31 @@ class RoundingResult:
 
     def t1_counts(self) -> T1CountResult:
         """The T1 counts of these runs as a :class:`T1CountResult`."""
-        return T1CountResult(self.motility, self.time, self.t1, self.t1_err, self.t1[:, -1], self.t1_err[:, -1],
-                             "free explants (rounding)", self.params, self.runs)
+        return T1CountResult(
+            self.motility,
+            self.time,
+            self.t1,
+            self.t1_err,
+            self.t1[:, -1],
+            self.t1_err[:, -1],
+            "free explants (rounding)",
+            self.params,
+            self.runs,
+        )
+
+
+def _smooth(y: np.ndarray, window: int) -> np.ndarray:
+    """Centred running mean over ``window`` frames (shorter at the ends), NaN-aware."""
+    if window <= 1:
+        return np.asarray(y, dtype=float)
+    y = np.asarray(y, dtype=float)
+    h = window // 2
+    out = np.full_like(y, np.nan)
+    for i in range(len(y)):
+        seg = y[max(0, i - h) : i + h + 1]
+        if np.isfinite(seg).any():
+            out[i] = np.nanmean(seg)
+    return out
 
 
 def _crossing(time: np.ndarray, y: np.ndarray, level: float) -> float:
@@ -521,16 +728,36 @@ def _crossing(time: np.ndarray, y: np.ndarray, level: float) -> float:
     return float(time[i - 1] + (level - y0) * (time[i] - time[i - 1]) / (y1 - y0))
 
 
-def rounding(scale: str = "quick", *, motilities: Sequence[float] = ROUNDING_MOTILITIES,
-             n_cells: int | None = None, aspect: float | None = None, duration: float | None = None,
-             seeds: int | Sequence[int] | None = None, interval: float | None = None, stretch: float = 1.1,
-             threshold: float = 0.9, model: Model | None = None, dt: float = 2.5e-3,
-             t1_length: float = T1_LENGTH, t2_area: float = 0.05, max_rewinds: int = 20,
-             threads: int | None = 1) -> RoundingResult:
+def rounding(
+    scale: str = "quick",
+    *,
+    motilities: Sequence[float] = ROUNDING_MOTILITIES,
+    n_cells: int | None = None,
+    aspect: float | None = None,
+    duration: float | None = None,
+    seeds: int | Sequence[int] | None = None,
+    interval: float | None = None,
+    stretch: float = 1.1,
+    threshold: float = 0.9,
+    smooth: int = 5,
+    model: Model | None = None,
+    dt: float = 2.5e-3,
+    t1_length: float = T1_LENGTH,
+    t2_area: float = 0.05,
+    max_rewinds: int = 20,
+    threads: int | None = 1,
+) -> RoundingResult:
     """Rectangular explants at uniform motilities (default anterior / middle / posterior =
-    0.005 / 0.01 / 0.02): hull circularity and cumulative T1 count every ``interval``."""
-    s = _settings("rounding", scale, {"n_cells": n_cells, "aspect": aspect, "duration": duration, "seeds": seeds,
-                                      "interval": interval})
+    0.005 / 0.01 / 0.02): hull circularity and cumulative T1 count every ``interval``.
+
+    ``time_to_0_9`` is the first time the ensemble-mean circularity, smoothed by a centred
+    running mean over ``smooth`` frames (shape fluctuations of a small explant are large),
+    reaches ``threshold``."""
+    s = _settings(
+        "rounding",
+        scale,
+        {"n_cells": n_cells, "aspect": aspect, "duration": duration, "seeds": seeds, "interval": interval},
+    )
     mot = np.array(sorted(float(m) for m in motilities))
     if len(mot) == 0 or np.any(mot < 0):
         raise ValueError(f"motilities must be non-negative numbers, got {motilities!r}")
@@ -545,8 +772,9 @@ def rounding(scale: str = "quick", *, motilities: Sequence[float] = ROUNDING_MOT
     for i, m in enumerate(mot):
         for j, seed in enumerate(seeds_):
             tissue = explant_tissue(s["n_cells"], s["aspect"], seed=seed, stretch=stretch)
-            run, pos, nc, t1_ = _run_explant(tissue, model, float(m), 2000 + 97 * i + seed, times, per, float(m),
-                                             kwargs, max_rewinds)
+            run, pos, nc, t1_ = _run_explant(
+                tissue, model, float(m), 2000 + 97 * i + seed, times, per, float(m), kwargs, max_rewinds
+            )
             ok = np.isfinite(nc)
             circ[i, j, ok] = analysis.hull_circularity(pos[ok])
             t1[i, j], ncell[i, j] = t1_, nc
@@ -558,17 +786,30 @@ def rounding(scale: str = "quick", *, motilities: Sequence[float] = ROUNDING_MOT
     ncm, _ = _mean_err(ncell, axis=1)
     ttc, ttc_err = [], []
     for i in range(len(mot)):
-        ttc.append(_crossing(times, cm[i], threshold))
-        own = np.array([_crossing(times, circ[i, j], threshold) for j in range(len(seeds_))])
+        ttc.append(_crossing(times, _smooth(cm[i], smooth), threshold))
+        own = np.array([_crossing(times, _smooth(circ[i, j], smooth), threshold) for j in range(len(seeds_))])
         ttc_err.append(float(_mean_err(own)[1]) if np.all(np.isfinite(own)) else math.nan)
-    params = {**s, "scale": scale, "stretch": stretch, "dt": dt, "t1_length": t1_length, "t2_area": t2_area,
-              "model": repr(model), "max_rewinds": max_rewinds, "regions": list(REGION_NAMES) if len(mot) == 3 else None}
-    return RoundingResult(mot, times, cm, ce, ttc, ttc_err, t1m, t1e, ncm, float(threshold), snaps, params, runs)
+    params = {
+        **s,
+        "scale": scale,
+        "stretch": stretch,
+        "smooth": smooth,
+        "dt": dt,
+        "t1_length": t1_length,
+        "t2_area": t2_area,
+        "model": repr(model),
+        "max_rewinds": max_rewinds,
+        "regions": list(REGION_NAMES) if len(mot) == 3 else None,
+    }
+    return RoundingResult(
+        mot, times, cm, ce, ttc, ttc_err, t1m, t1e, ncm, float(threshold), snaps, params, runs
+    )
 
 
 # ------------------------------------------------------------------------------------------
 # T1 counts
 # ------------------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True, eq=False)
 class T1CountResult:
@@ -598,9 +839,19 @@ class T1CountResult:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
-        return _json({"motility": self.motility, "time": self.time, "count": self.count, "count_err": self.count_err,
-                      "count_final": self.count_final, "count_final_err": self.count_final_err,
-                      "source": self.source, "params": self.params, "runs": self.runs})
+        return jsonable(
+            {
+                "motility": self.motility,
+                "time": self.time,
+                "count": self.count,
+                "count_err": self.count_err,
+                "count_final": self.count_final,
+                "count_final_err": self.count_final_err,
+                "source": self.source,
+                "params": self.params,
+                "runs": self.runs,
+            }
+        )
 
     def plot(self, ax: Any = None):
         """Cumulative T1 count vs time (band: standard error)."""
@@ -615,8 +866,9 @@ class T1CountResult:
         return fig
 
 
-def t1_counts(scale: str = "quick", *, rounding_result: RoundingResult | None = None,
-              **rounding_kwargs: Any) -> T1CountResult:
+def t1_counts(
+    scale: str = "quick", *, rounding_result: RoundingResult | None = None, **rounding_kwargs: Any
+) -> T1CountResult:
     """Cumulative T1 counts of free explants at uniform motilities. Pass the result of
     :func:`rounding` to reuse its runs; otherwise :func:`rounding` is run with
     ``rounding_kwargs``."""
@@ -627,6 +879,7 @@ def t1_counts(scale: str = "quick", *, rounding_result: RoundingResult | None = 
 # ------------------------------------------------------------------------------------------
 # periodic bulk: shared recording for overlap and Green-Kubo
 # ------------------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True, eq=False)
 class BulkRecording:
@@ -656,16 +909,37 @@ class BulkRecording:
     runs: list[dict[str, Any]] = field(repr=False)
 
 
-def record_bulk(scale: str = "quick", *, motilities: Sequence[float] | None = None, n_cells: int | None = None,
-                duration: float | None = None, seeds: int | Sequence[int] | None = None,
-                equilibrate: float | None = None, frame_interval: float = 1.0, stress_interval: float = 0.1,
-                model: Model | None = None, dt: float = 2.5e-3, t1_length: float = T1_LENGTH,
-                t2_area: float = 0.05, max_rewinds: int = 20, threads: int | None = 1) -> BulkRecording:
+def record_bulk(
+    scale: str = "quick",
+    *,
+    motilities: Sequence[float] | None = None,
+    n_cells: int | None = None,
+    duration: float | None = None,
+    seeds: int | Sequence[int] | None = None,
+    equilibrate: float | None = None,
+    frame_interval: float = 1.0,
+    stress_interval: float = 0.2,
+    model: Model | None = None,
+    dt: float = 2.5e-3,
+    t1_length: float = T1_LENGTH,
+    t2_area: float = 0.05,
+    max_rewinds: int = 20,
+    threads: int | None = 1,
+) -> BulkRecording:
     """Run periodic Voronoi tissues (square box, ``n_cells`` unit cells) at each motility:
     ``equilibrate`` unrecorded, then ``duration`` with stress every ``stress_interval`` and
     centres every ``frame_interval``."""
-    s = _settings("bulk", scale, {"motilities": motilities, "n_cells": n_cells, "duration": duration,
-                                  "seeds": seeds, "equilibrate": equilibrate})
+    s = _settings(
+        "bulk",
+        scale,
+        {
+            "motilities": motilities,
+            "n_cells": n_cells,
+            "duration": duration,
+            "seeds": seeds,
+            "equilibrate": equilibrate,
+        },
+    )
     mot = np.array(sorted(float(m) for m in s["motilities"]))
     if len(mot) == 0 or np.any(mot <= 0):
         raise ValueError(f"motilities must be positive (Green-Kubo divides by M), got {s['motilities']!r}")
@@ -689,8 +963,15 @@ def record_bulk(scale: str = "quick", *, motilities: Sequence[float] | None = No
             tissue = Tissue.voronoi(int(s["n_cells"]), periodic=True, seed=seed)
             box = np.array(tissue.box[:2])
             area = float(box[0] * box[1])
-            run = RecordedRun(tissue, model, float(m), seed=3000 + 97 * i + seed, max_rewinds=max_rewinds,
-                              label=float(m), **kwargs)
+            run = RecordedRun(
+                tissue,
+                model,
+                float(m),
+                seed=3000 + 97 * i + seed,
+                max_rewinds=max_rewinds,
+                label=float(m),
+                **kwargs,
+            )
             if s["equilibrate"] > 0 and run.advance(_steps(s["equilibrate"], dt, "equilibrate")) is None:
                 runs.append(run.log.to_dict())
                 continue
@@ -710,7 +991,7 @@ def record_bulk(scale: str = "quick", *, motilities: Sequence[float] | None = No
                     cur = np.full_like(prev, np.nan)
                     cur[[ids[int(c)] for c in t.cell_ids]] = t.centroids()
                     d = cur - prev
-                    d -= np.round(d / box) * box            # minimum image between frames
+                    d -= np.round(d / box) * box  # minimum image between frames
                     unwrapped = unwrapped + d
                     prev = cur
                     P[j, (k + 1) // every] = unwrapped
@@ -718,15 +999,26 @@ def record_bulk(scale: str = "quick", *, motilities: Sequence[float] | None = No
             runs.append(run.log.to_dict())
         positions.append(P)
         stresses.append(S)
-    params = {**s, "motilities": list(mot), "scale": scale, "frame_interval": frame_interval,
-              "stress_interval": stress_interval, "dt": dt, "t1_length": t1_length, "t2_area": t2_area,
-              "model": repr(model), "max_rewinds": max_rewinds, "seeds": seeds_}
+    params = {
+        **s,
+        "motilities": list(mot),
+        "scale": scale,
+        "frame_interval": frame_interval,
+        "stress_interval": stress_interval,
+        "dt": dt,
+        "t1_length": t1_length,
+        "t2_area": t2_area,
+        "model": repr(model),
+        "max_rewinds": max_rewinds,
+        "seeds": seeds_,
+    }
     return BulkRecording(mot, positions, stresses, frame_interval, stress_interval, area, t1, params, runs)
 
 
 # ------------------------------------------------------------------------------------------
 # overlap function
 # ------------------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True, eq=False)
 class OverlapResult:
@@ -763,9 +1055,21 @@ class OverlapResult:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
-        return _json({"motility": self.motility, "lag": self.lag, "Q": self.Q, "Q_err": self.Q_err,
-                      "tau_alpha": self.tau_alpha, "tau_alpha_err": self.tau_alpha_err, "msd": self.msd,
-                      "msd_err": self.msd_err, "a": self.a, "params": self.params, "runs": self.runs})
+        return jsonable(
+            {
+                "motility": self.motility,
+                "lag": self.lag,
+                "Q": self.Q,
+                "Q_err": self.Q_err,
+                "tau_alpha": self.tau_alpha,
+                "tau_alpha_err": self.tau_alpha_err,
+                "msd": self.msd,
+                "msd_err": self.msd_err,
+                "a": self.a,
+                "params": self.params,
+                "runs": self.runs,
+            }
+        )
 
     def plot(self, ax: Any = None):
         """Q(t) per motility (log time), with the 1/e level dotted."""
@@ -784,15 +1088,27 @@ class OverlapResult:
     def plot_tau(self, ax: Any = None, **kw: Any):
         """tau_alpha vs motility."""
         fig, ax = _new_axes(ax)
-        ax.errorbar(self.motility, self.tau_alpha, yerr=np.nan_to_num(self.tau_alpha_err), marker="o",
-                    capsize=3, **({"color": "k"} | kw))
+        ax.errorbar(
+            self.motility,
+            self.tau_alpha,
+            yerr=np.nan_to_num(self.tau_alpha_err),
+            marker="o",
+            capsize=3,
+            **({"color": "k"} | kw),
+        )
         ax.set_xlabel("motility M")
         ax.set_ylabel(r"$\tau_\alpha$")
         return fig
 
 
-def overlap(scale: str = "quick", *, recording: BulkRecording | None = None, a: float = 0.5,
-            origin_stride: int | None = None, **record_kwargs: Any) -> OverlapResult:
+def overlap(
+    scale: str = "quick",
+    *,
+    recording: BulkRecording | None = None,
+    a: float = 0.5,
+    origin_stride: int | None = None,
+    **record_kwargs: Any,
+) -> OverlapResult:
     """:math:`Q(t)` (probe ``a``) and :math:`\\tau_\\alpha` per motility from periodic tissues
     (:func:`record_bulk`; pass ``recording`` to reuse one)."""
     rec = recording if recording is not None else record_bulk(scale, **record_kwargs)
@@ -818,13 +1134,25 @@ def overlap(scale: str = "quick", *, recording: BulkRecording | None = None, a: 
         Ms.append(mm)
         Me.append(me)
     params = {**rec.params, "a": a, "origin_stride": stride}
-    return OverlapResult(rec.motility, lag, np.array(Qs), np.array(Qe), np.array(tau), np.array(tau_e),
-                         np.array(Ms), np.array(Me), float(a), params, rec.runs)
+    return OverlapResult(
+        rec.motility,
+        lag,
+        np.array(Qs),
+        np.array(Qe),
+        np.array(tau),
+        np.array(tau_e),
+        np.array(Ms),
+        np.array(Me),
+        float(a),
+        params,
+        rec.runs,
+    )
 
 
 # ------------------------------------------------------------------------------------------
 # Green-Kubo viscosity
 # ------------------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True, eq=False)
 class ViscosityResult:
@@ -855,27 +1183,55 @@ class ViscosityResult:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
-        return _json({"motility": self.motility, "viscosity": self.viscosity, "viscosity_err": self.viscosity_err,
-                      "cutoff_time": self.cutoff_time, "cutoff_rule": self.cutoff_rule, "lag": self.lag,
-                      "acf": self.acf, "params": self.params, "runs": self.runs})
+        return jsonable(
+            {
+                "motility": self.motility,
+                "viscosity": self.viscosity,
+                "viscosity_err": self.viscosity_err,
+                "cutoff_time": self.cutoff_time,
+                "cutoff_rule": self.cutoff_rule,
+                "lag": self.lag,
+                "acf": self.acf,
+                "params": self.params,
+                "runs": self.runs,
+            }
+        )
 
     def plot(self, ax: Any = None, **kw: Any):
         """eta_GK vs motility (open markers: lower bounds)."""
         fig, ax = _new_axes(ax)
-        ax.errorbar(self.motility, self.viscosity, yerr=np.nan_to_num(self.viscosity_err), marker="s", capsize=3,
-                    **({"color": "tab:purple"} | kw))
+        ax.errorbar(
+            self.motility,
+            self.viscosity,
+            yerr=np.nan_to_num(self.viscosity_err),
+            marker="s",
+            capsize=3,
+            **({"color": "tab:purple"} | kw),
+        )
         low = np.array([r != "auto" for r in self.cutoff_rule])
         if low.any():
-            ax.plot(self.motility[low], self.viscosity[low], "^", mfc="none", color="tab:purple", ms=10,
-                    label="lower bound")
+            ax.plot(
+                self.motility[low],
+                self.viscosity[low],
+                "^",
+                mfc="none",
+                color="tab:purple",
+                ms=10,
+                label="lower bound",
+            )
             ax.legend(fontsize=8)
         ax.set_xlabel("motility M")
         ax.set_ylabel(r"$\eta_{GK}$")
         return fig
 
 
-def green_kubo(scale: str = "quick", *, recording: BulkRecording | None = None, window_factor: float = 5.0,
-               **record_kwargs: Any) -> ViscosityResult:
+def green_kubo(
+    scale: str = "quick",
+    *,
+    recording: BulkRecording | None = None,
+    window_factor: float = 5.0,
+    **record_kwargs: Any,
+) -> ViscosityResult:
     """:math:`\\eta_{GK} = (A/M)\\int \\langle\\delta\\sigma_{xy}(0)\\delta\\sigma_{xy}(t)\\rangle dt` per
     motility from periodic tissues (:func:`record_bulk`; pass ``recording`` to reuse one)."""
     rec = recording if recording is not None else record_bulk(scale, **record_kwargs)
@@ -883,29 +1239,32 @@ def green_kubo(scale: str = "quick", *, recording: BulkRecording | None = None, 
     dts = rec.stress_interval
     for m, S in zip(rec.motility, rec.stress_xy):
         complete = S[np.all(np.isfinite(S), axis=1)]
-        if len(complete) == 0:               # every member stopped early: the common finite prefix
+        if len(complete) == 0:  # every member stopped early: the common finite prefix
             n = min(int(np.argmin(np.isfinite(row))) if not np.isfinite(row).all() else len(row) for row in S)
             complete = S[:, :n]
         data = complete if len(complete) > 1 else complete[0]
         blocks = {"n_blocks": 2} if data.ndim == 1 else {}
         try:
-            g = analysis.green_kubo_viscosity(data, dts, rec.area, float(m), cutoff="auto",
-                                              window_factor=window_factor, **blocks)
+            g = analysis.green_kubo_viscosity(
+                data, dts, rec.area, float(m), cutoff="auto", window_factor=window_factor, **blocks
+            )
             rule = "auto"
         except ValueError:
             quarter = dts * max(1, data.shape[-1] // 4)
-            g = analysis.green_kubo_viscosity(data, dts, rec.area, float(m), cutoff=quarter,
-                                              **({"n_blocks": 2} if data.ndim == 1 else {}))
+            g = analysis.green_kubo_viscosity(
+                data, dts, rec.area, float(m), cutoff=quarter, **({"n_blocks": 2} if data.ndim == 1 else {})
+            )
             rule = "quarter-record"
         eta.append(g.value)
         err.append(g.error)
         tc.append(g.cutoff_time)
         rules.append(rule)
         acfs.append(g.acf / g.acf[0])
-    n_lag = min(len(acfs[0]), int(round(3 * max(tc) / dts)) + 1)
+    n_lag = min(len(acfs[0]), round(3 * max(tc) / dts) + 1)
     stride = max(1, n_lag // 300)
     lag = np.arange(n_lag)[::stride] * dts
     acf = np.array([a[:n_lag:stride] for a in acfs])
     params = {**rec.params, "window_factor": window_factor}
-    return ViscosityResult(rec.motility, np.array(eta), np.array(err), np.array(tc), rules, lag, acf, params,
-                           rec.runs)
+    return ViscosityResult(
+        rec.motility, np.array(eta), np.array(err), np.array(tc), rules, lag, acf, params, rec.runs
+    )

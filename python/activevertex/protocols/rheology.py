@@ -80,8 +80,8 @@ Summed over the six edges (angles :math:`\theta_0 + k\pi/3`): the linear term va
 .. math:: G_\mathrm{aff} = \frac{T P''}{A} = \frac{3}{8}\,\frac{T P_0}{A}.
 
 *Relaxed.* Non-affinely, the honeycomb relaxes by a uniform shift of one vertex
-sublattice (all cells stay identical, so their areas stay :math:`A`). Each such vertex and
-its three neighbours form the affinely sheared equilateral triangle of side
+sublattice (all cells stay identical, so their areas stay :math:`A`). The three neighbours
+of each such vertex form the affinely sheared equilateral triangle of side
 :math:`s = \sqrt3 a`, and minimising the perimeter puts the vertex at the triangle's Fermat
 point, where the three edges meet at 120° (Plateau's rule, force balance under uniform
 tension). The Fermat distance sum is :math:`L^2 = \tfrac12\sum s_i^2 + 2\sqrt3\,S`; with
@@ -96,7 +96,7 @@ exactly, so :math:`P'' = P_0/4` and
 (:math:`T/(\sqrt3 a)` per unit area with :math:`T` the cell tension, i.e. an edge tension
 :math:`2T` over :math:`2\sqrt3 a`.) Neither depends on :math:`\lambda` or :math:`A_0` or on the
 orientation of the honeycomb, and both vanish with :math:`T`: at the default
-:math:`p_0 = 3.7`, :math:`T = 2\beta(P_0 - p_0\sqrt{A}) = 0.0045` is tiny because the
+:math:`p_0 = 3.7`, :math:`T = 2\beta(P_0 - p_0\sqrt{A_0}) = 0.0045` (at :math:`A = A_0 = 1`) is tiny because the
 hexagon's shape index :math:`\sqrt{8\sqrt3} = 3.7224` is just above :math:`p_0` (cf. Staple et
 al. 2010, Farhadifar et al. 2007: the honeycomb is a solid for
 :math:`p_0 < 3.7224`, with a modulus set by the tension).
@@ -265,7 +265,7 @@ def _positive(name: str, x: Any, *, allow_zero: bool = False) -> float:
 
 
 def _steps(duration: float, dt: float) -> int:
-    return max(1, int(round(duration / dt)))
+    return max(1, round(duration / dt))
 
 
 def prepare_tissue(geometry: str = "lees_edwards", n_cells: int = 100, *, aspect: float | None = None,
@@ -327,7 +327,7 @@ class _Cell:
         if bulk.sum() < 3:
             raise ValueError(f"bulk_fraction {bulk_fraction} selects {int(bulk.sum())} bulk cells; need at least 3 "
                              "(use a bigger tissue or a larger bulk_fraction)")
-        self.bulk_ids = set(int(i) for i in tissue.cell_ids[bulk])
+        self.bulk_ids = {int(i) for i in tissue.cell_ids[bulk]}
 
     @property
     def n_bulk(self) -> int:
@@ -405,6 +405,15 @@ def _colors(n: int):
     return [cmap(0.1 + 0.8 * i / max(n - 1, 1)) for i in range(n)]
 
 
+def _binned(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean of ``y`` (last axis) over the samples in each bin of ``t`` (empty bins dropped)."""
+    idx = np.digitize(t, edges) - 1
+    keep = [b for b in range(edges.size - 1) if np.any(idx == b)]
+    tb = np.array([t[idx == b].mean() for b in keep])
+    yb = np.stack([y[..., idx == b].mean(axis=-1) for b in keep], axis=-1)
+    return tb, yb
+
+
 def _stderr(x: np.ndarray, axis: int = 0) -> np.ndarray:
     n = x.shape[axis]
     if n < 2:
@@ -450,16 +459,21 @@ class StressRelaxation:
     fit_curve : ndarray, shape (n_m, n_t)
         The fitted curve of ``fit_model``.
     tau_s, tau_s_err : ndarray, shape (n_m,)
-        Time of the slow phase [time] and its error (jackknife over members; the fit
-        covariance with one member).
+        Stress-relaxation time [time]: the time at which the stress falls to
+        :math:`\sigma_{xy}(0)/e`, read off the fitted curve (which smooths the noise and
+        continues the slow exponential beyond the record, up to ten records); NaN for a solid
+        whose plateau stays above :math:`\sigma(0)/e`.
+    tau_slow, tau_slow_err : ndarray, shape (n_m,)
+        Time of the slow exponential phase of the fit [time] and its error (errors: jackknife
+        over members with at least three, else the fit covariance for ``tau_slow`` and
+        ``residual_stress`` and NaN for ``tau_s``; ``tau_s_err`` is also NaN when a
+        leave-one-out estimate has no 1/e crossing, i.e. only a lower bound is known).
     residual_stress, residual_stress_err : ndarray, shape (n_m,)
-        Fitted plateau :math:`\sigma_{res}` [stress] and its error.
+        Fitted plateau :math:`\sigma_{res}` [stress] and its error (never smaller than
+        ``late_stress_err``).
     tau_fast, amp_fast, amp_slow : ndarray, shape (n_m,)
         Fast phase: its 1/e time [time] and amplitude :math:`A_f`; amplitude :math:`A_s` of
         the slow phase [stress].
-    tau_e, tau_e_err : ndarray, shape (n_m,)
-        Model-light cross-check of τ_s: the time at which the fitted curve falls to
-        :math:`\sigma(0)/e` (NaN if it does not within ten records: a solid).
     late_stress, late_stress_err : ndarray, shape (n_m,)
         Model-free cross-check of the plateau: mean stress over the last ``late_window`` of
         the record.
@@ -487,13 +501,13 @@ class StressRelaxation:
     fit_curve: np.ndarray
     tau_s: np.ndarray
     tau_s_err: np.ndarray
+    tau_slow: np.ndarray
+    tau_slow_err: np.ndarray
     residual_stress: np.ndarray
     residual_stress_err: np.ndarray
     tau_fast: np.ndarray
     amp_fast: np.ndarray
     amp_slow: np.ndarray
-    tau_e: np.ndarray
-    tau_e_err: np.ndarray
     late_stress: np.ndarray
     late_stress_err: np.ndarray
     rms_single: np.ndarray
@@ -513,30 +527,35 @@ class StressRelaxation:
 
     def plot(self, ax: Any = None, *, kind: str = "curves", normalized: bool = True):
         """Plot ``kind="curves"`` (σ_xy(t), normalised by σ_xy(0) unless ``normalized=False``,
-        with the fits dashed, log time: Fig. 2a), ``"tau_s"``
+        log-binned, with the fits dashed, log time: Fig. 2a), ``"tau_s"``
         (2b) or ``"residual"`` (2c). Returns the axes."""
         ax = _axes(ax)
         m = self.motility
         if kind == "curves":
+            # Log-binned for display (40 bins per record): the raw series is in ``stress``.
             t = self.time
-            tt = np.maximum(t, t[t > 0].min() * 0.5) if np.any(t > 0) else t
+            t0 = max(t[t > 0].min(), 1e-3 * t[-1])
+            edges = np.concatenate([[-1.0], np.geomspace(t0, t[-1] * 1.0001, 41)])
             for i, c in enumerate(_colors(m.size)):
                 norm = self.stress[i, 0] if normalized else 1.0
-                y = self.stress[i] / norm
-                ax.plot(tt, y, color=c, lw=1.2, label=f"M = {m[i]:g}")
-                if np.all(np.isfinite(self.stress_err[i])):
-                    e = self.stress_err[i] / abs(norm)
-                    ax.fill_between(tt, y - e, y + e, color=c, alpha=0.2, lw=0)
-                ax.plot(tt, self.fit_curve[i] / norm, color=c, lw=0.8, ls="--")
+                tb, members = _binned(t, np.asarray(self.member_stress[i]) / norm, edges)
+                tb = np.maximum(tb, 0.5 * t0)
+                y = members.mean(axis=0)
+                ax.plot(tb, y, color=c, lw=1.2, label=f"M = {m[i]:g}")
+                if members.shape[0] >= 2:
+                    e = _stderr(members)
+                    ax.fill_between(tb, y - e, y + e, color=c, alpha=0.2, lw=0)
+                ax.plot(np.maximum(t, 0.5 * t0), self.fit_curve[i] / norm, color=c, lw=0.8, ls="--")
             ax.set_xscale("log")
             ax.set_xlabel("time since step")
             ax.set_ylabel(r"$\sigma_{xy}(t)/\sigma_{xy}(0)$" if normalized else r"bulk $\sigma_{xy}$")
             ax.legend(fontsize=7, frameon=False, loc="lower left")
         elif kind in ("tau_s", "residual"):
             y, e = (self.tau_s, self.tau_s_err) if kind == "tau_s" else (self.residual_stress, self.residual_stress_err)
-            ax.errorbar(m, y, yerr=np.where(np.isfinite(e), e, 0), marker="o", capsize=3, label="fit")
+            ax.errorbar(m, y, yerr=np.where(np.isfinite(e), e, 0), marker="o", capsize=3,
+                        label=r"fall to $\sigma(0)/e$" if kind == "tau_s" else "fitted plateau")
             if kind == "tau_s":
-                ax.plot(m, self.tau_e, "s", mfc="none", color="grey", label=r"fall to $\sigma(0)/e$")
+                ax.plot(m, self.tau_slow, "s", mfc="none", color="grey", label="slow-phase time")
                 ax.set_yscale("log")
                 ax.set_ylabel(r"$\tau_s$")
             else:
@@ -556,9 +575,9 @@ class StressRelaxation:
             "fit_model": self.fit_model, "members": list(self.members),
             "time": self.time, "stress": self.stress, "stress_err": self.stress_err,
             "fit_curve": self.fit_curve, "tau_s": self.tau_s, "tau_s_err": self.tau_s_err,
+            "tau_slow": self.tau_slow, "tau_slow_err": self.tau_slow_err,
             "residual_stress": self.residual_stress, "residual_stress_err": self.residual_stress_err,
             "tau_fast": self.tau_fast, "amp_fast": self.amp_fast, "amp_slow": self.amp_slow,
-            "tau_e": self.tau_e, "tau_e_err": self.tau_e_err,
             "late_stress": self.late_stress, "late_stress_err": self.late_stress_err,
             "rms_single": self.rms_single, "rms_fit": self.rms_fit,
             "biphasic": [bool(b) for b in self.biphasic], "t1_rate": self.t1_rate, "params": self.params,
@@ -573,7 +592,7 @@ class _Fit:
 
         self.ok = True
         self.curve = np.full_like(s, np.nan)
-        self.tau_s = self.tau_s_err = self.residual = self.residual_err = math.nan
+        self.tau_slow = self.tau_slow_err = self.residual = self.residual_err = math.nan
         self.tau_fast = self.amp_fast = self.amp_slow = self.rms = math.nan
         if model == "two_phase":
             tail = t >= t_split
@@ -594,8 +613,8 @@ class _Fit:
                 self.ok = False
                 return
             err = np.sqrt(np.abs(np.diag(cov)))
-            self.residual, self.amp_slow, self.tau_s = map(float, p)
-            self.residual_err, self.tau_s_err = float(err[0]), float(err[2])
+            self.residual, self.amp_slow, self.tau_slow = map(float, p)
+            self.residual_err, self.tau_slow_err = float(err[0]), float(err[2])
             slow = _single_exponential(t, *p)
             fast = s - slow
             self.amp_fast = float(fast[0])
@@ -612,7 +631,7 @@ class _Fit:
                 self.ok = False
                 return
             key = "tau_slow" if model == "biexponential" else "tau"
-            self.tau_s, self.tau_s_err = float(fit.params[key]), float(fit.param_errors[key])
+            self.tau_slow, self.tau_slow_err = float(fit.params[key]), float(fit.param_errors[key])
             self.residual, self.residual_err = fit.residual_stress, fit.residual_stress_err
             if model == "biexponential":
                 self.tau_fast, self.amp_fast = fit.params["tau_fast"], fit.params["a_fast"]
@@ -621,10 +640,10 @@ class _Fit:
         self.rms = float(np.sqrt(np.mean((self.curve - s) ** 2)))
 
     def biphasic(self, s0: float) -> bool:
-        if not (self.ok and math.isfinite(self.tau_fast) and math.isfinite(self.tau_s)):
+        if not (self.ok and math.isfinite(self.tau_fast) and math.isfinite(self.tau_slow)):
             return False
         return bool(self.amp_fast >= 0.1 * s0 and self.amp_slow + self.residual >= 0.1 * s0
-                    and self.tau_s >= 3 * self.tau_fast)
+                    and self.tau_slow >= 3 * self.tau_fast)
 
     def tau_e(self, t: np.ndarray) -> float:
         """Time at which the fitted curve falls to σ(0)/e (linear interpolation; beyond the
@@ -637,11 +656,11 @@ class _Fit:
         if below.size:
             i = int(below[0])
             return float(t[i - 1] + (target - c[i - 1]) * (t[i] - t[i - 1]) / (c[i] - c[i - 1])) if i else 0.0
-        if math.isfinite(self.tau_s) and math.isfinite(self.residual):
+        if math.isfinite(self.tau_slow) and math.isfinite(self.residual):
             a = c[-1] - self.residual
             q = (target - self.residual) / a if a else -1.0
             if 0 < q < 1:
-                x = t[-1] - self.tau_s * math.log(q)
+                x = t[-1] - self.tau_slow * math.log(q)
                 return float(x) if x < 10 * t[-1] else math.nan
         return math.nan
 
@@ -693,26 +712,36 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
     (module docstring).
 
     Fit (documented model), ``fit_model="two_phase"`` (default): the classic peeling of a
-    biphasic decay. The slow phase is fitted on :math:`t \ge t_{split}` (``split_time``) by
+    biphasic decay into two exponentials and a plateau (the dashed curve of the plot is
+    :math:`\sigma_{res} + A_s e^{-t/\tau_{slow}} + A_f e^{-t/\tau_{fast}}`). The slow phase is fitted on :math:`t \ge t_{split}` (``split_time``) by
 
-    .. math:: \sigma(t) = \sigma_{res} + A_s\, e^{-t/\tau_s},
+    .. math:: \sigma(t) = \sigma_{res} + A_s\, e^{-t/\tau_{slow}},
 
-    which gives ``tau_s``, the plateau ``residual_stress`` = :math:`\sigma_{res}` and
-    :math:`A_s`; the fast phase is what remains at early times,
-    :math:`\sigma(t) - \sigma_{res} - A_s e^{-t/\tau_s}`, with amplitude
+    which gives the slow time ``tau_slow``, the plateau ``residual_stress`` =
+    :math:`\sigma_{res}` and :math:`A_s`; the fast phase is what remains at early times,
+    :math:`\sigma(t) - \sigma_{res} - A_s e^{-t/\tau_{slow}}`, with amplitude
     :math:`A_f = \sigma(0) - \sigma_{res} - A_s` and 1/e time ``tau_fast``. The fast phase
     is the deterministic, non-affine elastic relaxation of the vertices (it is there at M = 0,
     see :func:`honeycomb_moduli`; at the default mechanics it is about 90 % complete after
     20 time units, hence the default split); the slow phase is the motility-driven relaxation
     by rearrangements. A full five-parameter biexponential fit is offered too
-    (``"biexponential"``, ``tau_s`` = its slow time), as is a stretched exponential
-    (``"stretched"``, :math:`\sigma_{res} + \Delta e^{-(t/\tau)^b}`, ``tau_s`` = τ), both by
+    (``"biexponential"``, ``tau_slow`` = its slow time), as is a stretched exponential
+    (``"stretched"``, :math:`\sigma_{res} + \Delta e^{-(t/\tau)^b}`, ``tau_slow`` = τ), both by
     :func:`activevertex.analysis.fit_stress_relaxation`; on noisy records the biexponential
-    becomes degenerate, which is why the peeling is the default. When ``tau_s`` exceeds the
-    record the plateau is an extrapolation (large error bar).
+    becomes degenerate, which is why the peeling is the default. When ``tau_slow`` exceeds
+    the record the plateau is an extrapolation (large error bar).
 
-    Cross-checks: ``late_stress`` (mean over the last ``late_window`` of the record, the
-    model-free plateau) and ``tau_e`` (fall of the fitted curve to σ(0)/e).
+    The relaxation time ``tau_s`` is the time at which the fitted curve falls to
+    :math:`\sigma_{xy}(0)/e` — the usual definition for a stress-relaxation test, which
+    needs no separation of phases: at the default mechanics the elastic phase alone only
+    reaches :math:`G_\mathrm{rel}/G_\mathrm{aff} \approx 0.5`, so the fall to 1/e requires
+    the motility-driven phase, and a solid (plateau above 1/e) has ``tau_s`` = NaN. The slow
+    exponential time ``tau_slow`` is not used for it: at low motility the slow phase that
+    is visible within the record is a small creep (≈ 10 % of σ(0)) on top of a plateau, so
+    its time says little about how fast the stress relaxes.
+
+    Cross-check of the plateau: ``late_stress`` (mean over the last ``late_window`` of the
+    record, model-free).
 
     Parameters
     ----------
@@ -842,36 +871,41 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
         mean = mc.mean(axis=0)
         fit = _Fit(t, mean, fit_model, split_time)
         n = mc.shape[0]
-        if n >= 2 and fit.ok:
+        if n >= 3 and fit.ok:
             loo = [_Fit(t, np.delete(mc, j, axis=0).mean(axis=0), fit_model, split_time) for j in range(n)]
-            tau_err = _jackknife([f.tau_s if f.ok else math.nan for f in loo], fit.tau_s)
+            slow_err = _jackknife([f.tau_slow if f.ok else math.nan for f in loo], fit.tau_slow)
             res_err = _jackknife([f.residual if f.ok else math.nan for f in loo], fit.residual)
-            tau_e_err = _jackknife([f.tau_e(t) for f in loo], fit.tau_e(t))
+            tau_err = _jackknife([f.tau_e(t) for f in loo], fit.tau_e(t))
         else:
-            tau_err, res_err, tau_e_err = fit.tau_s_err, fit.residual_err, math.nan
+            slow_err, res_err, tau_err = fit.tau_slow_err, fit.residual_err, math.nan
         late_members = mc[:, late].mean(axis=1)
-        rows.append(dict(
-            tau_s=fit.tau_s, tau_s_err=tau_err, residual=fit.residual, residual_err=res_err,
-            tau_fast=fit.tau_fast, amp_fast=fit.amp_fast, amp_slow=fit.amp_slow,
-            tau_e=fit.tau_e(t), tau_e_err=tau_e_err,
-            late=float(late_members.mean()), late_err=float(_stderr(late_members[:, None])[0]),
-            rms_single=_single_fit_rms(t, mean), rms_fit=fit.rms, curve=fit.curve,
-            biphasic=fit.biphasic(float(mean[0]))))
+        late_err = float(_stderr(late_members[:, None])[0])
+        if math.isfinite(late_err):
+            # The plateau cannot be known better than the late-time stress it is fitted to.
+            res_err = max(res_err, late_err) if math.isfinite(res_err) else late_err
+        rows.append({
+            "tau_s": fit.tau_e(t), "tau_s_err": tau_err, "tau_slow": fit.tau_slow, "tau_slow_err": slow_err,
+            "residual": fit.residual, "residual_err": res_err,
+            "tau_fast": fit.tau_fast, "amp_fast": fit.amp_fast, "amp_slow": fit.amp_slow,
+            "late": float(late_members.mean()), "late_err": late_err,
+            "rms_single": _single_fit_rms(t, mean), "rms_fit": fit.rms, "curve": fit.curve,
+            "biphasic": fit.biphasic(float(mean[0]))})
 
     def col(key: str) -> np.ndarray:
         return np.array([r[key] for r in rows], dtype=float)
 
-    params = dict(n_cells=n_cells, aspect=aspect, duration=duration, dt=dt, t1_length=t1_length,
-                  relax_time=relax_time, age_time=age_time, split_time=split_time, antisymmetric=antisymmetric,
-                  seed=seed, clamp_depth=clamp_depth if geometry == "clamped" else None,
-                  bulk_fraction=bulk_fraction if geometry == "clamped" else None,
-                  model=repr(model), diverged_and_rerun=failures, late_window=late_window)
+    params = {"n_cells": n_cells, "aspect": aspect, "duration": duration, "dt": dt, "t1_length": t1_length,
+                  "relax_time": relax_time, "age_time": age_time, "split_time": split_time, "antisymmetric": antisymmetric,
+                  "seed": seed, "clamp_depth": clamp_depth if geometry == "clamped" else None,
+                  "bulk_fraction": bulk_fraction if geometry == "clamped" else None,
+                  "model": repr(model), "diverged_and_rerun": failures, "late_window": late_window}
     return StressRelaxation(
         motility=mot, strain=strain, time=t, stress=np.array([c.mean(axis=0) for c in curves]),
         stress_err=np.array([_stderr(c) for c in curves]),
         fit_curve=np.array([r["curve"] for r in rows]), tau_s=col("tau_s"), tau_s_err=col("tau_s_err"),
+        tau_slow=col("tau_slow"), tau_slow_err=col("tau_slow_err"),
         residual_stress=col("residual"), residual_stress_err=col("residual_err"),
-        tau_fast=col("tau_fast"), amp_fast=col("amp_fast"), amp_slow=col("amp_slow"), tau_e=col("tau_e"), tau_e_err=col("tau_e_err"),
+        tau_fast=col("tau_fast"), amp_fast=col("amp_fast"), amp_slow=col("amp_slow"),
         late_stress=col("late"), late_stress_err=col("late_err"), rms_single=col("rms_single"),
         rms_fit=col("rms_fit"), biphasic=np.array([r["biphasic"] for r in rows]), t1_rate=np.array(t1),
         fit_model=fit_model, geometry=geometry, members=tuple(nmem), params=params,
@@ -904,13 +938,13 @@ def _schedule(omega: float, dt: float, periods: int, transient: float | None, ma
               min_chunks: int, min_chunk_steps: int, window: float | None = None) -> _Schedule:
     period = 2.0 * math.pi / omega
     if window is not None:
-        periods = max(periods, int(math.floor(window / period + 0.5)))
+        periods = max(periods, math.floor(window / period + 0.5))
     n = max(min_chunks, math.ceil(period / max_chunk))
-    k = max(min_chunk_steps, int(round(period / n / dt)))
-    n = max(min_chunks, int(round(period / (k * dt))))
+    k = max(min_chunk_steps, round(period / n / dt))
+    n = max(min_chunks, round(period / (k * dt)))
     w = 2.0 * math.pi / (n * k * dt)
     tr = period if transient is None else transient
-    return _Schedule(omega=w, chunks=n, chunk_steps=k, transient_chunks=int(math.ceil(tr / (k * dt) - 1e-9)),
+    return _Schedule(omega=w, chunks=n, chunk_steps=k, transient_chunks=math.ceil(tr / (k * dt) - 1e-9),
                      periods=periods)
 
 
@@ -977,7 +1011,7 @@ class OscillatoryShear:
     storage_filtered, loss_filtered : ndarray, shape (n_m, n_w)
         The projection after the study's zero-phase low-pass filter (NaN if ``lowpass`` is None).
     omega_c, tau_V, tau_V_err : ndarray, shape (n_m,)
-        Lowest :math:`G' = G''` crossover, :math:`\tau_V = 1/\omega_c` (NaN if no crossing in
+        :math:`G' = G''` crossover (see ``crossing``), :math:`\tau_V = 1/\omega_c` (NaN if no crossing in
         the swept range) and its error: the standard deviation of :math:`\tau_V` over a
         parametric bootstrap (G′, G″ redrawn from normal distributions with the errors above).
     crossing_fraction : ndarray, shape (n_m,)
@@ -1087,9 +1121,9 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
                       antisymmetric: bool = True, lowpass: float | None = 4.0,
                       linear_check: bool = True, linear_factor: float = 0.5, omega_linear: float | None = None,
                       linear_motility: Any = None,
-                      clamp_depth: float = 1.0, bulk_fraction: float = 0.5, seed: int = 0,
-                      threads: int | None = 1, retries: int = 2, tissues: Sequence[Tissue] | None = None,
-                      ) -> OscillatoryShear:
+                      crossing: str = "last", clamp_depth: float = 1.0, bulk_fraction: float = 0.5,
+                      seed: int = 0, threads: int | None = 1, retries: int = 2,
+                      tissues: Sequence[Tissue] | None = None) -> OscillatoryShear:
     r"""Small-amplitude oscillatory shear sweep (the study's Fig. 2d–f).
 
     For each motility, member and frequency, a prepared tissue (shared by all motilities and
@@ -1138,8 +1172,12 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
         ± pairs with common noise.
     lowpass : float or None
         Cut-off of the study's low-pass filter as a multiple of ω (None: skip).
-    linear_check, linear_factor, omega_linear
+    linear_check, linear_factor, omega_linear, linear_motility
         See above.
+    crossing : {"last", "first"}
+        Which G' = G'' crossing defines ω_c when noise makes several: the highest upward
+        crossing (default; the onset of the elastic regime, bracketed by the best-measured
+        points) or the lowest one.
 
     Returns
     -------
@@ -1147,6 +1185,8 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
     """
     if geometry not in GEOMETRIES:
         raise ValueError(f"geometry must be one of {GEOMETRIES}, got {geometry!r}")
+    if crossing not in ("last", "first"):
+        raise ValueError(f"crossing must be 'last' or 'first', got {crossing!r}")
     eps0 = _positive("strain_amplitude", strain_amplitude)
     age_time = _positive("age_time", age_time, allow_zero=True)
     max_chunk = _positive("max_chunk", max_chunk)
@@ -1257,9 +1297,9 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
                 fm = _lowpass_moduli(tt, mean, eps0 * sch.gain, sch.omega, sch.periods, lowpass)
                 F1[i, j], F2[i, j] = fm.storage, fm.loss
     w = np.array([s.omega for s in scheds])
-    omega_c = np.array([analysis.crossover_frequency(w, G1[i], G2[i]) for i in range(nm)])
+    omega_c = np.array([_crossover(w, G1[i], G2[i], crossing) for i in range(nm)])
     tau_v = 1.0 / omega_c
-    tau_err, cross_frac = _crossover_bootstrap(w, G1, G2, E1, E2, _seed(seed, 23))
+    tau_err, cross_frac = _crossover_bootstrap(w, G1, G2, E1, E2, _seed(seed, 23), crossing=crossing)
 
     linear = None
     if linear_check:
@@ -1283,16 +1323,17 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
             g, _ = moduli(tt, np.mean(series, axis=0), sch, amp2)
             z1, z2 = complex(G1[i, jl], G2[i, jl]), complex(g.storage, g.loss)
             err = math.hypot(E1[i, jl], E2[i, jl]) / abs(z1) if math.isfinite(E1[i, jl]) else math.nan
-            rows.append(dict(motility=float(m), storage=[G1[i, jl], g.storage], loss=[G2[i, jl], g.loss],
-                             rel_change=abs(z2 - z1) / abs(z1), rel_error_at_eps0=err))
-        linear = dict(omega=float(sch.omega), amplitudes=[eps0, amp2], rows=rows)
+            rows.append({"motility": float(m), "storage": [G1[i, jl], g.storage], "loss": [G2[i, jl], g.loss],
+                             "rel_change": abs(z2 - z1) / abs(z1), "rel_error_at_eps0": err})
+        linear = {"omega": float(sch.omega), "amplitudes": [eps0, amp2], "rows": rows}
 
-    params = dict(n_cells=n_cells, aspect=aspect, periods=int(periods), transient=transient, dt=dt,
-                  t1_length=t1_length, relax_time=relax_time, age_time=age_time, max_chunk=max_chunk,
-                  min_chunks=int(min_chunks), chunks_per_period=[s.chunks for s in scheds],
-                  chunk_steps=[s.chunk_steps for s in scheds], staircase_gain=[s.gain for s in scheds],
-                  omega_requested=w_req.tolist(), antisymmetric=antisymmetric, lowpass=lowpass, seed=seed,
-                  model=repr(model), diverged_and_rerun=failures)
+    params = {"n_cells": n_cells, "aspect": aspect, "periods": int(periods), "transient": transient, "dt": dt,
+                  "t1_length": t1_length, "relax_time": relax_time, "age_time": age_time, "max_chunk": max_chunk,
+                  "min_chunks": int(min_chunks), "chunks_per_period": [s.chunks for s in scheds],
+                  "chunk_steps": [s.chunk_steps for s in scheds], "staircase_gain": [s.gain for s in scheds],
+                  "omega_requested": w_req.tolist(), "crossing": crossing, "antisymmetric": antisymmetric,
+                  "lowpass": lowpass, "seed": seed,
+                  "model": repr(model), "diverged_and_rerun": failures}
     return OscillatoryShear(
         motility=mot, omega=w, strain_amplitude=eps0, storage=G1, loss=G2, storage_err=E1, loss_err=E2,
         storage_lockin=L1, loss_lockin=L2, storage_filtered=F1, loss_filtered=F2, omega_c=omega_c, tau_V=tau_v,
@@ -1300,19 +1341,43 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
         member_storage=mem1, member_loss=mem2)
 
 
-def _crossover_bootstrap(w, G1, G2, E1, E2, seed: int, draws: int = 400) -> tuple[np.ndarray, np.ndarray]:
+def _crossover(w: np.ndarray, g1: np.ndarray, g2: np.ndarray, crossing: str = "last") -> float:
+    """G' = G'' crossover frequency (NaN if none, or fewer than two frequencies).
+
+    ``"first"``: the lowest crossing (:func:`activevertex.analysis.crossover_frequency`).
+    ``"last"``: the highest frequency at which G' rises through G'' (G'' > G' below it, G' > G''
+    above it): the onset of the elastic regime. Noise at the lowest frequencies, where the
+    moduli are smallest and noisiest, can add spurious crossing pairs there; the last upward
+    crossing is bracketed by the best-measured points. Both interpolate the same way (in
+    log ω of log(G'/G''))."""
+    if w.size < 2 or not (np.all(np.isfinite(g1)) and np.all(np.isfinite(g2))):
+        return math.nan
+    if crossing == "first":
+        return analysis.crossover_frequency(w, g1, g2)
+    d = g1 - g2
+    up = [i for i in range(w.size - 1) if d[i] <= 0 < d[i + 1]]
+    if not up:
+        return math.nan
+    i = up[-1]
+    if d[i] == 0:
+        return float(w[i])
+    return analysis.crossover_frequency(w[i:i + 2], g1[i:i + 2], g2[i:i + 2])
+
+
+def _crossover_bootstrap(w, G1, G2, E1, E2, seed: int, draws: int = 400,
+                         crossing: str = "last") -> tuple[np.ndarray, np.ndarray]:
     """Parametric-bootstrap error of τ_V = 1/ω_c, and the fraction of draws that cross."""
     rng = np.random.default_rng(seed)
     nm = G1.shape[0]
     err, frac = np.full(nm, np.nan), np.full(nm, np.nan)
     for i in range(nm):
-        if not (np.all(np.isfinite(E1[i])) and np.all(np.isfinite(E2[i]))):
+        if w.size < 2 or not (np.all(np.isfinite(E1[i])) and np.all(np.isfinite(E2[i]))):
             continue
         taus = []
         for _ in range(draws):
             g1 = G1[i] + E1[i] * rng.standard_normal(w.size)
             g2 = G2[i] + E2[i] * rng.standard_normal(w.size)
-            wc = analysis.crossover_frequency(w, g1, g2)
+            wc = _crossover(w, g1, g2, crossing)
             if math.isfinite(wc):
                 taus.append(1.0 / wc)
         frac[i] = len(taus) / draws
@@ -1342,13 +1407,13 @@ def stepping_error(model: Model | None = None, omega: Any = None, chunks: Sequen
     h = honeycomb_moduli(model)
     ws = np.atleast_1d(np.asarray([0.3 / h.tau, 1.0 / h.tau, 3.0 / h.tau] if omega is None else omega, dtype=float))
     t0 = Tissue.hexagonal(nx, ny, periodic=True)
-    out = dict(tau0=h.tau, omega=ws.tolist(), chunks=list(chunks), midpoint=[], naive=[])
+    out = {"tau0": h.tau, "omega": ws.tolist(), "chunks": list(chunks), "midpoint": [], "naive": []}
     for w in ws:
         row_mid, row_naive = [], []
         for n in chunks:
-            k = max(1, int(round(2 * math.pi / w / n / dt)))
+            k = max(1, round(2 * math.pi / w / n / dt))
             sch = _Schedule(omega=2 * math.pi / (n * k * dt), chunks=int(n), chunk_steps=k,
-                            transient_chunks=int(math.ceil(8 * h.tau / (k * dt))), periods=periods)
+                            transient_chunks=math.ceil(8 * h.tau / (k * dt)), periods=periods)
             exact = complex(h.complex_modulus(sch.omega))
             cell = _Cell(t0, "lees_edwards", model, 1.0, 0.5)
             sim = Simulation(t0, model, dt=dt, motility=0.0, t1_length=0.0, t2_area=0.0, threads=1)

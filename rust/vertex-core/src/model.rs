@@ -15,6 +15,9 @@ pub struct Model {
     pub beta: f64,
     /// Line tension γ (negative: adhesion dominates).
     pub gamma: f64,
+    /// Extra line tension Λ_b of free-boundary edges (≥ 0; 0 in the study's model):
+    /// `U += Λ_b Σ_{e ∈ free boundary} |l_e|`, the surface tension of an explant.
+    pub boundary_tension: f64,
 }
 
 /// Per-cell result of [`cell_corner_forces`].
@@ -38,7 +41,13 @@ impl Model {
         check("A0", a0, a0 > 0.0, "positive")?;
         check("beta", beta, beta >= 0.0, "non-negative")?;
         check("gamma", gamma, true, "finite")?;
-        Ok(Self { lam, a0, beta, gamma })
+        Ok(Self { lam, a0, beta, gamma, boundary_tension: 0.0 })
+    }
+
+    /// The same model with a free-boundary line tension `Λ_b ≥ 0`.
+    pub fn with_boundary_tension(self, boundary_tension: f64) -> Result<Self> {
+        check("boundary_tension", boundary_tension, boundary_tension >= 0.0, "non-negative")?;
+        Ok(Self { boundary_tension, ..self })
     }
 
     /// Preferred shape index `p0 = −γ / (2β √A0)` (infinite if β = 0).
@@ -54,10 +63,11 @@ impl Model {
         self.lam * (area - self.a0).powi(2) + self.beta * perimeter * perimeter + self.gamma * perimeter
     }
 
-    /// Total energy `U`.
+    /// Total energy `U` (with the free-boundary tension, if any).
     #[must_use]
     pub fn energy(&self, mesh: &Mesh) -> f64 {
-        (0..mesh.n_cells()).map(|c| self.cell_energy(mesh.signed_area(c), mesh.perimeter(c))).sum()
+        let cells: f64 = (0..mesh.n_cells()).map(|c| self.cell_energy(mesh.signed_area(c), mesh.perimeter(c))).sum();
+        cells + self.boundary_tension * boundary_edges(mesh).iter().map(|&(_, a, b)| mesh.delta(a as usize, b as usize).norm()).sum::<f64>()
     }
 
     /// Forces `−∇_v U` on every vertex (slot order). A reference implementation, serial;
@@ -74,11 +84,18 @@ impl Model {
                 f[v as usize] += fc;
             }
         }
+        for (_, a, b) in boundary_edges(mesh) {
+            let d = mesh.delta(a as usize, b as usize);
+            let u = d / d.norm();
+            f[a as usize] += u * self.boundary_tension;
+            f[b as usize] -= u * self.boundary_tension;
+        }
         f
     }
 
     /// Stress of one cell, `σ_c = (1/A_c) ∂U_c/∂ε = 2λ(A_c − A0) I + ((2βP_c + γ)/A_c) Σ_e l_e ⊗ l_e / |l_e|`,
-    /// the sum over the cell's own edges, each once. Tensile positive.
+    /// the sum over the cell's own edges, each once, plus `(Λ_b/A_c) Σ l⊗l/|l|` over its
+    /// free-boundary edges. Tensile positive.
     #[must_use]
     pub fn cell_stress(&self, mesh: &Mesh, c: usize) -> Mat2 {
         let r = mesh.ring_positions(c);
@@ -89,7 +106,18 @@ impl Model {
             let l = r[(i + 1) % n] - r[i];
             t += l * l.transpose() / l.norm();
         }
-        Mat2::identity() * (2.0 * self.lam * (a - self.a0)) + t * ((2.0 * self.beta * p + self.gamma) / a)
+        let mut tb = Mat2::zeros();
+        if self.boundary_tension > 0.0 {
+            for (cell, a_, b_) in boundary_edges(mesh) {
+                if cell as usize == c {
+                    let l = mesh.delta(a_ as usize, b_ as usize);
+                    tb += l * l.transpose() / l.norm();
+                }
+            }
+        }
+        Mat2::identity() * (2.0 * self.lam * (a - self.a0))
+            + t * ((2.0 * self.beta * p + self.gamma) / a)
+            + tb * (self.boundary_tension / a)
     }
 
     /// Tissue (virial) stress `σ = (1/A) ∂U/∂ε = Σ_c A_c σ_c / A`, with `A` the box area if
@@ -105,6 +133,45 @@ impl Model {
         }
         let a = mesh.periodic_box().map_or(area, |b| b.area());
         s / a
+    }
+}
+
+/// Free-boundary edges `(cell, a, b)` as directed in their cell (vertex slots).
+#[must_use]
+pub fn boundary_edges(mesh: &Mesh) -> Vec<(u32, u32, u32)> {
+    if mesh.periodic_box().is_some() {
+        return Vec::new();
+    }
+    let mut out = Vec::new();
+    for (c, ring) in mesh.cells().iter().enumerate() {
+        let n = ring.len();
+        for i in 0..n {
+            let (a, b) = (ring[i], ring[(i + 1) % n]);
+            if mesh.cell_with_directed_edge(b, a).is_none() {
+                out.push((c as u32, a, b));
+            }
+        }
+    }
+    out
+}
+
+/// Add the free-boundary tension to a cell's corner forces: for each boundary edge `i`
+/// (bit `i` of `boundary`), `F_i += Λ_b û_i`, `F_{i+1} −= Λ_b û_i`.
+#[inline]
+pub fn add_boundary_tension(tension: f64, boundary: u64, r: &[Vec2], out: &mut [Vec2]) {
+    let n = r.len();
+    let mut bits = boundary;
+    while bits != 0 {
+        let i = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        if i >= n {
+            break;
+        }
+        let j = if i + 1 == n { 0 } else { i + 1 };
+        let e = r[j] - r[i];
+        let u = e * (tension / e.norm().max(f64::MIN_POSITIVE));
+        out[i] += u;
+        out[j] -= u;
     }
 }
 

@@ -25,7 +25,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result, check, invalid};
 use crate::geometry::{PeriodicBox, Plane, Space, Vec2, segments_intersect};
 use crate::mesh::Mesh;
-use crate::model::{Model, cell_corner_forces};
+use crate::model::{Model, add_boundary_tension, cell_corner_forces};
 use crate::motility::{Field, Frame};
 use crate::rng::{StepKey, Stream};
 use crate::topology::{Rejected, apply_t1_at, apply_t2, detach_cell, locally_valid, merge_corner, star_edges_cross};
@@ -282,6 +282,8 @@ struct Kernel {
     vtx_corner: Vec<u32>,
     /// Whether each vertex is on the free boundary.
     on_boundary: Vec<bool>,
+    /// Free-boundary edges of each cell: bit `i` for its edge `i → i+1` (rings ≤ 64).
+    cell_bnd: Vec<u64>,
     corner: Vec<Vec2>,
     chunks: Vec<(usize, usize)>,
     /// Noise amplitude sqrt(2 M dt / η) per vertex (empty: no noise, or lab frame).
@@ -658,6 +660,7 @@ impl Simulation {
             }
             k.cell_vtx[start..start + ring.len()].copy_from_slice(ring);
             k.cell_len[c] = ring.len() as u32;
+            k.cell_bnd[c] = boundary_mask(m, c);
         }
         let mut verts: Vec<u32> = cells.iter().flat_map(|&c| m.cells()[c as usize].iter().copied()).collect();
         verts.sort_unstable();
@@ -698,6 +701,7 @@ impl Simulation {
             let start = k.cell_off[c];
             let vs = &k.cell_vtx[start..start + k.cell_len[c] as usize];
             scan_cell(
+                k.cell_bnd[c],
                 space,
                 model,
                 vs,
@@ -725,6 +729,7 @@ impl Simulation {
             k.cell_off.push(k.cell_vtx.len());
         }
         k.cell_len = m.cells().iter().map(|r| r.len() as u32).collect();
+        k.cell_bnd = (0..m.n_cells()).map(|c| boundary_mask(m, c)).collect();
         let nv = m.n_vertices();
         k.vtx_off.clear();
         k.vtx_off.push(0);
@@ -812,7 +817,7 @@ impl Simulation {
             slices.push(head);
             rest = tail;
         }
-        let (cell_off, cell_len, cell_vtx) = (&k.cell_off, &k.cell_len, &k.cell_vtx);
+        let (cell_off, cell_len, cell_vtx, cell_bnd) = (&k.cell_off, &k.cell_len, &k.cell_vtx, &k.cell_bnd);
         let scans: Vec<CellScan> = k
             .chunks
             .par_iter()
@@ -824,7 +829,7 @@ impl Simulation {
                 for c in s..e {
                     let vs = &cell_vtx[cell_off[c]..cell_off[c] + cell_len[c] as usize];
                     let o = cell_off[c] - base;
-                    scan_cell(space, model, vs, pos, &mut ring, &mut out[o..o + vs.len()], c, t1, t2, &mut scan);
+                    scan_cell(cell_bnd[c], space, model, vs, pos, &mut ring, &mut out[o..o + vs.len()], c, t1, t2, &mut scan);
                 }
                 scan
             })
@@ -1423,6 +1428,7 @@ impl VertexCtx<'_> {
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn scan_cell<S: Space>(
+    bnd: u64,
     space: S,
     model: &Model,
     vs: &[u32],
@@ -1442,6 +1448,9 @@ fn scan_cell<S: Space>(
         ring.push(r);
     }
     let g = cell_corner_forces(model, ring, out);
+    if bnd != 0 && model.boundary_tension > 0.0 {
+        add_boundary_tension(model.boundary_tension, bnd, ring, out);
+    }
     #[allow(clippy::neg_cmp_op_on_partial_ord)] // also catches a NaN area
     if !(g.area > 0.0) && scan.inverted.is_none() {
         scan.inverted = Some((c, g.area));
@@ -1457,6 +1466,16 @@ fn scan_cell<S: Space>(
         scan.folded.push((vs[i], vs[(i + 1) % n]));
         scan.fold_spans.push((0..4).map(|d| vs[(i + n - 1 + d) % n]).collect());
     });
+}
+
+/// Free-boundary edges of cell slot `c` as a bit mask (bit `i`: edge `i → i+1`; none in a box).
+fn boundary_mask(m: &Mesh, c: usize) -> u64 {
+    if m.periodic_box().is_some() {
+        return 0;
+    }
+    let ring = &m.cells()[c];
+    let n = ring.len();
+    (0..n.min(64)).filter(|&i| m.cell_with_directed_edge(ring[(i + 1) % n], ring[i]).is_none()).fold(0, |mask, i| mask | 1 << i)
 }
 
 /// The per-vertex force gather over the kernel's corner forces.

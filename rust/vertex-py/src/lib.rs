@@ -156,9 +156,10 @@ struct PyModel(model::Model);
 #[pymethods]
 impl PyModel {
     #[new]
-    #[pyo3(signature = (*, lam, a0, beta, gamma))]
-    fn new(lam: f64, a0: f64, beta: f64, gamma: f64) -> PyResult<Self> {
-        Ok(Self(model::Model::new(lam, a0, beta, gamma).map_err(to_py)?))
+    #[pyo3(signature = (*, lam, a0, beta, gamma, boundary_tension=0.0))]
+    fn new(lam: f64, a0: f64, beta: f64, gamma: f64, boundary_tension: f64) -> PyResult<Self> {
+        let m = model::Model::new(lam, a0, beta, gamma).and_then(|m| m.with_boundary_tension(boundary_tension));
+        Ok(Self(m.map_err(to_py)?))
     }
     fn energy(&self, mesh: &PyMesh) -> f64 {
         self.0.energy(&mesh.0)
