@@ -1,6 +1,6 @@
 """Fig. 2 of the study: shear rheology of the active vertex tissue.
 
-    python examples/fig2_rheology.py --quick --out out     # about 2 minutes on 2 cores
+    python examples/fig2_rheology.py --quick --out out     # about 1.5 minutes (one thread)
     python examples/fig2_rheology.py --out out             # paper scale (about 40 minutes)
 
 Writes ``out/fig2.png`` (panels a–f) and ``out/fig2.json``:

@@ -464,7 +464,8 @@ class StressRelaxation:
         continues the slow exponential beyond the record, up to ten records); NaN for a solid
         whose plateau stays above :math:`\sigma(0)/e`.
     tau_slow, tau_slow_err : ndarray, shape (n_m,)
-        Time of the slow exponential phase of the fit [time] and its error (errors: jackknife
+        Time of the slow exponential phase of the fit [time] (inf if the tail after
+        ``split_time`` is flat, i.e. a plateau, within the fit bounds) and its error (errors: jackknife
         over members with at least three, else the fit covariance for ``tau_slow`` and
         ``residual_stress`` and NaN for ``tau_s``; ``tau_s_err`` is also NaN when a
         leave-one-out estimate has no 1/e crossing, i.e. only a lower bound is known).
@@ -594,6 +595,7 @@ class _Fit:
         self.curve = np.full_like(s, np.nan)
         self.tau_slow = self.tau_slow_err = self.residual = self.residual_err = math.nan
         self.tau_fast = self.amp_fast = self.amp_slow = self.rms = math.nan
+        self.degenerate = False
         if model == "two_phase":
             tail = t >= t_split
             if tail.sum() < 5:
@@ -606,16 +608,34 @@ class _Fit:
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    p, cov = optimize.curve_fit(_single_exponential, tt, ss, p0=[res0, a0, tau0],
-                                                bounds=([-np.inf, -np.inf, 1e-3 * t_split], [np.inf, np.inf, 10 * t[-1]]),
-                                                x_scale=[abs(s[0]) or 1.0, abs(s[0]) or 1.0, tau0], max_nfev=20000)
+                    # Bounded so that a flat, noisy tail cannot run off to a degenerate
+                    # "slow exponential against plateau" pair: |σ_res|, |A_s| ≤ 2|σ(0)|, and
+                    # τ_slow ≤ 3 records (at the bound: slower than the record resolves).
+                    # The fit works in units of |σ(0)| (bounded trust-region steps stall on raw
+                    # stresses of order 1e-4).
+                    unit = abs(float(s[0])) or 1.0
+                    p, cov = optimize.curve_fit(
+                        _single_exponential, tt, ss / unit,
+                        p0=[float(np.clip(res0 / unit, -1.9, 1.9)), float(np.clip(a0 / unit, -1.9, 1.9)),
+                            min(tau0, 2 * t[-1])],
+                        bounds=([-2.0, -2.0, 1e-3 * t_split], [2.0, 2.0, 3 * t[-1]]), x_scale=[1.0, 1.0, tau0],
+                        max_nfev=20000)
+                    p, cov = p * [unit, unit, 1.0], cov * np.outer([unit, unit, 1.0], [unit, unit, 1.0])
+                    self.degenerate = bool(p[2] >= 0.99 * 3 * t[-1] or max(abs(p[0]), abs(p[1])) >= 1.98 * unit)
             except (RuntimeError, ValueError):
                 self.ok = False
                 return
             err = np.sqrt(np.abs(np.diag(cov)))
+            if self.degenerate:
+                # A flat tail: no slow exponential is resolved after t_split (it has decayed
+                # already, or is slower than three records); the plateau is the mean of the
+                # second half of the tail.
+                late = ss[tt >= 0.5 * (tt[0] + tt[-1])]
+                p = np.array([float(late.mean()), 0.0, math.inf])
+                err = np.array([float(late.std(ddof=1) / math.sqrt(late.size)), 0.0, math.nan])
             self.residual, self.amp_slow, self.tau_slow = map(float, p)
             self.residual_err, self.tau_slow_err = float(err[0]), float(err[2])
-            slow = _single_exponential(t, *p)
+            slow = _single_exponential(t, *p) if math.isfinite(p[2]) else np.full_like(t, p[0])
             fast = s - slow
             self.amp_fast = float(fast[0])
             head = np.flatnonzero(t < t_split)
@@ -640,8 +660,8 @@ class _Fit:
         self.rms = float(np.sqrt(np.mean((self.curve - s) ** 2)))
 
     def biphasic(self, s0: float) -> bool:
-        if not (self.ok and math.isfinite(self.tau_fast) and math.isfinite(self.tau_slow)):
-            return False
+        if not (self.ok and math.isfinite(self.tau_fast) and not math.isnan(self.tau_slow)):
+            return False            # (tau_slow = inf: the second phase is a plateau)
         return bool(self.amp_fast >= 0.1 * s0 and self.amp_slow + self.residual >= 0.1 * s0
                     and self.tau_slow >= 3 * self.tau_fast)
 
@@ -729,7 +749,8 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
     (``"stretched"``, :math:`\sigma_{res} + \Delta e^{-(t/\tau)^b}`, ``tau_slow`` = τ), both by
     :func:`activevertex.analysis.fit_stress_relaxation`; on noisy records the biexponential
     becomes degenerate, which is why the peeling is the default. When ``tau_slow`` exceeds
-    the record the plateau is an extrapolation (large error bar).
+    the record the plateau is an extrapolation (large error bar); the fit is bounded
+    (:math:`|\sigma_{res}|, |A_s| \le 2|\sigma(0)|`, ``tau_slow`` ≤ three records).
 
     The relaxation time ``tau_s`` is the time at which the fitted curve falls to
     :math:`\sigma_{xy}(0)/e` — the usual definition for a stress-relaxation test, which

@@ -453,37 +453,9 @@ impl Mesh {
         if (total_area - enclosed).abs() > 1e-8 * enclosed.abs().max(1.0) {
             return Err(mesh_err(format!("cell areas sum to {total_area}, the boundary encloses {enclosed}: cells overlap")));
         }
-        // Boundary self-crossing, with a uniform grid so the check stays near-linear.
-        let seg: Vec<(Vec2, Vec2, u32, u32)> = boundary.iter().map(|&(a, b)| (self.pos[a as usize], self.pos[b as usize], a, b)).collect();
-        let h = seg.iter().map(|s| (s.1 - s.0).norm()).fold(0.0, f64::max).max(1e-9) * 2.0;
-        let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
-        for (k, s) in seg.iter().enumerate() {
-            let lo = s.0.inf(&s.1) / h;
-            let hi = s.0.sup(&s.1) / h;
-            for gx in (lo.x.floor() as i64)..=(hi.x.floor() as i64) {
-                for gy in (lo.y.floor() as i64)..=(hi.y.floor() as i64) {
-                    grid.entry((gx, gy)).or_default().push(k);
-                }
-            }
-        }
-        for bucket in grid.values() {
-            for (x, &i) in bucket.iter().enumerate() {
-                for &j in &bucket[x + 1..] {
-                    let (p, q) = (seg[i], seg[j]);
-                    if p.2 == q.2 || p.2 == q.3 || p.3 == q.2 || p.3 == q.3 {
-                        continue;
-                    }
-                    if segments_intersect(p.0, p.1, q.0, q.1) {
-                        return Err(mesh_err(format!(
-                            "the boundary crosses itself: edges ({}, {}) and ({}, {})",
-                            self.vertex_ids[p.2 as usize],
-                            self.vertex_ids[p.3 as usize],
-                            self.vertex_ids[q.2 as usize],
-                            self.vertex_ids[q.3 as usize]
-                        )));
-                    }
-                }
-            }
+        if let Some((p, q)) = crossing_edges(&self.pos, boundary) {
+            let id = |v: u32| self.vertex_ids[v as usize];
+            return Err(mesh_err(format!("the boundary crosses itself: edges ({}, {}) and ({}, {})", id(p.0), id(p.1), id(q.0), id(q.1))));
         }
         Ok(())
     }
@@ -541,6 +513,41 @@ impl Mesh {
         out.dedup();
         out
     }
+}
+
+/// The first pair of segments `(a, b)` (vertex slots into `pos`, open plane) that cross without
+/// sharing an end point, found with a uniform grid of cell size twice the longest segment, so
+/// the cost stays near-linear in the number of segments.
+#[must_use]
+pub fn crossing_edges(pos: &[Vec2], segments: &[(u32, u32)]) -> Option<((u32, u32), (u32, u32))> {
+    let h = segments.iter().map(|&(a, b)| (pos[b as usize] - pos[a as usize]).norm()).fold(0.0, f64::max).max(1e-9) * 2.0;
+    let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+    for (k, &(a, b)) in segments.iter().enumerate() {
+        let (p, q) = (pos[a as usize], pos[b as usize]);
+        let (lo, hi) = (p.inf(&q) / h, p.sup(&q) / h);
+        for gx in (lo.x.floor() as i64)..=(hi.x.floor() as i64) {
+            for gy in (lo.y.floor() as i64)..=(hi.y.floor() as i64) {
+                grid.entry((gx, gy)).or_default().push(k);
+            }
+        }
+    }
+    let mut keys: Vec<&(i64, i64)> = grid.keys().collect();
+    keys.sort_unstable();
+    for key in keys {
+        let bucket = &grid[key];
+        for (x, &i) in bucket.iter().enumerate() {
+            for &j in &bucket[x + 1..] {
+                let (p, q) = (segments[i], segments[j]);
+                if p.0 == q.0 || p.0 == q.1 || p.1 == q.0 || p.1 == q.1 {
+                    continue;
+                }
+                if segments_intersect(pos[p.0 as usize], pos[p.1 as usize], pos[q.0 as usize], pos[q.1 as usize]) {
+                    return Some((p, q));
+                }
+            }
+        }
+    }
+    None
 }
 
 #[cfg(test)]

@@ -323,36 +323,32 @@ struct CellScan {
     fold_spans: Vec<Vec<u32>>,
 }
 
-/// Edges `j → j+1` whose neighbours `j−1 → j` and `j+1 → j+2` cross: the edge has
-/// passed through zero length within one step (a local fold). The neighbours can only cross
-/// if the path turns back at one of the edge's two corners, so only the edges at the
-/// corners in `sharp` (bit `i`: corner `i` turns back) are tested; for rings longer than
-/// 63 every edge is.
-fn folded_edges(r: &[Vec2], sharp: u64, mut found: impl FnMut(usize)) {
+/// Local folds of a ring, reported as `(edge to flip, first vertex of the crossing, number of
+/// its vertices)`: an edge `j → j+1` whose neighbours `j−1 → j` and `j+1 → j+2` cross (it
+/// passed through zero length within one step), and a two-edge spike whose sides' outer
+/// neighbours cross. Both need a corner that turns back (`sharp`, bit `i` for corner `i`;
+/// rings longer than 63 test every corner).
+fn folded_edges(r: &[Vec2], sharp: u64, mut found: impl FnMut(usize, usize, usize)) {
     let n = r.len();
     if n < 4 || sharp == 0 {
         return;
     }
     let wrap = |i: usize| if i >= n { i - n } else { i };
-    // Edges whose start or end corner is sharp: bits of `sharp` and `sharp >> 1`.
-    let candidates = if n > 63 { u64::MAX } else { (sharp | sharp >> 1 | (sharp & 1) << (n - 1)) & ((1 << n) - 1) };
-    let mut bits = candidates;
-    while bits != 0 {
-        let j = bits.trailing_zeros() as usize;
-        bits &= bits - 1;
-        if j >= n {
-            break;
-        }
+    let sharp_at = |i: usize| n > 63 || sharp >> i & 1 == 1;
+    let len = |j: usize| (r[wrap(j + 1)] - r[j]).norm();
+    for j in 0..n {
         let (j0, j1, j2) = (wrap(j + n - 1), wrap(j + 1), wrap(j + 2));
-        if segments_intersect(r[j0], r[j], r[j1], r[j2]) {
-            found(j);
+        // A one-edge fold: edge j between two crossing neighbours.
+        if (sharp_at(j) || sharp_at(j1)) && segments_intersect(r[j0], r[j], r[j1], r[j2]) {
+            found(j, j0, 4);
         }
-    }
-    if n > 63 {
-        for j in 64..n {
-            let (j0, j1, j2) = (wrap(j + n - 1), wrap(j + 1), wrap(j + 2));
-            if segments_intersect(r[j0], r[j], r[j1], r[j2]) {
-                found(j);
+        // A two-edge spike with its tip at corner j: edges j−2 and j+1 cross; the shorter
+        // of the spike's two edges flips.
+        if n >= 5 && sharp_at(j) {
+            let jm2 = wrap(j + n - 2);
+            if segments_intersect(r[jm2], r[j0], r[j1], r[j2]) {
+                let e = if len(j0) < len(j) { j0 } else { j };
+                found(e, jm2, 5);
             }
         }
     }
@@ -412,6 +408,17 @@ fn boundary_folds(r: &[Vec2], mut found: impl FnMut(usize, usize, usize)) {
 }
 
 const BOUNDARY_FOLD_WINDOW: usize = 4;
+
+/// Whether boundary edges `p` and `q` lie within `window` edges of each other on a loop
+/// (then a boundary fold handles their crossing).
+fn edges_near_on_loop(loops: &[Vec<u32>], p: (u32, u32), q: (u32, u32), window: usize) -> bool {
+    loops.iter().any(|lp| {
+        let n = lp.len();
+        let (Some(i), Some(j)) = (lp.iter().position(|&v| v == p.0), lp.iter().position(|&v| v == q.0)) else { return false };
+        let d = if i > j { i - j } else { j - i };
+        d.min(n - d) <= window
+    })
+}
 
 /// An active vertex simulation.
 #[derive(Debug)]
@@ -861,6 +868,22 @@ impl Simulation {
                 self.mesh.cell_ids()[c]
             )));
         }
+        // The free boundary must not cross itself anywhere (contacts beyond the fold window
+        // make the move fail, so it is retaken in halves or rejected).
+        if !self.kernel.boundary_loops.is_empty() {
+            let edges: Vec<(u32, u32)> =
+                self.kernel.boundary_loops.iter().flat_map(|lp| (0..lp.len()).map(move |i| (lp[i], lp[(i + 1) % lp.len()]))).collect();
+            if let Some((p, q)) = crate::mesh::crossing_edges(&self.mesh.pos, &edges) {
+                let ids = self.mesh.vertex_ids();
+                if !edges_near_on_loop(&self.kernel.boundary_loops, p, q, BOUNDARY_FOLD_WINDOW + 1) {
+                    self.kernel.fresh = false;
+                    return Err(self.diverged(format!(
+                        "the free boundary touches itself: edges ({}, {}) and ({}, {}) cross",
+                        ids[p.0 as usize], ids[p.1 as usize], ids[q.0 as usize], ids[q.1 as usize]
+                    )));
+                }
+            }
+        }
         let mut ring = Vec::new();
         for lp in &self.kernel.boundary_loops {
             ring.clear();
@@ -883,7 +906,11 @@ impl Simulation {
         }
         for _ in 0..8 {
             if !self.topology(&scan)? {
-                return Ok(());
+                return if scan.folded.is_empty() {
+                    Ok(())
+                } else {
+                    Err(self.diverged("a fold could not be resolved; reduce dt or the motility".into()))
+                };
             }
             let mut cells = std::mem::take(&mut self.touched);
             cells.sort_unstable();
@@ -1123,16 +1150,16 @@ impl Simulation {
                 self.events.push(Event::T1 { step: self.step, vertices: (ia, ib), boundary });
             })
         };
-        // A folded edge of a triangle cannot flip (the triangle would lose a side): the
-        // triangle is collapsing, so it is extruded (T2) whatever its area.
+        // A folded edge of a small triangle cannot flip (the triangle would lose a side): the
+        // triangle is collapsing, so it is extruded (T2) if its area is below
+        // `FOLDED_TRIANGLE_AREA` T2 thresholds; a larger one is left to the fold guard.
         let result = match result {
             Err(Rejected::TooFewSides) if is_fold && self.cfg.t2_area > 0.0 => {
-                let tri = self
-                    .mesh
-                    .vertex_cells(a as usize)
-                    .iter()
-                    .copied()
-                    .find(|&c| self.mesh.cells()[c as usize].len() == 3 && self.mesh.cells()[c as usize].contains(&b));
+                let m = &self.mesh;
+                let tri = m.vertex_cells(a as usize).iter().copied().find(|&c| {
+                    let ring = &m.cells()[c as usize];
+                    ring.len() == 3 && ring.contains(&b) && m.signed_area(c as usize) < FOLDED_TRIANGLE_AREA * self.cfg.t2_area
+                });
                 match tri {
                     Some(c) => self.t2_on(c as usize),
                     None => Err(Rejected::TooFewSides),
@@ -1328,6 +1355,9 @@ impl Simulation {
     }
 }
 
+/// A triangle with a folded edge is extruded if its area is below this many T2 thresholds.
+const FOLDED_TRIANGLE_AREA: f64 = 4.0;
+
 /// How many rings of neighbours the fold guard may add around a crossing it undoes.
 const REVERT_RINGS: usize = 3;
 
@@ -1462,9 +1492,9 @@ fn scan_cell<S: Space>(
         scan.t2.push(c as u32);
     }
     let n = vs.len();
-    folded_edges(ring, g.sharp, |i| {
+    folded_edges(ring, g.sharp, |i, first, count| {
         scan.folded.push((vs[i], vs[(i + 1) % n]));
-        scan.fold_spans.push((0..4).map(|d| vs[(i + n - 1 + d) % n]).collect());
+        scan.fold_spans.push((0..count).map(|d| vs[(first + d) % n]).collect());
     });
 }
 
