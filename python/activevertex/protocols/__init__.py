@@ -7,7 +7,20 @@ data, ``.plot()`` and ``.to_dict()``.
 (3, 3)
 """
 
-from activevertex.protocols import explant
+from activevertex.protocols import explant, rheology
 from activevertex.protocols.explant import bulging, green_kubo, overlap, record_bulk, rounding, t1_counts
+from activevertex.protocols.rheology import honeycomb_moduli, oscillatory_shear, stress_relaxation
 
-__all__ = ["bulging", "explant", "green_kubo", "overlap", "record_bulk", "rounding", "t1_counts"]
+__all__ = [
+    "bulging",
+    "explant",
+    "green_kubo",
+    "honeycomb_moduli",
+    "oscillatory_shear",
+    "overlap",
+    "record_bulk",
+    "rheology",
+    "rounding",
+    "stress_relaxation",
+    "t1_counts",
+]
