@@ -333,23 +333,36 @@ fn folded_edges(r: &[Vec2], sharp: u64, mut found: impl FnMut(usize, usize, usiz
     if n < 4 || sharp == 0 {
         return;
     }
+    if n > 63 {
+        // Long rings: test every edge and corner.
+        (0..n).for_each(|j| fold_tests(r, j, true, true, &mut found));
+        return;
+    }
     let wrap = |i: usize| if i >= n { i - n } else { i };
-    let sharp_at = |i: usize| n > 63 || sharp >> i & 1 == 1;
-    let len = |j: usize| (r[wrap(j + 1)] - r[j]).norm();
-    for j in 0..n {
-        let (j0, j1, j2) = (wrap(j + n - 1), wrap(j + 1), wrap(j + 2));
-        // A one-edge fold: edge j between two crossing neighbours.
-        if (sharp_at(j) || sharp_at(j1)) && segments_intersect(r[j0], r[j], r[j1], r[j2]) {
-            found(j, j0, 4);
-        }
-        // A two-edge spike with its tip at corner j: edges j−2 and j+1 cross; the shorter
-        // of the spike's two edges flips.
-        if n >= 5 && sharp_at(j) {
-            let jm2 = wrap(j + n - 2);
-            if segments_intersect(r[jm2], r[j0], r[j1], r[j2]) {
-                let e = if len(j0) < len(j) { j0 } else { j };
-                found(e, jm2, 5);
-            }
+    // Edge j is a one-edge-fold candidate if corner j or j+1 is sharp; corner j is a spike tip if sharp.
+    let edges = (sharp | sharp >> 1 | (sharp & 1) << (n - 1)) & ((1 << n) - 1);
+    let mut bits = edges | sharp;
+    while bits != 0 {
+        let j = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        fold_tests(r, wrap(j), edges >> j & 1 == 1, sharp >> j & 1 == 1, &mut found);
+    }
+}
+
+/// The two fold tests at index `j` of ring `r` (see [`folded_edges`]).
+#[inline]
+fn fold_tests(r: &[Vec2], j: usize, edge: bool, tip: bool, found: &mut impl FnMut(usize, usize, usize)) {
+    let n = r.len();
+    let wrap = |i: usize| if i >= n { i - n } else { i };
+    let (j0, j1, j2) = (wrap(j + n - 1), wrap(j + 1), wrap(j + 2));
+    if edge && segments_intersect(r[j0], r[j], r[j1], r[j2]) {
+        found(j, j0, 4);
+    }
+    if tip && n >= 5 {
+        let jm2 = wrap(j + n - 2);
+        if segments_intersect(r[jm2], r[j0], r[j1], r[j2]) {
+            let len = |k: usize| (r[wrap(k + 1)] - r[k]).norm();
+            found(if len(j0) < len(j) { j0 } else { j }, jm2, 5);
         }
     }
 }
