@@ -464,26 +464,37 @@ impl Mesh {
     /// left (counter-clockwise for the outer boundary), each starting at its smallest slot.
     #[must_use]
     pub fn boundary_loops(&self) -> Vec<Vec<u32>> {
-        let mut directed: HashMap<(u32, u32), ()> = HashMap::new();
-        for ring in &self.cells {
-            for i in 0..ring.len() {
-                directed.insert((ring[i], ring[(i + 1) % ring.len()]), ());
-            }
-        }
-        let next: HashMap<u32, u32> = directed.keys().filter(|&&(a, b)| !directed.contains_key(&(b, a))).copied().collect();
-        let mut starts: Vec<u32> = next.keys().copied().collect();
-        starts.sort_unstable();
-        let mut seen = std::collections::HashSet::new();
+        let on_boundary: Vec<bool> = (0..self.pos.len() as u32).map(|v| self.is_boundary_vertex(v)).collect();
+        self.boundary_loops_from(&on_boundary)
+    }
+
+    /// [`Mesh::boundary_loops`] given which vertices are on the boundary: the successor of a
+    /// boundary vertex `u` is the neighbour `v` with `u → v` in a cell and `v → u` in none.
+    #[must_use]
+    pub fn boundary_loops_from(&self, on_boundary: &[bool]) -> Vec<Vec<u32>> {
+        let successor = |u: u32| -> Option<u32> {
+            self.vcells[u as usize].iter().find_map(|&c| {
+                let ring = &self.cells[c as usize];
+                let i = ring.iter().position(|&x| x == u)?;
+                let v = ring[(i + 1) % ring.len()];
+                self.cell_with_directed_edge(v, u).is_none().then_some(v)
+            })
+        };
+        let mut seen = vec![false; on_boundary.len()];
         let mut loops = Vec::new();
-        for s in starts {
-            if !seen.insert(s) {
+        for s in (0..on_boundary.len() as u32).filter(|&v| on_boundary[v as usize]) {
+            if seen[s as usize] {
                 continue;
             }
-            let mut lp = vec![s];
-            let mut v = next[&s];
-            while v != s && seen.insert(v) {
+            let mut lp = Vec::new();
+            let mut v = s;
+            while !seen[v as usize] {
+                seen[v as usize] = true;
                 lp.push(v);
-                v = next[&v];
+                match successor(v) {
+                    Some(n) => v = n,
+                    None => break,
+                }
             }
             loops.push(lp);
         }

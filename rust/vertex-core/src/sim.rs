@@ -367,38 +367,6 @@ fn fold_tests(r: &[Vec2], j: usize, edge: bool, tip: bool, found: &mut impl FnMu
     }
 }
 
-/// Boundary loops of a free mesh from its boundary vertices, each traversed with the
-/// tissue on the left and started at its smallest slot: the successor of a boundary vertex
-/// `u` is the neighbour `v` with `u → v` in a cell and `v → u` in none.
-fn boundary_loops(mesh: &Mesh, on_boundary: &[bool]) -> Vec<Vec<u32>> {
-    let successor = |u: u32| -> Option<u32> {
-        mesh.vertex_cells(u as usize).iter().find_map(|&c| {
-            let ring = &mesh.cells()[c as usize];
-            let i = ring.iter().position(|&x| x == u)?;
-            let v = ring[(i + 1) % ring.len()];
-            mesh.cell_with_directed_edge(v, u).is_none().then_some(v)
-        })
-    };
-    let mut seen = vec![false; on_boundary.len()];
-    let mut loops = Vec::new();
-    for s in (0..on_boundary.len() as u32).filter(|&v| on_boundary[v as usize]) {
-        if seen[s as usize] {
-            continue;
-        }
-        let mut lp = Vec::new();
-        let mut v = s;
-        while !seen[v as usize] {
-            seen[v as usize] = true;
-            lp.push(v);
-            match successor(v) {
-                Some(n) => v = n,
-                None => break,
-            }
-        }
-        loops.push(lp);
-    }
-    loops
-}
 
 /// Folds of a free-boundary loop spanning up to [`BOUNDARY_FOLD_WINDOW`] edges: boundary
 /// edges `i−1` and `i+k` cross. Reports the shortest edge in between (the one to flip) and
@@ -706,7 +674,7 @@ impl Simulation {
             }
         }
         if !k.on_boundary.is_empty() {
-            k.boundary_loops = boundary_loops(m, &k.on_boundary);
+            k.boundary_loops = m.boundary_loops_from(&k.on_boundary);
         }
         true
     }
@@ -769,7 +737,7 @@ impl Simulation {
         k.chunks = (0..m.n_cells()).step_by(CELL_CHUNK).map(|s| (s, (s + CELL_CHUNK).min(m.n_cells()))).collect();
         k.slot_of = m.vertex_ids().iter().enumerate().map(|(s, &id)| (id, s as u32)).collect();
         k.on_boundary = if m.periodic_box().is_none() { (0..nv as u32).map(|v| m.is_boundary_vertex(v)).collect() } else { Vec::new() };
-        k.boundary_loops = boundary_loops(m, &k.on_boundary);
+        k.boundary_loops = m.boundary_loops_from(&k.on_boundary);
         let noise = !self.cfg.motility.is_zero();
         k.amp = if noise && self.cfg.frame == Frame::Material {
             // Per-slot cell motilities; only T2 (or a restore) changes the cells.
