@@ -367,7 +367,6 @@ fn fold_tests(r: &[Vec2], j: usize, edge: bool, tip: bool, found: &mut impl FnMu
     }
 }
 
-
 /// Folds of a free-boundary loop spanning up to [`BOUNDARY_FOLD_WINDOW`] edges: boundary
 /// edges `i−1` and `i+k` cross. Reports the shortest edge in between (the one to flip) and
 /// the range of loop positions `first..=last` of the crossing (indices taken modulo `n`).

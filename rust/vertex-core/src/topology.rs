@@ -125,6 +125,17 @@ pub(crate) fn star_edges_cross(mesh: &Mesh, moved: &[u32]) -> bool {
     false
 }
 
+/// Whether the free boundary crosses itself anywhere (false in a periodic box). O(N); for
+/// the rare changes (T2, detachment) whose effect can reach beyond the local check.
+fn boundary_crosses(mesh: &Mesh) -> bool {
+    if mesh.periodic_box().is_some() {
+        return false;
+    }
+    let edges: Vec<(u32, u32)> =
+        mesh.boundary_loops().iter().flat_map(|lp| (0..lp.len()).map(move |i| (lp[i], lp[(i + 1) % lp.len()]))).collect();
+    crate::mesh::crossing_edges(&mesh.pos, &edges).is_some()
+}
+
 pub(crate) fn locally_valid(mesh: &Mesh, cells: &[u32], verts: &[u32]) -> bool {
     cells.iter().all(|&c| {
         let r = mesh.ring_positions(c as usize);
@@ -273,7 +284,7 @@ pub fn detach_cell(mesh: &mut Mesh, c: usize) -> Result<(), Rejected> {
     let mut cells: Vec<u32> = kept_now.iter().flat_map(|&v| mesh.vcells[v as usize].clone()).collect();
     cells.sort_unstable();
     cells.dedup();
-    if kept_now.len() == kept.len() && locally_valid(mesh, &cells, &kept_now) {
+    if kept_now.len() == kept.len() && locally_valid(mesh, &cells, &kept_now) && !boundary_crosses(mesh) {
         Ok(())
     } else {
         *mesh = backup;
@@ -351,7 +362,7 @@ pub fn apply_t2(mesh: &mut Mesh, c: usize) -> Result<(), Rejected> {
     let remap = remove_vertex_slots(mesh, &[tri[1], tri[2]]);
     let m_new = remap[m as usize];
     let cells_after: Vec<u32> = mesh.vcells[m_new as usize].clone();
-    if locally_valid(mesh, &cells_after, &[m_new]) && !star_edges_cross(mesh, &[m_new]) {
+    if locally_valid(mesh, &cells_after, &[m_new]) && !star_edges_cross(mesh, &[m_new]) && !boundary_crosses(mesh) {
         Ok(())
     } else {
         *mesh = backup;

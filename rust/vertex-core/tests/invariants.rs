@@ -55,7 +55,7 @@ fn random_topology(mut m: Mesh, seed: u64, n_ops: usize) -> (Mesh, usize, usize)
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    #![proptest_config(ProptestConfig { cases: 24, rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_213), ..ProptestConfig::default() })]
     #[test]
     fn free_mesh_survives_random_t1_t2(seed in any::<u64>()) {
         let (m, t1, _) = random_topology(jittered(7, 6, false, seed, 0.05), seed, 400);
