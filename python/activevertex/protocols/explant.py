@@ -105,7 +105,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -217,6 +217,11 @@ def _mean_err(x: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
         sd = np.nanstd(x, axis=axis, ddof=1)
         err = np.where(n > 1, sd / np.sqrt(np.maximum(n, 1)), np.nan)
     return mean, err
+
+
+def all_fields(obj: Any) -> dict[str, Any]:
+    """Every field of a result dataclass, JSON-ready."""
+    return jsonable({f.name: getattr(obj, f.name) for f in fields(obj)})
 
 
 def jsonable(x: Any) -> Any:
@@ -838,20 +843,8 @@ class T1CountResult:
     runs: list[dict[str, Any]] = field(repr=False)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict."""
-        return jsonable(
-            {
-                "motility": self.motility,
-                "time": self.time,
-                "count": self.count,
-                "count_err": self.count_err,
-                "count_final": self.count_final,
-                "count_final_err": self.count_final_err,
-                "source": self.source,
-                "params": self.params,
-                "runs": self.runs,
-            }
-        )
+        """JSON-ready dict of every field."""
+        return all_fields(self)
 
     def plot(self, ax: Any = None):
         """Cumulative T1 count vs time (band: standard error)."""
@@ -1054,22 +1047,8 @@ class OverlapResult:
     runs: list[dict[str, Any]] = field(repr=False)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict."""
-        return jsonable(
-            {
-                "motility": self.motility,
-                "lag": self.lag,
-                "Q": self.Q,
-                "Q_err": self.Q_err,
-                "tau_alpha": self.tau_alpha,
-                "tau_alpha_err": self.tau_alpha_err,
-                "msd": self.msd,
-                "msd_err": self.msd_err,
-                "a": self.a,
-                "params": self.params,
-                "runs": self.runs,
-            }
-        )
+        """JSON-ready dict of every field."""
+        return all_fields(self)
 
     def plot(self, ax: Any = None):
         """Q(t) per motility (log time), with the 1/e level dotted."""
