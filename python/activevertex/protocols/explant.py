@@ -39,6 +39,13 @@ package's default contractility (:math:`\beta = 0.1`, :math:`p_0 = 3.7`) doubles
 M = 0.02 lost 20–38 % of their cells (extruded at the boundary by T2) within 1000 time units,
 with this model 0–5 %.
 
+Free-boundary line tension :math:`\Lambda_b = 0.2` (``Model(boundary_tension=...)``, no
+effect in periodic boxes). In the study's energy a boundary edge belongs to one cell only, so
+a fluidised explant has almost no surface tension and does not round; with
+:math:`\Lambda_b = 0.2`, 40-cell explants reach circularity 0.9 within about 160–240 time
+units at M = 0.02–0.005 and stall near 0.79 without motility (measured with a per-chunk
+force version of the same term before it entered the engine).
+
 T1 threshold, ``T1_LENGTH = 0.15`` (reset to 1.5× that): above the 0.08 that free explants
 need against noise-driven folds at M ≳ 0.02, and a lower T1 barrier; with 0.08 the explants
 lost more cells and their shape did not depend on M at all. Periodic tissues use the same
@@ -137,7 +144,7 @@ __all__ = [
 ]
 
 #: Mechanics of Fig. 1 (see the module docstring): p0 = 3.6.
-EXPLANT_MODEL = {"lam": 1.0, "A0": 1.0, "beta": 0.2, "gamma": -1.44, "eta": 1.0}
+EXPLANT_MODEL = {"lam": 1.0, "A0": 1.0, "beta": 0.2, "gamma": -1.44, "eta": 1.0, "boundary_tension": 0.2}
 #: T1 threshold of Fig. 1.
 T1_LENGTH = 0.15
 
