@@ -31,6 +31,7 @@ import time
 
 import numpy as np
 from activevertex.protocols import rheology as rh
+from activevertex.protocols._json import jsonable
 
 QUICK = {
     "relax": {"motility": [0.001, 0.003, 0.01], "strain": 0.1, "duration": 300.0, "members": 3, "n_cells": 100,
@@ -145,7 +146,7 @@ def main() -> None:
         "settings": {"quick": a.quick, "relax_geometry": a.relax_geometry, "seed": a.seed,
                      "wall_seconds": {"stress_relaxation": round(t1 - t0, 1), "oscillatory": round(t2 - t1, 1)}},
     }
-    result = rh._nan_to_none(result)
+    result = jsonable(result)
     (out / "fig2.json").write_text(json.dumps(result, indent=1, allow_nan=False))
     plot(sr, osc, out / "fig2.png")
 

@@ -120,6 +120,7 @@ import numpy as np
 from activevertex import analysis
 from activevertex.model import Model
 from activevertex.motility import ExponentialGradient
+from activevertex.protocols._json import jsonable
 from activevertex.protocols._runner import RecordedRun
 from activevertex.tissue import Tissue
 
@@ -229,24 +230,6 @@ def _mean_err(x: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
 def all_fields(obj: Any) -> dict[str, Any]:
     """Every field of a result dataclass, JSON-ready."""
     return jsonable({f.name: getattr(obj, f.name) for f in fields(obj)})
-
-
-def jsonable(x: Any) -> Any:
-    """``x`` with plain JSON types only: arrays to lists, NumPy scalars to Python, NaN/inf → None."""
-    if isinstance(x, dict):
-        return {str(k): jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return jsonable(x.tolist())
-    if isinstance(x, np.bool_):
-        return bool(x)
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    return x
 
 
 def _new_axes(ax: Any):

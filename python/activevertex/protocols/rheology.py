@@ -128,6 +128,7 @@ from activevertex.exceptions import SimulationDivergedError
 from activevertex.model import Model
 from activevertex.simulation import Simulation
 from activevertex.tissue import Tissue
+from activevertex.protocols._json import jsonable
 
 __all__ = [
     "GEOMETRIES",
@@ -376,20 +377,6 @@ def _run_with_retries(fn: Callable[[int], Any], seed: int, retries: int) -> tupl
                 raise
 
 
-def _nan_to_none(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: _nan_to_none(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_nan_to_none(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _nan_to_none(x.tolist())
-    if isinstance(x, (float, np.floating)):
-        return None if not math.isfinite(float(x)) else float(x)
-    if isinstance(x, np.integer):
-        return int(x)
-    return x
-
-
 def _axes(ax: Any):
     if ax is None:
         import matplotlib.pyplot as plt
@@ -571,7 +558,7 @@ class StressRelaxation:
 
     def to_dict(self) -> dict:
         """JSON-ready summary (NaN and inf → None)."""
-        return _nan_to_none({
+        return jsonable({
             "motility": self.motility, "strain": self.strain, "geometry": self.geometry,
             "fit_model": self.fit_model, "members": list(self.members),
             "time": self.time, "stress": self.stress, "stress_err": self.stress_err,
@@ -1120,7 +1107,7 @@ class OscillatoryShear:
 
     def to_dict(self) -> dict:
         """JSON-ready summary (NaN → None)."""
-        return _nan_to_none({
+        return jsonable({
             "motility": self.motility, "omega": self.omega, "strain_amplitude": self.strain_amplitude,
             "geometry": self.geometry, "members": list(self.members),
             "storage": self.storage, "storage_err": self.storage_err, "loss": self.loss, "loss_err": self.loss_err,
