@@ -31,7 +31,7 @@ import time
 
 import numpy as np
 from activevertex.protocols import rheology as rh
-from activevertex.protocols._json import jsonable
+from activevertex._json import jsonable
 
 QUICK = {
     "relax": {"motility": [0.001, 0.003, 0.01], "strain": 0.1, "duration": 300.0, "members": 3, "n_cells": 100,

@@ -8,7 +8,7 @@
 50
 """
 
-from activevertex import analysis, motility, testing, theory
+from activevertex import analysis, ensemble, io, motility, testing, theory
 from activevertex._core import __version__
 from activevertex.exceptions import ActiveVertexError, InvalidMeshError, SimulationDivergedError
 from activevertex.model import Model
@@ -24,6 +24,8 @@ __all__ = [
     "Tissue",
     "__version__",
     "analysis",
+    "ensemble",
+    "io",
     "motility",
     "testing",
     "theory",

@@ -111,6 +111,12 @@ class Simulation:
             tissue._mesh, model._core, dt=self.dt, eta=model.eta, motility=self.motility.to_core(),
             frame=frame, seed=self.seed, t1_length=self.t1_length, t1_reset_factor=self.t1_reset_factor,
             t2_area=self.t2_area, threads=threads, integrator=integrator, validate=bool(validate))
+        # Settings made after construction, recorded for state() (checkpoints).
+        self._validate = bool(validate)
+        self._clamped: list[int] = []
+        self._external: tuple[list[int], np.ndarray] | None = None
+        self._body: dict[str, float] | None = None
+        self._shear: dict[str, Any] | None = None
 
     # ---- running --------------------------------------------------------------------------
     def steps_for(self, duration: float) -> int:
@@ -196,12 +202,16 @@ class Simulation:
     def clamp(self, vertex_ids: Iterable[int]) -> None:
         """Hold these vertices (stable ids) fixed; replaces any previous set. Clamped
         vertices take part in no T1/T2. Move them with :meth:`set_positions`."""
-        self._sim.set_clamped([int(i) for i in vertex_ids])
+        ids = [int(i) for i in vertex_ids]
+        self._sim.set_clamped(ids)
+        self._clamped = ids
 
     def set_external_forces(self, vertex_ids: Iterable[int], forces: Any) -> None:
         """Constant external force on each listed vertex (stable ids), ``(n, 2)``."""
         ids = [int(i) for i in vertex_ids]
-        self._sim.set_external_forces(ids, points("forces", forces, len(ids)))
+        f = points("forces", forces, len(ids))
+        self._sim.set_external_forces(ids, f)
+        self._external = (ids, f.copy()) if ids else None
 
     def set_body_force(self, f0: float | None, k0: float = 0.0, *, phase: float = 0.0, tau_on: float = math.inf,
                        tau_off: float = 0.0, t_start: float = 0.0) -> None:
@@ -209,12 +219,15 @@ class Simulation:
         ``tau_on`` of each period ``tau_on + tau_off`` after ``t_start``. ``f0=None`` removes it."""
         if f0 is None:
             self._sim.set_body_force(None)
+            self._body = None
             return
         if tau_on == math.inf:
             tau_on, tau_off = 1.0, 0.0
-        self._sim.set_body_force(finite("f0", f0), finite("k0", k0), finite("phase", phase),
-                                 finite("tau_on", tau_on, positive=True), finite("tau_off", tau_off, nonneg=True),
-                                 finite("t_start", t_start))
+        body = {"f0": finite("f0", f0), "k0": finite("k0", k0), "phase": finite("phase", phase),
+                "tau_on": finite("tau_on", tau_on, positive=True),
+                "tau_off": finite("tau_off", tau_off, nonneg=True), "t_start": finite("t_start", t_start)}
+        self._sim.set_body_force(*body.values())
+        self._body = body
 
     def set_shear(self, mode: str | None, *, base: float = 0.0, amplitude: float = 0.0, omega: float = 0.0,
                   t0: float = 0.0, y0: float = 0.0) -> None:
@@ -228,9 +241,11 @@ class Simulation:
         """
         if mode is None:
             self._sim.set_shear(None)
+            self._shear = None
             return
         self._sim.set_shear(mode, finite("base", base), finite("amplitude", amplitude),
                             finite("omega", omega, nonneg=True), finite("t0", t0), finite("y0", y0))
+        self._shear = {"mode": mode, "base": base, "amplitude": amplitude, "omega": omega, "t0": t0, "y0": y0}
 
     @property
     def imposed_strain(self) -> float | None:
@@ -244,6 +259,80 @@ class Simulation:
     def set_box(self, box: tuple[float, float, float], affine: bool = True) -> None:
         """Change the periodic box ``(Lx, Ly, tilt)``; with ``affine`` vertices follow the box map."""
         self._sim.set_box(tuple(float(x) for x in box), bool(affine))
+
+    # ---- checkpoint state ---------------------------------------------------------------------
+    def state(self) -> dict[str, Any]:
+        """Everything needed to continue this run to the bitwise-same result, as plain Python
+        objects and Tissues (``activevertex.io.save_checkpoint`` writes it to a file).
+
+        Keys: ``initial`` and ``tissue`` (Tissues: at construction, now), ``model`` (Model),
+        ``motility`` (field), ``config`` (dt, integrator, seed, frame, thresholds, threads,
+        validate), ``step``, ``counters``, ``next_vertex_id``, ``clamped`` (ids),
+        ``external_forces`` (``(ids, (n, 2) forces)`` or None), ``body_force`` (dict or None).
+        Pending :meth:`take_events` rows are not part of it.
+
+        Raises ``ValueError`` while a :meth:`set_shear` protocol is active: its reference state
+        lives in the core and cannot be saved. Checkpoint before ``set_shear`` or after
+        ``set_shear(None)``.
+        """
+        if self._shear is not None:
+            raise ValueError(f"cannot save the state of a Simulation with an active shear protocol "
+                             f"(set_shear({self._shear['mode']!r}, ...)): its reference state is not "
+                             "accessible; checkpoint before set_shear or after set_shear(None)")
+        tissue = self.tissue
+        counters = self.counters
+        # The core hands out new vertex ids (T2) from a counter; it is not exposed, but it is
+        # the initial one plus one per T2 (and never below the largest id in use).
+        next_vid = max(int(self._initial.vertex_ids.max()) + 1 + counters["t2"],
+                       int(tissue.vertex_ids.max()) + 1)
+        return {
+            "initial": self._initial, "tissue": tissue, "model": self.model, "motility": self.motility,
+            "config": {"dt": self.dt, "integrator": self.integrator, "seed": self.seed, "frame": self.frame,
+                       "t1_length": self.t1_length, "t1_reset_factor": self.t1_reset_factor,
+                       "t2_area": self.t2_area, "threads": self.threads, "validate": self._validate},
+            "step": self.step, "counters": counters, "next_vertex_id": next_vid,
+            "clamped": list(self._clamped),
+            "external_forces": None if self._external is None else (list(self._external[0]),
+                                                                    self._external[1].copy()),
+            "body_force": None if self._body is None else dict(self._body),
+        }
+
+    @classmethod
+    def from_state(cls, state: dict[str, Any], *, threads: int | None | str = "saved") -> Simulation:
+        """A Simulation that continues from :meth:`state` bitwise. ``threads`` overrides the
+        saved thread count (results do not depend on it)."""
+        missing = {"initial", "tissue", "model", "motility", "config", "step", "counters"} - set(state)
+        if missing:
+            raise ValueError(f"state is missing {sorted(missing)}; pass the dict from Simulation.state()")
+        c = state["config"]
+        sim = cls(state["initial"], state["model"], dt=c["dt"], motility=state["motility"],
+                  integrator=c["integrator"], seed=c["seed"], t1_length=c["t1_length"], t2_area=c["t2_area"],
+                  threads=c.get("threads") if threads == "saved" else threads, frame=c["frame"],
+                  t1_reset_factor=c["t1_reset_factor"], validate=bool(c.get("validate", False)))
+        mesh = state["tissue"]._mesh
+        vids, cids = mesh.vertex_ids(), mesh.cell_ids()
+        target = int(state.get("next_vertex_id", 0))
+        if len(vids) and target > int(vids.max()) + 1:
+            # Raise the mesh's id counter to `target` (set_ids keeps the larger counter).
+            bumped = vids.copy()
+            bumped[int(np.argmax(vids))] = target - 1
+            mesh = mesh.with_ids([int(i) for i in bumped], [int(i) for i in cids])
+            mesh = mesh.with_ids([int(i) for i in vids], [int(i) for i in cids])
+        sim._sim.restore(mesh, int(state["step"]), {k: int(v) for k, v in state["counters"].items()})
+        present = {int(i) for i in vids}
+        if state.get("clamped"):
+            sim.clamp([i for i in state["clamped"] if int(i) in present])
+        ext = state.get("external_forces")
+        if ext is not None:
+            keep = [k for k, i in enumerate(ext[0]) if int(i) in present]
+            if keep:
+                sim.set_external_forces([ext[0][k] for k in keep],
+                                        np.asarray(ext[1], dtype=np.float64).reshape(-1, 2)[keep])
+        if state.get("body_force") is not None:
+            b = state["body_force"]
+            sim.set_body_force(b["f0"], b["k0"], phase=b["phase"], tau_on=b["tau_on"], tau_off=b["tau_off"],
+                               t_start=b["t_start"])
+        return sim
 
     def __repr__(self) -> str:
         return (f"<Simulation: {self.tissue.n_cells} cells, t={self.time:g}, dt={self.dt:g}, "

@@ -120,7 +120,7 @@ import numpy as np
 from activevertex import analysis
 from activevertex.model import Model
 from activevertex.motility import ExponentialGradient
-from activevertex.protocols._json import jsonable
+from activevertex._json import jsonable
 from activevertex.protocols._runner import RecordedRun
 from activevertex.tissue import Tissue
 

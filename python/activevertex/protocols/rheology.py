@@ -128,7 +128,7 @@ from activevertex.exceptions import SimulationDivergedError
 from activevertex.model import Model
 from activevertex.simulation import Simulation
 from activevertex.tissue import Tissue
-from activevertex.protocols._json import jsonable
+from activevertex._json import jsonable
 
 __all__ = [
     "GEOMETRIES",

@@ -1,8 +1,9 @@
-"""JSON-ready conversion of protocol results, shared by every protocol."""
+"""JSON-ready conversion of results, shared by protocols, ensembles and the command line."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -10,7 +11,7 @@ import numpy as np
 
 def jsonable(x: Any) -> Any:
     """``x`` with plain JSON types only: arrays to lists, NumPy scalars to Python, NaN/inf → None."""
-    if isinstance(x, dict):
+    if isinstance(x, Mapping):
         return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
         return [jsonable(v) for v in x]
