@@ -242,3 +242,36 @@ FORCING = dict(k0=1.0, tau_on=1.0, tau_off=1.0)
 def test_bad_inputs_raise_value_error_naming_the_argument(call, name):
     with pytest.raises(ValueError, match=rf"^{name} "):
         call()
+
+
+# ---- substrate friction -------------------------------------------------------------------
+
+@pytest.mark.parametrize("E, eta1, eta2, k0, zeta", [(0.5, 3.0, 1.5, 0.8, 2.0), (2.0, 0.5, 4.0, 3.0, 0.3)])
+def test_drift_with_friction_matches_ode(E, eta1, eta2, k0, zeta):
+    m = th.TwoTimescaleModel(E=E, eta1=eta1, eta2=eta2)
+    tau_on, tau_off, f0 = 2.0, 8.0, 0.1
+    period = tau_on + tau_off
+    n = np.arange(60, 63)
+    u = th.solve_ode_with_friction(n * period, m, k0=k0, tau_on=tau_on, tau_off=tau_off, friction=zeta, f0=f0)
+    drift = th.drift_with_friction(m, k0=k0, tau_on=tau_on, friction=zeta, f0=f0)
+    np.testing.assert_allclose(np.diff(u), drift, rtol=1e-8)
+
+
+def test_vanishing_friction_recovers_the_frictionless_closed_form():
+    m = th.TwoTimescaleModel(E=0.5, eta1=3.0, eta2=1.5)
+    t = np.array([1.0, 3.0, 10.0, 25.0])
+    kw = dict(k0=0.8, tau_on=2.0, tau_off=8.0, f0=0.1)
+    np.testing.assert_allclose(th.solve_ode_with_friction(t, m, friction=1e-9, **kw), th.amplitude(t, m, **kw),
+                               rtol=1e-6)
+
+
+def test_friction_exponent_is_the_local_slope_and_below_two():
+    m = th.TwoTimescaleModel(E=1.0, eta1=2.0, eta2=1.0)
+    k = np.array([0.3, 1.0, 3.0])
+    h = 1e-6
+    d = lambda kk: th.drift_with_friction(m, k0=kk, tau_on=1.0, friction=2.0)
+    slope = [-(np.log(d(x * (1 + h))) - np.log(d(x * (1 - h)))) / (np.log(1 + h) - np.log(1 - h)) for x in k]
+    np.testing.assert_allclose(th.friction_exponent(k, 2.0, 2.0), slope, rtol=1e-6)
+    assert np.all(th.friction_exponent(k, 2.0, 2.0) < 2.0)
+    with pytest.raises(ValueError, match="friction"):
+        th.drift_with_friction(m, k0=1.0, tau_on=1.0, friction=-1.0)

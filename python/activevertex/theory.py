@@ -138,6 +138,34 @@ Differences between this derivation and the paper's printed equations:
    v + b\,\partial_t\partial_y^2 v`; it should be :math:`0 = b\,\partial_t\partial_y^2 v +
    a\,\partial_t^2\partial_y^2 v`. Starting from rest, :math:`v \equiv 0` (it does not merely
    decay). This does not affect :math:`\hat u`.
+
+Substrate friction
+------------------
+The vertex model is not the continuum above: every vertex also feels a friction
+:math:`\eta` against the substrate, i.e. a friction :math:`\zeta = \eta\,n_v` per unit area
+(:math:`n_v` vertices per unit area; 2 for a honeycomb of unit cells), and a body force
+:math:`f_0` per vertex is a force density :math:`n_v f_0`. The force balance of the mode becomes
+:math:`\zeta\dot{\hat u} = f_0\Theta - k_0\hat\sigma` (with :math:`f_0` now the density), so the
+stress is no longer fixed by the forcing alone. Integrating over one cycle of the periodic
+long-time state, in which the Kelvin–Voigt strain returns to its value, the dashpot takes
+the whole strain increment, :math:`\eta_1\,\Delta\varepsilon_1 = \int\hat\sigma\,dt` with
+:math:`\Delta\varepsilon_1 = k_0\Delta\hat u/2`, hence the drift per cycle
+
+.. math::
+
+    \delta = \frac{f_0\,\tau_{on}}{\zeta + \eta_1 k_0^2/2},
+
+independent of :math:`E`, :math:`\eta_2` and :math:`\tau_{off}` (:func:`drift_with_friction`,
+verified against :func:`solve_ode_with_friction`). It reduces to the drift above for
+:math:`\zeta \to 0`. Two consequences for the simulations: the apparent exponent of
+:math:`\delta \propto k_0^{-\alpha}` is
+:math:`\alpha = \eta_1 k_0^2 / (\zeta + \eta_1 k_0^2/2) < 2`, falling to 0 at wavelengths longer
+than :math:`2\pi\sqrt{\eta_1/(2\zeta)}` (:func:`friction_exponent`); and :math:`\delta` is
+linear in :math:`1/\eta_1 \propto \mathcal M` only while :math:`\eta_1 k_0^2/2 \gg \zeta`; a
+very fluid tissue saturates at the free drift :math:`f_0\tau_{on}/\zeta`. (:math:`\eta_1` is
+defined with the tensor strain, :math:`\sigma = \eta_1\dot\varepsilon_{xy}`, so
+:math:`\eta_1 = 2\eta_s` for the usual shear viscosity :math:`\sigma_{xy} = \eta_s\dot\gamma`,
+e.g. the Green–Kubo viscosity.)
 """
 
 from __future__ import annotations
@@ -158,6 +186,9 @@ __all__ = [
     "accumulated_amplitude",
     "long_time_growth",
     "solve_ode",
+    "drift_with_friction",
+    "friction_exponent",
+    "solve_ode_with_friction",
     "power_law_exponent",
     "scaling_exponent",
 ]
@@ -459,6 +490,128 @@ def solve_ode(t, model: TwoTimescaleModel, *, k0, tau_on, tau_off, f0=1.0, u_spr
         if not sol.success:
             raise RuntimeError(f"solve_ivp failed on [{t0}, {t1}]: {sol.message}")
         u[inside] = sol.y[0, : np.count_nonzero(inside)]  # t_eval may end with an extra t1
+        y = sol.y[:, -1].copy()
+    return u[inverse].reshape(t.shape)[()]
+
+
+def drift_with_friction(model: TwoTimescaleModel, *, k0, tau_on, friction, f0=1.0) -> float:
+    r"""Long-time drift per cycle with substrate friction, :math:`\delta = f_0\tau_{on}/(\zeta + \eta_1 k_0^2/2)`.
+
+    See "Substrate friction" in the module docstring.
+
+    Parameters
+    ----------
+    model : TwoTimescaleModel
+        The material (only :math:`\eta_1` enters).
+    k0 : float
+        Wavenumber :math:`[1/\sqrt{A_0}]`, > 0.
+    tau_on : float
+        On-phase duration, > 0.
+    friction : float
+        Substrate friction per unit area :math:`\zeta` [η per area], >= 0.
+    f0 : float
+        Body-force density amplitude.
+
+    Returns
+    -------
+    float
+        :math:`\delta` :math:`[\sqrt{A_0}]`.
+
+    Examples
+    --------
+    >>> m = TwoTimescaleModel(E=1.0, eta1=2.0, eta2=1.0)
+    >>> drift_with_friction(m, k0=1.0, tau_on=1.0, friction=1.0)
+    0.5
+    """
+    k0 = _check("k0", k0)
+    zeta = _check("friction", friction, allow_zero=True)
+    return _real("f0", f0) * _check("tau_on", tau_on) / (zeta + model.eta1 * k0 * k0 / 2.0)
+
+
+def friction_exponent(k0, eta1, friction):
+    r"""Local exponent :math:`\alpha = -d\ln\delta/d\ln k_0 = \eta_1 k_0^2/(\zeta + \eta_1 k_0^2/2)`.
+
+    Between 0 (friction dominates, long wavelengths) and 2 (the frictionless theory).
+
+    Examples
+    --------
+    >>> friction_exponent(1.0, 2.0, 0.0), friction_exponent(1.0, 2.0, 1.0)
+    (2.0, 1.0)
+    """
+    k0 = np.asarray(k0, dtype=float)
+    eta1 = _check("eta1", eta1)
+    zeta = _check("friction", friction, allow_zero=True)
+    if not np.all(np.isfinite(k0) & (k0 > 0)):
+        raise ValueError("k0 must be positive and finite")
+    return (eta1 * k0**2 / (zeta + eta1 * k0**2 / 2.0))[()]
+
+
+def solve_ode_with_friction(t, model: TwoTimescaleModel, *, k0, tau_on, tau_off, friction, f0=1.0,
+                            rtol=1e-12, method="DOP853"):
+    r"""Mode amplitude :math:`\hat u(t)` with substrate friction, by numerical integration.
+
+    State :math:`(\hat u, \varepsilon_2)` (Kelvin–Voigt strain amplitude), from rest. With
+    :math:`\varepsilon = k_0\hat u/2 = \varepsilon_1 + \varepsilon_2`,
+    :math:`\eta_1\dot\varepsilon_1 = \hat\sigma = E\varepsilon_2 + \eta_2\dot\varepsilon_2` and
+    :math:`\zeta\dot{\hat u} = f_0\Theta - k_0\hat\sigma`, eliminating :math:`\hat\sigma`:
+
+    .. math::
+
+        \hat\sigma = \frac{k_0 f_0\Theta/(2\zeta) + E\varepsilon_2/\eta_2}
+                          {1/\eta_1 + 1/\eta_2 + k_0^2/(2\zeta)}, \qquad
+        \dot{\hat u} = \frac{f_0\Theta - k_0\hat\sigma}{\zeta}, \qquad
+        \dot\varepsilon_2 = \frac{\hat\sigma - E\varepsilon_2}{\eta_2}.
+
+    No jumps at the switches (friction regularises them). Meant to verify
+    :func:`drift_with_friction`.
+
+    Parameters
+    ----------
+    t : float or array_like
+        Output time(s), >= 0.
+    model, k0, tau_on, tau_off, f0
+        As in :func:`amplitude`.
+    friction : float
+        :math:`\zeta` > 0.
+    rtol, method
+        As in :func:`solve_ode`.
+
+    Returns
+    -------
+    float or ndarray
+        :math:`\hat u(t)`, same shape as ``t``.
+    """
+    k0 = _check("k0", k0)
+    f0 = _real("f0", f0)
+    tau_on, tau_off = _check("tau_on", tau_on), _check("tau_off", tau_off, allow_zero=True)
+    zeta = _check("friction", friction)
+    rtol = _check("rtol", rtol)
+    t = _times(t)
+    E, eta1, eta2 = model.E, model.eta1, model.eta2
+    denom = 1.0 / eta1 + 1.0 / eta2 + k0 * k0 / (2.0 * zeta)
+    period = tau_on + tau_off
+    t_out, inverse = np.unique(t, return_inverse=True)
+    n_cycles = int(np.floor(t_out[-1] / period)) + 1
+    edges = np.append((np.arange(n_cycles)[:, None] * period + [0.0, tau_on]).ravel(), n_cycles * period)
+    scale = abs(f0) * period / zeta or 1.0
+    atol = 1e-3 * rtol * np.array([scale, k0 * scale])
+
+    def rhs(_, y, force):
+        sigma = (k0 * force / (2.0 * zeta) + E * y[1] / eta2) / denom
+        return [(force - k0 * sigma) / zeta, (sigma - E * y[1]) / eta2]
+
+    y = np.zeros(2)
+    u = np.empty_like(t_out)
+    for i, (ta, tb) in enumerate(zip(edges[:-1], edges[1:])):
+        inside = (t_out >= ta) & (t_out <= tb)
+        if tb <= ta:
+            u[inside] = y[0]
+            continue
+        sol = solve_ivp(rhs, (ta, tb), y, method=method, t_eval=np.unique(np.append(t_out[inside], tb)),
+                        rtol=rtol, atol=atol, args=(f0 if i % 2 == 0 else 0.0,))
+        if not sol.success:
+            raise RuntimeError(f"solve_ivp failed on [{ta}, {tb}]: {sol.message}")
+        u[inside] = sol.y[0, : np.count_nonzero(inside)]
         y = sol.y[:, -1].copy()
     return u[inverse].reshape(t.shape)[()]
 
