@@ -1,0 +1,87 @@
+"""The study's figures, reproduced: one module per figure (``fig1`` … ``fig4``).
+
+Each module has ``run(out, quick=True, *, seed=0, workers=None) -> dict``, which runs the
+protocols, writes ``out/figN.png`` and ``out/figN.json`` and returns the JSON content. Every
+JSON has a ``findings`` dict: one entry per claim of the study, made by :func:`finding`::
+
+    {"holds": bool, "study": "<the study's statement>", "figure": "<panel>", ...numbers}
+
+The command line (``activevertex reproduce``) runs them in order and collects the findings
+into ``summary.json`` and ``report.md``; the example scripts call :func:`main`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import logging
+import os
+import pathlib
+import tempfile
+import time
+from typing import Any
+
+from activevertex._json import jsonable
+
+__all__ = ["FIGURES", "TITLES", "finding", "main", "run", "write_json"]
+
+FIGURES = ("fig1", "fig2", "fig3", "fig4")
+TITLES = {
+    "fig1": "Explants: bulging, rounding, overlap, Green-Kubo viscosity, T1 counts",
+    "fig2": "Shear rheology: step-strain relaxation and oscillatory shear",
+    "fig3": "Timescales and pulsed patterned forcing",
+    "fig4": "Limb-bud motility hotspots",
+}
+log = logging.getLogger("activevertex.figures")
+
+
+def finding(holds: Any, study: str, figure: str, **numbers: Any) -> dict[str, Any]:
+    """One claim of the study with our verdict and the numbers behind it."""
+    return {"holds": bool(holds), "study": study, "figure": figure, **numbers}
+
+
+def write_json(path: pathlib.Path, data: dict[str, Any]) -> None:
+    """Write ``data`` as JSON atomically (temporary file in the same directory, then rename)."""
+    path = pathlib.Path(path)
+    text = json.dumps(jsonable(data), indent=1, allow_nan=False)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        pathlib.Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def run(name: str, out: str | os.PathLike, quick: bool = True, *, seed: int = 0,
+        workers: int | None = None) -> dict[str, Any]:
+    """Run figure ``name`` (one of :data:`FIGURES`) into directory ``out``; returns its JSON."""
+    if name not in FIGURES:
+        raise ValueError(f"figure must be one of {FIGURES}, got {name!r}")
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    module = importlib.import_module(f"activevertex.figures.{name}")
+    t0 = time.perf_counter()
+    result = module.run(out, quick, seed=seed, workers=workers)
+    log.info("%s done in %.0f s", name, time.perf_counter() - t0)
+    return result
+
+
+def main(name: str, argv: list[str] | None = None) -> dict[str, Any]:
+    """Command line of the example scripts: ``--quick``, ``--out DIR``, ``--seed``, ``--workers``."""
+    doc = (importlib.import_module(f"activevertex.figures.{name}").__doc__ or name).strip().splitlines()[0]
+    p = argparse.ArgumentParser(description=doc)
+    p.add_argument("--quick", action="store_true", help="small, fast version (minutes)")
+    p.add_argument("--out", default="out", help="output directory (default: out)")
+    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
+    a = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    t0 = time.perf_counter()
+    result = run(name, a.out, a.quick, seed=a.seed, workers=a.workers)
+    for key, f in result.get("findings", {}).items():
+        print(f"  {'yes' if f['holds'] else 'NO '}  {key}: {f['study']}")
+    print(f"wrote {a.out}/{name}.png and {a.out}/{name}.json in {time.perf_counter() - t0:.0f} s")
+    return result

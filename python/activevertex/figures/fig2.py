@@ -1,0 +1,155 @@
+"""The study's Fig. 2: shear rheology of the active vertex tissue (step strain, oscillatory shear).
+
+Writes ``out/fig2.png`` (panels a–f) and ``out/fig2.json``:
+
+* ``stress_relaxation``: ``motility[]``, ``tau_s[]``, ``residual_stress[]`` (+ ``_err``), the
+  relaxation curves and the biphasic test (panels a–c);
+* ``oscillatory``: ``motility[]``, ``omega[]``, ``storage[m][w]``, ``loss[m][w]`` (+ ``_err``),
+  ``tan_delta``, ``omega_c[]``, ``tau_V[]`` (+ ``_err``), the lock-in and low-pass
+  cross-checks and the linear-regime check (panels d–f);
+* ``findings``: each of the study's Fig. 2 claims with the numbers that support or refute it.
+
+Motilities. With the default mechanics (p0 = 3.7, β = 0.1) the tissue is a solid at
+M ≲ 0.002 (stress plateaus, T1 rate < 0.01 per cell per unit time) and a fluid with
+τ ≈ 10–20 at M = 0.01 (0.24 T1 per cell per unit time); at M ≥ 0.02 the engine diverges at
+dt = 2.5e-3 (edge fold-overs whose T1 is refused). The relaxation uses M = 0.001–0.01, which
+spans solid to fluid; the oscillatory sweep uses M = 0.005–0.01, for which the G′ = G″
+crossover lies inside an affordable window (ω ≥ 0.01: one period is ≤ 630 time units);
+at M = 0.003 it is below ω ≈ 0.01 (τ_V ≳ 100), which only the paper-scale run reaches.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import pathlib
+import time
+from typing import Any
+
+import numpy as np
+
+from activevertex._json import jsonable
+from activevertex.figures import finding, write_json
+from activevertex.protocols import rheology as rh
+
+log = logging.getLogger("activevertex.figures.fig2")
+
+QUICK = {
+    "relax": {"motility": [0.001, 0.003, 0.01], "strain": 0.1, "duration": 300.0, "members": 3, "n_cells": 100,
+               "age_time": 50.0, "n_samples": 100},
+    "osc": {"motility": [0.005, 0.0075, 0.01], "omega": [0.01, 0.03, 0.1, 0.3], "strain_amplitude": 0.1, "members": 1,
+             "n_cells": 100, "window": 300.0, "transient": 75.0, "age_time": 50.0, "linear_motility": [0.01], "linear_factor": 0.5},
+}
+FULL = {
+    "relax": {"motility": [0.001, 0.002, 0.003, 0.005, 0.0075, 0.01], "strain": 0.1, "duration": 600.0, "members": 8,
+               "n_cells": 100, "age_time": 200.0, "n_samples": 160},
+    "osc": {"motility": [0.003, 0.005, 0.0075, 0.01], "omega": [0.003, 0.01, 0.02, 0.05, 0.1, 0.3, 1.0],
+             "strain_amplitude": 0.05, "members": [4, 4, 6, 8], "n_cells": 100, "window": 600.0, "transient": 150.0,
+             "age_time": 200.0, "linear_motility": None, "linear_factor": 2.0},
+}
+
+
+def findings(sr: rh.StressRelaxation, osc: rh.OscillatoryShear) -> dict[str, Any]:
+    """The study's Fig. 2 claims, each with the numbers behind the verdict."""
+    def decreasing(y):
+        y = np.asarray(y, dtype=float)
+        return bool(np.all(np.isfinite(y)) and np.all(np.diff(y) < 0))
+
+    low = osc.loss[:, 0] > osc.storage[:, 0]
+    high = osc.storage[:, -1] > osc.loss[:, -1]
+    td = osc.tan_delta
+    return {
+        "biphasic_relaxation": finding(
+            np.all(sr.biphasic), "stress relaxation is biphasic: a fast elastic drop, then a slow decay", "2a",
+            per_motility=[bool(b) for b in sr.biphasic], tau_fast=sr.tau_fast, amp_fast=sr.amp_fast,
+            amp_slow=sr.amp_slow, tau_s=sr.tau_s, rms_single_exponential_over_fit=sr.rms_single / sr.rms_fit),
+        "tau_s_falls_with_motility": finding(
+            decreasing(sr.tau_s), "the stress-relaxation time τ_s falls with motility", "2b",
+            motility=sr.motility, tau_s=sr.tau_s, tau_s_err=sr.tau_s_err, tau_slow=sr.tau_slow,
+            tau_s_times_motility=sr.tau_s * sr.motility),
+        "residual_stress_falls_with_motility": finding(
+            decreasing(sr.residual_stress), "the residual (long-lived) stress falls with motility", "2c",
+            motility=sr.motility, residual_stress=sr.residual_stress, late_stress=sr.late_stress,
+            late_stress_falls=decreasing(sr.late_stress)),
+        "loss_exceeds_storage_at_low_omega": finding(
+            np.all(low), "G'' > G' at low frequency (fluid-like)", "2d", omega=float(osc.omega[0]),
+            motility=osc.motility, storage=osc.storage[:, 0], loss=osc.loss[:, 0]),
+        "storage_exceeds_loss_at_high_omega": finding(
+            np.all(high), "G' > G'' at high frequency (solid-like)", "2d", omega=float(osc.omega[-1]),
+            motility=osc.motility, storage=osc.storage[:, -1], loss=osc.loss[:, -1]),
+        "tan_delta_falls_with_omega": finding(
+            all(decreasing(r) for r in td), "the loss tangent tan δ falls with frequency", "2e",
+            fraction_of_decreasing_steps=float(np.mean(np.diff(td, axis=1) < 0)), tan_delta=td),
+        "tau_V_falls_with_motility": finding(
+            decreasing(osc.tau_V), "the viscoelastic crossover time τ_V falls with motility", "2f",
+            motility=osc.motility, tau_V=osc.tau_V, tau_V_err=osc.tau_V_err),
+    }
+
+
+def plot(sr: rh.StressRelaxation, osc: rh.OscillatoryShear, path: pathlib.Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7.5))
+    a = axes[0, 0]
+    sr.plot(a, kind="curves")
+    a.set_title("(a) stress relaxation after a step shear", fontsize=9)
+    inset = a.inset_axes([0.55, 0.55, 0.42, 0.4])
+    edges = np.linspace(0.3 * sr.time[-1], sr.time[-1] * 1.0001, 15)
+    for i, c in enumerate(rh._colors(sr.motility.size)):
+        tb, yb = rh._binned(sr.time, sr.stress[i], edges)
+        inset.plot(tb, yb, color=c, lw=0.9)
+        inset.axhline(sr.residual_stress[i], color=c, lw=0.6, ls=":")
+    inset.axhline(0, color="k", lw=0.4)
+    inset.tick_params(labelsize=6)
+    inset.set_title(r"long times: $\sigma_{xy}$ (dotted: plateau)", fontsize=6)
+    sr.plot(axes[0, 1], kind="tau_s")
+    axes[0, 1].set_title(r"(b) relaxation time $\tau_s$ ($\sigma_{xy}$ falls to $\sigma_{xy}(0)/e$)", fontsize=9)
+    sr.plot(axes[0, 2], kind="residual")
+    axes[0, 2].set_title("(c) residual stress", fontsize=9)
+    osc.plot(axes[1, 0], kind="moduli")
+    axes[1, 0].set_title(r"(d) $G'$, $G''$ (3×3 projection)", fontsize=9)
+    osc.plot(axes[1, 1], kind="tan_delta")
+    axes[1, 1].set_title(r"(e) loss tangent", fontsize=9)
+    osc.plot(axes[1, 2], kind="tau_V")
+    axes[1, 2].set_title(r"(f) crossover time $\tau_V = 1/\omega_c$", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+
+
+def run(out: pathlib.Path, quick: bool = True, *, seed: int = 0, workers: int | None = None,
+        relax_geometry: str = "lees_edwards") -> dict[str, Any]:
+    """Run the Fig. 2 protocols, write ``fig2.png`` and ``fig2.json``, return the JSON.
+
+    ``relax_geometry``: the stress relaxation in a sheared periodic box (default) or, as in the
+    study, a free rectangle with clamped outer layers (``"clamped"``). ``workers`` is unused.
+    """
+    cfg = QUICK if quick else FULL
+    out = pathlib.Path(out)
+    t0 = time.perf_counter()
+    relax = dict(cfg["relax"])
+    if relax_geometry == "clamped":
+        relax.update(n_cells=2 * relax["n_cells"])      # the bulk is about a quarter of the cells
+    sr = rh.stress_relaxation(geometry=relax_geometry, seed=seed, **relax)
+    t1 = time.perf_counter()
+    log.info("fig2 stress relaxation %6.1f s", t1 - t0)
+    osc = rh.oscillatory_shear(seed=seed, **cfg["osc"])
+    t2 = time.perf_counter()
+    log.info("fig2 oscillatory       %6.1f s", t2 - t1)
+    result = jsonable({
+        "stress_relaxation": sr.to_dict(),
+        "oscillatory": osc.to_dict(),
+        "findings": findings(sr, osc),
+        "settings": {"quick": quick, "relax_geometry": relax_geometry, "seed": seed,
+                     "wall_seconds": {"stress_relaxation": round(t1 - t0, 1), "oscillatory": round(t2 - t1, 1)}},
+    })
+    write_json(out / "fig2.json", result)
+    plot(sr, osc, out / "fig2.png")
+    if not all(math.isfinite(x) for x in osc.tau_V):
+        log.info("fig2: some motility has no G' = G'' crossover inside the swept frequencies")
+    return result

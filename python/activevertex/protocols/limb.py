@@ -1,0 +1,621 @@
+r"""Limb-bud protocol (the study's Fig. 4d): a compressed sheet with four motility hotspots.
+
+:func:`limb_bud` runs a mildly compressed epithelial sheet that can extend along one axis only
+(through its free top edge), once with four Gaussian motility hotspots near that edge and once
+without them (the control: same seeds, same background motility), and records the free-edge
+height profile :math:`h(x, t)`, the protrusion amplitude at each hotspot and the number of
+protrusions. It returns a frozen :class:`LimbBudResult` with ``.plot(ax=None)`` and
+``.to_dict()``. :func:`detect_protrusions` is the peak detector, usable on any profile.
+
+Geometry and constraint
+-----------------------
+A regular honeycomb of ``nx × ny`` unit hexagons (long axis x), scaled about its centre by
+``compression`` (default 0.93, so cells start at :math:`0.93^2 A_0 \approx 0.86 A_0`: area
+elasticity :math:`2\lambda(A - A_0) < 0` pushes outward). The bottom cell layer, the
+left/right end layers, and every cell touching the free boundary below mid-height or within
+0.6 of the ends are clamped (all their vertices fixed, :meth:`Simulation.clamp`). The sheet
+is thus a trough: it can only extend upward, through its free top edge. The clamped frame can
+also converge laterally, :math:`x \to x_c + (x - x_c)(1 - \varepsilon(t))` with
+:math:`\varepsilon(t) = \text{convergence}\cdot t/T` (default 0: a static compression). A
+noise-free relaxation of ``relax`` time units with the clamps on precedes the record, so that
+:math:`t = 0` is the elastically relaxed compressed sheet and what follows is motility-driven.
+A honeycomb (not a Voronoi sheet) gives a flat free edge and a homogeneous control, so that
+any structure in the control's profile is noise, not initial disorder.
+
+Motility
+--------
+:math:`M(\mathbf r) = M_b + \sum_{k=1}^{4} M_h \exp(-|\mathbf r - \mathbf c_k|^2 / 2 s^2)`
+(:class:`activevertex.motility.Hotspots`), centres equally spaced along the free width at
+:math:`x_k = x_a + (k - 1/2) W / 4`, ``depth`` below the initial free edge. The study's colour
+bar is motility normalised by the posterior-PSM maximum; the posterior value of our Fig. 1 is
+:math:`M = 0.02` (the largest usable in free explants), so the default hotspot peak is
+``amplitude = 0.02`` (1 on that scale) and ``background = 0.002`` (0.1, the anterior regime,
+solid on the run's time scale). Frame: **material** (default): FGF-expressing cells carry
+their motility as they move, so cells that flow into an outgrowth stay motile (the study's
+snapshots show the motile cells in the buds). ``frame="lab"`` fixes the field in space.
+
+Mechanics: ``EXPLANT_MODEL`` of :mod:`activevertex.protocols.explant` (p0 = 3.6, solid
+without motility, fluidised at M = 0.02, free-boundary tension :math:`\Lambda_b = 0.2` so
+that boundary cells are not lost) and its T1 threshold 0.15; pass ``model=`` to change it.
+
+Measurements
+------------
+Height profile: bins of width ``bin_width`` along the initial free width; :math:`h(x_j, t)` =
+the largest y of the free (unclamped) boundary vertices in bin j (NaN in an empty bin). The
+protrusion amplitude at hotspot k is
+
+.. math:: a_k(t) = \max_{|x_j - x_k| \le w} h(x_j, t) - \operatorname{median}_{\min_k |x_j - x_k| > d} h(x_j, t),
+
+with :math:`w = \min(s, D/4)`, :math:`d = \min(2s, 0.4 D)` and :math:`D = W/4` the hotspot
+spacing; the same for the control at the same :math:`x_k`. The final amplitude is averaged over the
+last ``average`` frames (noise of a single frame is large). Protrusions: the final profile
+(mean of the last ``average`` frames, gaps interpolated, Gaussian-smoothed over ``smooth``
+length units, its least-squares quadratic removed: the sheet bows up between its clamped
+ends, a dome of about one cell that is not a protrusion) goes to ``scipy.signal.find_peaks`` with prominence
+:math:`\max(k_p\, r_c, p_{\min})`, where :math:`r_c` is the control's roughness (standard
+deviation of its final smoothed profile about a quadratic fit, which removes the sag at the
+clamped ends), :math:`k_p` = ``prominence_factor`` (3) and :math:`p_{\min}` =
+``min_prominence`` (0.3 cell lengths). The same threshold is applied to the control.
+
+Units: lengths :math:`\sqrt{A_0}`, time :math:`\eta/(\lambda A_0)`, motility
+:math:`\lambda A_0^2`. Ensembles over ``seeds``: ``*_err`` is the standard error over members.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from activevertex._json import jsonable
+from activevertex.model import Model
+from activevertex.motility import Hotspots, evaluate
+from activevertex.protocols._runner import RecordedRun
+from activevertex.protocols.explant import EXPLANT_MODEL, T1_LENGTH, Snapshot, _mean_err, _seed_list
+from activevertex.tissue import Tissue
+
+__all__ = ["LimbBudResult", "detect_protrusions", "limb_bud", "limb_sheet"]
+
+_SCALES: dict[str, dict[str, Any]] = {
+    "quick": {"nx": 24, "ny": 8, "duration": 400.0, "interval": 20.0, "seeds": 2},
+    "paper": {"nx": 40, "ny": 12, "duration": 1500.0, "interval": 25.0, "seeds": 3},
+}
+
+
+# ------------------------------------------------------------------------------------------
+# helpers
+# ------------------------------------------------------------------------------------------
+
+
+def _check_positive(name: str, value: Any, *, integer: bool = False, minimum: float = 0.0,
+                    strict: bool = True) -> Any:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    if integer and int(value) != value:
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v) or (v <= minimum if strict else v < minimum):
+        rel = ">" if strict else ">="
+        raise ValueError(f"{name} must be finite and {rel} {minimum:g}, got {value!r}")
+    return int(v) if integer else v
+
+
+def limb_sheet(nx: int, ny: int, compression: float = 0.93) -> tuple[Tissue, list[int]]:
+    """The compressed honeycomb sheet and the stable ids of its clamped vertices.
+
+    Cells start at ``compression² A0``; clamped: bottom layer, end layers and every cell on
+    the free boundary below mid-height or within 0.6 of an end (see the module docstring)."""
+    nx = _check_positive("nx", nx, integer=True, minimum=3, strict=False)
+    ny = _check_positive("ny", ny, integer=True, minimum=3, strict=False)
+    compression = _check_positive("compression", compression)
+    if compression > 1.0:
+        raise ValueError(f"compression must be in (0, 1] (cells start at compression² A0), got {compression}")
+    t = Tissue.hexagonal(nx, ny)
+    v = t.vertices
+    c = v.mean(axis=0)
+    t = t.with_positions(c + (v - c) * compression)
+    v, b, cen = t.vertices, t.boundary_vertices(), t.centroids()
+    x0, x1, y0 = v[:, 0].min(), v[:, 0].max(), v[:, 1].min()
+    layer = 1.0 * compression
+    layer_cells = (cen[:, 1] < y0 + layer) | (cen[:, 0] < x0 + layer) | (cen[:, 0] > x1 - layer)
+    low_boundary = b & ((v[:, 1] < c[1]) | (v[:, 0] < x0 + 0.6) | (v[:, 0] > x1 - 0.6))
+    ids: set[int] = set()
+    vid = t.vertex_ids
+    for k, ring in enumerate(t.cells):
+        if layer_cells[k] or low_boundary[ring].any():
+            ids.update(int(i) for i in vid[ring])
+    return t, sorted(ids)
+
+
+def _interp_nan(y: np.ndarray) -> np.ndarray:
+    y = np.asarray(y, dtype=float)
+    ok = np.isfinite(y)
+    if ok.all() or not ok.any():
+        return y.copy()
+    i = np.arange(len(y))
+    return np.interp(i, i[ok], y[ok])
+
+
+def smooth_profile(h: Any, bin_width: float, smooth: float) -> np.ndarray:
+    """Gaps (NaN) linearly interpolated, then a Gaussian filter of width ``smooth`` (length
+    units; 0: none)."""
+    from scipy.ndimage import gaussian_filter1d
+
+    y = _interp_nan(np.asarray(h, dtype=float))
+    if smooth > 0 and np.isfinite(y).all():
+        y = gaussian_filter1d(y, smooth / bin_width, mode="nearest")
+    return y
+
+
+def roughness(x: Any, h: Any) -> float:
+    """Standard deviation of a profile about its least-squares quadratic (NaN ignored)."""
+    x, h = np.asarray(x, dtype=float), np.asarray(h, dtype=float)
+    ok = np.isfinite(h)
+    if ok.sum() < 4:
+        return math.nan
+    coef = np.polyfit(x[ok], h[ok], 2)
+    return float(np.std(h[ok] - np.polyval(coef, x[ok])))
+
+
+def detect_protrusions(x: Any, h: Any, prominence: float, *, smooth: float = 1.0,
+                       detrend: bool = True) -> np.ndarray:
+    """Positions of the protrusions of a height profile ``h(x)`` (equally spaced ``x``).
+
+    The profile is gap-filled, Gaussian-smoothed over ``smooth`` length units and (``detrend``)
+    its least-squares quadratic is removed (the sheet's large-scale dome between its clamped
+    ends is not a protrusion); then ``scipy.signal.find_peaks(h, prominence=prominence)``.
+    Returns the x of the peaks."""
+    from scipy.signal import find_peaks
+
+    x = np.asarray(x, dtype=float)
+    h = np.asarray(h, dtype=float)
+    if x.ndim != 1 or h.shape != x.shape or len(x) < 3:
+        raise ValueError(f"x and h must be 1-d arrays of the same length >= 3, got shapes {x.shape}, {h.shape}")
+    prominence = _check_positive("prominence", prominence)
+    smooth = _check_positive("smooth", smooth, strict=False)
+    dx = float(np.mean(np.diff(x)))
+    if not dx > 0:
+        raise ValueError("x must be increasing")
+    y = smooth_profile(h, dx, smooth)
+    if not np.isfinite(y).all():
+        return np.empty(0)
+    if detrend:
+        y = y - np.polyval(np.polyfit(x, y, 2), x)
+    peaks, _ = find_peaks(y, prominence=prominence)
+    return x[peaks]
+
+
+class _ClampedRun(RecordedRun):
+    """A :class:`RecordedRun` whose clamps survive a rewind."""
+
+    def __init__(self, *args: Any, clamped: Sequence[int], **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.clamped = list(clamped)
+        self.sim.clamp(self.clamped)
+
+    def _restore(self, seed: int) -> None:
+        super()._restore(seed)
+        present = set(int(i) for i in self.sim.tissue.vertex_ids)
+        self.sim.clamp([i for i in self.clamped if i in present])
+
+
+class _Profiler:
+    """Free-edge height in bins along x: the largest y of free boundary vertices per bin."""
+
+    def __init__(self, clamped: Sequence[int], edges: np.ndarray) -> None:
+        self.clamped = np.asarray(sorted(clamped), dtype=np.int64)
+        self.edges = edges
+
+    def __call__(self, t: Tissue) -> np.ndarray:
+        v = t.vertices
+        free = t.boundary_vertices() & ~np.isin(t.vertex_ids, self.clamped)
+        h = np.full(len(self.edges) - 1, np.nan)
+        idx = np.digitize(v[free, 0], self.edges) - 1
+        y = v[free, 1]
+        ok = (idx >= 0) & (idx < len(h))
+        np.fmax.at(h, idx[ok], y[ok])
+        return h
+
+
+def _windows(xm: np.ndarray, centres: np.ndarray, sigma: float) -> tuple[float, float]:
+    """Half-width of the window at a hotspot, and the distance beyond which a bin is "away":
+    ``min(s, spacing/4)`` and ``min(2 s, 0.4 spacing)`` (hotspot spacing = free width / n)."""
+    spacing = (xm[-1] - xm[0] + (xm[1] - xm[0])) / len(centres)
+    return min(sigma, 0.25 * spacing), min(2 * sigma, 0.4 * spacing)
+
+
+def _amplitudes(xm: np.ndarray, h: np.ndarray, centres: np.ndarray, sigma: float) -> np.ndarray:
+    """``a_k`` of the module docstring for each profile row of ``h`` (n_t, n_x) → (n_t, n_h)."""
+    d = np.abs(xm[:, None] - centres[None, :])
+    near_w, away_w = _windows(xm, centres, sigma)
+    away = d.min(axis=1) > away_w
+    out = np.full((h.shape[0], len(centres)), np.nan)
+    for i, row in enumerate(h):
+        base = row[away]
+        if not np.isfinite(base).any():
+            continue
+        med = float(np.nanmedian(base))
+        for k in range(len(centres)):
+            near = row[d[:, k] <= near_w]
+            if np.isfinite(near).any():
+                out[i, k] = float(np.nanmax(near)) - med
+    return out
+
+
+# ------------------------------------------------------------------------------------------
+# result
+# ------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class LimbBudResult:
+    """Free-edge outgrowth of a compressed sheet with motility hotspots, and its control.
+
+    Attributes
+    ----------
+    time : ndarray (n_t,)
+    x : ndarray (n_x,)
+        Bin centres of the height profile.
+    height, height_control : ndarray (n_t, n_x)
+        Ensemble-mean free-edge height :math:`h(x, t)` (hotspots, control).
+    hotspot_x, hotspot_y : ndarray (n_h,)
+        Hotspot centres.
+    amplitude_t, amplitude_t_err, amplitude_t_control, amplitude_t_control_err : ndarray (n_t,)
+        Protrusion amplitude averaged over the hotspots, vs time (mean, standard error).
+    protrusion, protrusion_control : ndarray (n_h,)
+        Final amplitude at each hotspot (members and last ``average`` frames averaged).
+    protrusion_hotspots, protrusion_hotspots_err, protrusion_control_mean,
+    protrusion_control_mean_err : float
+        Final amplitude averaged over hotspots (per member, then over members).
+    n_protrusions, n_protrusions_err, n_protrusions_control, n_protrusions_control_err : float
+        Peaks found by :func:`detect_protrusions` in each member's final profile.
+    n_at_hotspots : float
+        Mean number of hotspots with a detected peak within ``min(2 s, 0.4 D)`` of the centre.
+    prominence : list of float
+        Threshold used for each member (from its control's roughness).
+    roughness_control : list of float
+    final_profile, final_profile_control : ndarray (n_x,)
+        First member's smoothed final profiles (what the detector saw).
+    snapshots : list of Snapshot
+        First member with hotspots at start, middle and end; then the control at the end.
+    motility_max : float
+        Largest motility (for the colour scale: motility / motility_max).
+    params, runs : dict, list of dict
+    """
+
+    time: np.ndarray
+    x: np.ndarray
+    height: np.ndarray = field(repr=False)
+    height_control: np.ndarray = field(repr=False)
+    hotspot_x: np.ndarray = field(repr=False)
+    hotspot_y: np.ndarray = field(repr=False)
+    amplitude_t: np.ndarray = field(repr=False)
+    amplitude_t_err: np.ndarray = field(repr=False)
+    amplitude_t_control: np.ndarray = field(repr=False)
+    amplitude_t_control_err: np.ndarray = field(repr=False)
+    protrusion: np.ndarray = field(repr=False)
+    protrusion_control: np.ndarray = field(repr=False)
+    protrusion_hotspots: float = math.nan
+    protrusion_hotspots_err: float = math.nan
+    protrusion_control_mean: float = math.nan
+    protrusion_control_mean_err: float = math.nan
+    n_protrusions: float = math.nan
+    n_protrusions_err: float = math.nan
+    n_protrusions_control: float = math.nan
+    n_protrusions_control_err: float = math.nan
+    n_at_hotspots: float = math.nan
+    prominence: list[float] = field(default_factory=list, repr=False)
+    roughness_control: list[float] = field(default_factory=list, repr=False)
+    final_profile: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    final_profile_control: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    peaks_first: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    peaks_first_control: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    snapshots: list[Snapshot] = field(default_factory=list, repr=False)
+    motility_max: float = math.nan
+    params: dict[str, Any] = field(default_factory=dict, repr=False)
+    runs: list[dict[str, Any]] = field(default_factory=list, repr=False)
+
+    def to_dict(self, snapshots: bool = False) -> dict[str, Any]:
+        """JSON-ready dict (NaN → None); ``snapshots=True`` adds the drawn tissues."""
+        d = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "snapshots"}
+        if snapshots:
+            d["snapshots"] = [s.to_dict() for s in self.snapshots]
+        return jsonable(d)
+
+    def plot(self, ax: Any = None):
+        """Protrusion amplitude vs time, hotspots against control (band: standard error)."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            fig, ax = plt.subplots(figsize=(5, 3.6))
+        else:
+            fig = ax.figure
+        for y, e, col, lab in ((self.amplitude_t, self.amplitude_t_err, "tab:red", "hotspots"),
+                               (self.amplitude_t_control, self.amplitude_t_control_err, "tab:blue", "control")):
+            ax.plot(self.time, y, color=col, label=lab)
+            if np.isfinite(e).any():
+                ax.fill_between(self.time, y - e, y + e, color=col, alpha=0.25, lw=0)
+        ax.axhline(0.0, color="0.5", lw=0.8, ls=":")
+        ax.set_xlabel("time")
+        ax.set_ylabel("protrusion amplitude")
+        ax.legend(fontsize=8)
+        return fig
+
+    def draw_snapshot(self, ax: Any, index: int, norm: Any = None, cmap: str = "coolwarm"):
+        """Draw snapshot ``index`` coloured by motility / motility_max; returns the collection."""
+        from matplotlib.colors import Normalize
+
+        s = self.snapshots[index]
+        snap = Snapshot(s.time, s.vertices, s.cells, s.motility / self.motility_max)
+        pc = snap.draw(ax, norm=norm or Normalize(0.0, 1.0), cmap=cmap)
+        ax.autoscale_view()
+        ax.set_aspect("equal")
+        return pc
+
+
+# ------------------------------------------------------------------------------------------
+# protocol
+# ------------------------------------------------------------------------------------------
+
+
+def limb_bud(
+    scale: str = "quick",
+    *,
+    nx: int | None = None,
+    ny: int | None = None,
+    duration: float | None = None,
+    interval: float | None = None,
+    seeds: int | Sequence[int] | None = None,
+    compression: float = 0.93,
+    convergence: float = 0.0,
+    n_hotspots: int = 4,
+    amplitude: float = 0.02,
+    background: float = 0.002,
+    sigma: float = 1.2,
+    depth: float = 1.5,
+    frame: str = "material",
+    relax: float = 20.0,
+    bin_width: float = 1.0,
+    average: int = 3,
+    smooth: float = 1.0,
+    prominence_factor: float = 3.0,
+    min_prominence: float = 0.3,
+    model: Model | None = None,
+    dt: float = 2.5e-3,
+    t1_length: float = T1_LENGTH,
+    t2_area: float = 0.05,
+    max_rewinds: int = 20,
+    threads: int | None = 1,
+) -> LimbBudResult:
+    """Compressed, one-axis-constrained sheet with ``n_hotspots`` Gaussian motility hotspots
+    near its free edge, and the control without them (see the module docstring).
+
+    ``scale="quick"``: 24 × 8 honeycomb, 400 time units, 2 members (about 25 s for the four
+    runs on one core); ``"paper"``: 40 × 12, 1500, 3 members. Any setting can be overridden."""
+    if scale not in _SCALES:
+        raise ValueError(f"scale must be 'quick' or 'paper', got {scale!r}")
+    s = dict(_SCALES[scale])
+    s.update({k: v for k, v in {"nx": nx, "ny": ny, "duration": duration, "interval": interval,
+                                "seeds": seeds}.items() if v is not None})
+    seeds_ = _seed_list(s["seeds"])
+    n_hotspots = _check_positive("n_hotspots", n_hotspots, integer=True)
+    amplitude = _check_positive("amplitude", amplitude)
+    background = _check_positive("background", background, strict=False)
+    sigma = _check_positive("sigma", sigma)
+    depth = _check_positive("depth", depth, strict=False)
+    relax = _check_positive("relax", relax, strict=False)
+    bin_width = _check_positive("bin_width", bin_width)
+    average = _check_positive("average", average, integer=True)
+    smooth = _check_positive("smooth", smooth, strict=False)
+    prominence_factor = _check_positive("prominence_factor", prominence_factor, strict=False)
+    min_prominence = _check_positive("min_prominence", min_prominence)
+    dt = _check_positive("dt", dt)
+    convergence = _check_positive("convergence", convergence, strict=False)
+    if convergence >= 0.5:
+        raise ValueError(f"convergence must be in [0, 0.5) (lateral strain of the clamped frame), got {convergence}")
+    if frame not in ("material", "lab"):
+        raise ValueError(f"frame must be 'material' or 'lab', got {frame!r}")
+    duration_ = _check_positive("duration", s["duration"])
+    interval_ = _check_positive("interval", s["interval"])
+    per = round(interval_ / dt)
+    total = round(duration_ / dt)
+    if per < 1 or abs(per * dt - interval_) > 1e-9 * max(1.0, interval_):
+        raise ValueError(f"interval = {interval_} must be a positive whole number of steps dt = {dt}")
+    if abs(total * dt - duration_) > 1e-9 * max(1.0, duration_) or total % per:
+        raise ValueError(f"duration = {duration_} must be a whole number of intervals {interval_}")
+    n_frames = total // per
+    if average > n_frames:
+        raise ValueError(f"average = {average} exceeds the number of recorded frames ({n_frames})")
+    model = Model(**EXPLANT_MODEL) if model is None else model
+    if not isinstance(model, Model):
+        raise ValueError(f"model must be an activevertex.Model, got {type(model).__name__}")
+
+    # the sheet, relaxed (noise-free) with its clamps on
+    sheet, clamped = limb_sheet(s["nx"], s["ny"], compression)
+    kwargs = {"dt": dt, "t1_length": t1_length, "t2_area": t2_area, "threads": threads, "frame": frame}
+    if relax > 0:
+        pre = _ClampedRun(sheet, model, 0.0, 0, max_rewinds=max_rewinds, clamped=clamped, **kwargs)
+        if pre.advance(round(relax / dt)) is None:
+            raise RuntimeError(f"the noise-free relaxation failed: {pre.log.message}")
+        sheet = pre.tissue
+    v = sheet.vertices
+    free = sheet.boundary_vertices() & ~np.isin(sheet.vertex_ids, clamped)
+    xa, xb = float(v[free, 0].min()), float(v[free, 0].max())
+    y_edge = float(v[free, 1].mean())
+    width = xb - xa
+    if width < 2 * bin_width * n_hotspots:
+        raise ValueError(f"the free edge ({width:.1f} wide) is too short for {n_hotspots} hotspots; increase nx")
+    centres_x = xa + width * (np.arange(n_hotspots) + 0.5) / n_hotspots
+    centres = [(float(x), y_edge - depth) for x in centres_x]
+    n_bins = max(3, int(round(width / bin_width)))
+    edges = np.linspace(xa, xb, n_bins + 1)
+    xm = 0.5 * (edges[1:] + edges[:-1])
+    near_w, away_w = _windows(xm, centres_x, sigma)
+    n_away = int(np.sum(np.abs(xm[:, None] - centres_x[None, :]).min(axis=1) > away_w))
+    if n_away < 2 or not np.any(np.abs(xm - centres_x[0]) <= near_w):
+        raise ValueError(f"bin_width = {bin_width} is too coarse for the free edge ({width:.1f} wide) and "
+                         f"{n_hotspots} hotspots: increase nx or decrease bin_width")
+    profile = _Profiler(clamped, edges)
+    bw = float(edges[1] - edges[0])
+    fields_ = {
+        "hotspots": Hotspots(centres, [amplitude] * n_hotspots, [sigma] * n_hotspots, background=background),
+        "control": Hotspots(centres, [0.0] * n_hotspots, [sigma] * n_hotspots, background=background),
+    }
+    ids0 = sheet.vertex_ids
+    ref = dict(zip((int(i) for i in ids0), v))
+    xc = 0.5 * (float(v[:, 0].min()) + float(v[:, 0].max()))
+    sub = max(1, per // 4) if convergence > 0 else per  # frame cut in 4 for a smooth convergence
+    clamped_set = frozenset(clamped)
+
+    def run_one(kind: str, seed: int, snapshots: bool):
+        fld = fields_[kind]
+        run = _ClampedRun(sheet, model, fld, seed, max_rewinds=max_rewinds, clamped=clamped,
+                          label=kind, **kwargs)
+        H = np.full((n_frames + 1, n_bins), np.nan)
+        H[0] = profile(sheet)
+        snaps = []
+
+        def snap():
+            t = run.tissue
+            m = run.motilities_of(t) if frame == "material" else evaluate(fld, t.centroids())
+            return Snapshot(run.time, t.vertices, t.cells, m)
+
+        if snapshots:
+            snaps.append(snap())
+        step = 0
+        for k in range(1, n_frames + 1):
+            done = 0
+            ok = True
+            while done < per:
+                n = min(sub, per - done)
+                if convergence > 0:
+                    eps = convergence * (step + done) / total
+                    t = run.tissue
+                    pos = t.vertices
+                    for j, i in enumerate(t.vertex_ids):
+                        r = ref.get(int(i))
+                        if r is not None and int(i) in clamped_set:
+                            pos[j, 0] = xc + (r[0] - xc) * (1 - eps)
+                    run.sim.set_positions(pos)
+                if run.advance(n) is None:
+                    ok = False
+                    break
+                done += n
+            if not ok:
+                break
+            step += per
+            H[k] = profile(run.tissue)
+            if snapshots and k == n_frames // 2:
+                snaps.append(snap())
+        if snapshots:
+            snaps.append(snap())
+        return run, H, snaps
+
+    times = np.arange(n_frames + 1) * per * dt
+    A, Ac, Hh, Hc, Pk, Pkc = [], [], [], [], [], []
+    n_hot, n_ctl, n_at, proms, roughs, runs = [], [], [], [], [], []
+    snaps: list[Snapshot] = []
+    first_prof = first_prof_c = np.empty(0)
+    peaks0 = peaks0c = np.empty(0)
+    for j, seed in enumerate(seeds_):
+        noise_seed = 4000 + seed
+        r_h, H_h, sn = run_one("hotspots", noise_seed, j == 0)
+        r_c, H_c, snc = run_one("control", noise_seed, j == 0)
+        runs += [r_h.log.to_dict(), r_c.log.to_dict()]
+        A.append(_amplitudes(xm, H_h, centres_x, sigma))
+        Ac.append(_amplitudes(xm, H_c, centres_x, sigma))
+        Hh.append(H_h)
+        Hc.append(H_c)
+        # final profiles: mean over the last `average` recorded frames
+        last_h = _last_mean(H_h, average)
+        last_c = _last_mean(H_c, average)
+        prof_h = smooth_profile(last_h, bw, smooth)
+        prof_c = smooth_profile(last_c, bw, smooth)
+        rc = roughness(xm, prof_c)
+        prom = max(prominence_factor * rc, min_prominence) if math.isfinite(rc) else min_prominence
+        pk_h = detect_protrusions(xm, last_h, prom, smooth=smooth)
+        pk_c = detect_protrusions(xm, last_c, prom, smooth=smooth)
+        n_hot.append(len(pk_h))
+        n_ctl.append(len(pk_c))
+        n_at.append(sum(bool(np.any(np.abs(pk_h - cx) <= away_w)) for cx in centres_x))
+        proms.append(prom)
+        roughs.append(rc)
+        Pk.append(_last_mean(A[-1], average))
+        Pkc.append(_last_mean(Ac[-1], average))
+        if j == 0:
+            snaps = sn + snc[-1:]
+            first_prof, first_prof_c, peaks0, peaks0c = prof_h, prof_c, pk_h, pk_c
+    A_, Ac_ = np.array(A), np.array(Ac)  # (members, n_t, n_h)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        amp_t, amp_t_e = _mean_err(np.nanmean(A_, axis=2))
+        amp_tc, amp_tc_e = _mean_err(np.nanmean(Ac_, axis=2))
+        per_member = np.nanmean(np.array(Pk), axis=1)
+        per_member_c = np.nanmean(np.array(Pkc), axis=1)
+        prot = np.nanmean(np.array(Pk), axis=0)
+        prot_c = np.nanmean(np.array(Pkc), axis=0)
+        hm, _ = _mean_err(np.array(Hh))
+        hcm, _ = _mean_err(np.array(Hc))
+    ph, phe = _mean_err(per_member)
+    pc, pce = _mean_err(per_member_c)
+    nh, nhe = _mean_err(np.array(n_hot, dtype=float))
+    nc, nce = _mean_err(np.array(n_ctl, dtype=float))
+    mmax = amplitude + background  # the field's peak (a hotspot centre)
+    params = {
+        **s,
+        "seeds": seeds_,
+        "scale": scale,
+        "compression": compression,
+        "convergence": convergence,
+        "n_hotspots": n_hotspots,
+        "amplitude": amplitude,
+        "background": background,
+        "amplitude_normalised": amplitude / mmax,
+        "background_normalised": background / mmax,
+        "sigma": sigma,
+        "depth": depth,
+        "frame": frame,
+        "relax": relax,
+        "bin_width": bw,
+        "average": average,
+        "smooth": smooth,
+        "prominence_factor": prominence_factor,
+        "min_prominence": min_prominence,
+        "model": repr(model),
+        "dt": dt,
+        "t1_length": t1_length,
+        "t2_area": t2_area,
+        "max_rewinds": max_rewinds,
+        "n_cells": sheet.n_cells,
+        "n_clamped_vertices": len(clamped),
+        "free_width": width,
+        "edge_height": y_edge - float(v[:, 1].min()),
+    }
+    return LimbBudResult(
+        time=times, x=xm, height=hm, height_control=hcm,
+        hotspot_x=centres_x, hotspot_y=np.array([c[1] for c in centres]),
+        amplitude_t=amp_t, amplitude_t_err=amp_t_e, amplitude_t_control=amp_tc, amplitude_t_control_err=amp_tc_e,
+        protrusion=prot, protrusion_control=prot_c,
+        protrusion_hotspots=float(ph), protrusion_hotspots_err=float(phe),
+        protrusion_control_mean=float(pc), protrusion_control_mean_err=float(pce),
+        n_protrusions=float(nh), n_protrusions_err=float(nhe),
+        n_protrusions_control=float(nc), n_protrusions_control_err=float(nce),
+        n_at_hotspots=float(np.mean(n_at)), prominence=proms, roughness_control=roughs,
+        final_profile=first_prof, final_profile_control=first_prof_c, peaks_first=peaks0, peaks_first_control=peaks0c,
+        snapshots=snaps, motility_max=float(mmax), params=params, runs=runs,
+    )
+
+
+def _last_mean(a: np.ndarray, n: int) -> np.ndarray:
+    """NaN-aware mean of the last ``n`` recorded (not all-NaN) rows of ``a``."""
+    a = np.asarray(a, dtype=float)
+    rec = np.flatnonzero(np.isfinite(a).any(axis=tuple(range(1, a.ndim))))
+    if rec.size == 0:
+        return np.full(a.shape[1:], np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmean(a[rec[-n:]], axis=0)
