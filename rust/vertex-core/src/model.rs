@@ -220,3 +220,109 @@ pub fn cell_corner_forces(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGe
     out[n - 1] = corner(r[n - 2], r[0], u_prev, u_last);
     CellGeometry { area, perimeter, min_edge, sharp }
 }
+
+/// Directional derivative of a cell's corner forces: given the unwrapped ring `r` and a
+/// displacement `w` of each of its corners, writes `out_i = Σ_j (∂F_i/∂r_j) w_j` (the
+/// negative Hessian of the cell's energy applied to `w`), including the free-boundary tension
+/// of the edges flagged in `boundary` (bit `i`: edge `i → i+1`). With `δA = ½ Σ g_i·w_i`,
+/// `δP = Σ û_i·(w_{i+1} − w_i)`, `δû_i = (I − û_i û_iᵀ)(w_{i+1} − w_i)/|l_i|`:
+/// `δF_i = −λ δA g_i − λ(A − A0) δg_i − 2β δP (û_{i−1} − û_i) − (2βP + γ)(δû_{i−1} − δû_i)`,
+/// where `g_i = (y_{i+1} − y_{i−1}, x_{i−1} − x_{i+1})` and `δg_i` is the same form of `w`.
+/// A zero-length edge contributes nothing (as in [`cell_corner_forces`]). `scratch` needs no
+/// particular content; it is resized to hold the ring's unit vectors and their derivatives.
+#[inline]
+pub fn cell_corner_force_jvp(model: &Model, boundary: u64, r: &[Vec2], w: &[Vec2], scratch: &mut Vec<Vec2>, out: &mut [Vec2]) {
+    let n = r.len();
+    let out = &mut out[..n];
+    scratch.clear();
+    scratch.resize(2 * n, Vec2::zeros());
+    let (u, du) = scratch.split_at_mut(n);
+    let (mut area2, mut perimeter, mut d_area2, mut d_perimeter) = (0.0, 0.0, 0.0, 0.0);
+    for i in 0..n {
+        let j = if i + 1 == n { 0 } else { i + 1 };
+        let e = r[j] - r[i];
+        let de = w[j] - w[i];
+        let l = e.norm();
+        area2 += r[i].perp(&r[j]);
+        d_area2 += w[i].perp(&r[j]) + r[i].perp(&w[j]);
+        perimeter += l;
+        if l > 0.0 {
+            let ui = e / l;
+            u[i] = ui;
+            du[i] = (de - ui * ui.dot(&de)) / l;
+            d_perimeter += ui.dot(&de);
+        } else {
+            u[i] = Vec2::zeros();
+            du[i] = Vec2::zeros();
+        }
+    }
+    let (area, d_area) = (0.5 * area2, 0.5 * d_area2);
+    let ka = -model.lam * (area - model.a0);
+    let dka = -model.lam * d_area;
+    let kp = -(2.0 * model.beta * perimeter + model.gamma);
+    let dkp = -2.0 * model.beta * d_perimeter;
+    for i in 0..n {
+        let (p, q) = (if i == 0 { n - 1 } else { i - 1 }, if i + 1 == n { 0 } else { i + 1 });
+        let g = Vec2::new(r[q].y - r[p].y, r[p].x - r[q].x);
+        let dg = Vec2::new(w[q].y - w[p].y, w[p].x - w[q].x);
+        out[i] = g * dka + dg * ka + (u[p] - u[i]) * dkp + (du[p] - du[i]) * kp;
+    }
+    if boundary != 0 && model.boundary_tension > 0.0 {
+        let mut bits = boundary;
+        while bits != 0 {
+            let i = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            if i >= n {
+                break;
+            }
+            let j = if i + 1 == n { 0 } else { i + 1 };
+            out[i] += du[i] * model.boundary_tension;
+            out[j] -= du[i] * model.boundary_tension;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The analytic force derivative matches a central finite difference of the forces.
+    #[test]
+    fn force_jvp_matches_finite_difference() {
+        let model = Model::new(1.3, 1.1, 0.2, -0.9).unwrap().with_boundary_tension(0.3).unwrap();
+        // An irregular convex-ish hexagon and an arbitrary direction.
+        let r: Vec<Vec2> = (0..6)
+            .map(|i| {
+                let a = i as f64 * std::f64::consts::TAU / 6.0 + 0.1 * (i as f64).sin();
+                Vec2::new((0.7 + 0.05 * i as f64) * a.cos(), (0.6 + 0.03 * (i * i) as f64 % 0.2) * a.sin())
+            })
+            .collect();
+        let w: Vec<Vec2> = (0..6).map(|i| Vec2::new((1.7 * i as f64).cos(), (0.9 * i as f64 + 0.3).sin())).collect();
+        for boundary in [0u64, 0b101001] {
+            let forces = |x: &[Vec2]| {
+                let mut f = vec![Vec2::zeros(); x.len()];
+                cell_corner_forces(&model, x, &mut f);
+                add_boundary_tension(model.boundary_tension, boundary, x, &mut f);
+                f
+            };
+            let h = 1e-6;
+            let plus: Vec<Vec2> = r.iter().zip(&w).map(|(a, b)| a + b * h).collect();
+            let minus: Vec<Vec2> = r.iter().zip(&w).map(|(a, b)| a - b * h).collect();
+            let (fp, fm) = (forces(&plus), forces(&minus));
+            let mut out = vec![Vec2::zeros(); 6];
+            let mut scratch = Vec::new();
+            cell_corner_force_jvp(&model, boundary, &r, &w, &mut scratch, &mut out);
+            for i in 0..6 {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                assert!((fd - out[i]).norm() < 1e-7, "corner {i}: analytic {:?} vs finite difference {:?}", out[i], fd);
+            }
+            // The Hessian is symmetric: w·(H z) = z·(H w).
+            let z: Vec<Vec2> = (0..6).map(|i| Vec2::new((0.4 * i as f64).sin(), 1.0 - 0.2 * i as f64)).collect();
+            let mut out_z = vec![Vec2::zeros(); 6];
+            cell_corner_force_jvp(&model, boundary, &r, &z, &mut scratch, &mut out_z);
+            let a: f64 = w.iter().zip(&out_z).map(|(p, q)| p.dot(q)).sum();
+            let b: f64 = z.iter().zip(&out).map(|(p, q)| p.dot(q)).sum();
+            assert!((a - b).abs() < 1e-12 * (1.0 + a.abs()));
+        }
+    }
+}

@@ -16,6 +16,11 @@
 //!
 //! Heun (stochastic predictor–corrector, same noise in both stages):
 //! `r* = r + dt F(r)/η + ξ`, `r' = r + dt (F(r) + F(r*)) / (2η) + ξ`.
+//!
+//! Implicit (backward Euler on the deterministic part, the study's scheme, same noise):
+//! `r' = r + dt F(r')/η + ξ`, solved by Newton–Krylov (see `implicit.rs`).
+
+mod implicit;
 
 use std::collections::{HashMap, HashSet};
 use std::sync::Arc;
@@ -38,16 +43,21 @@ pub enum Integrator {
     Euler,
     /// Stochastic Heun: two force evaluations per step, deterministic order 2.
     Heun,
+    /// Backward Euler on the deterministic part (Euler's noise), solved by Newton–Krylov:
+    /// order 1 like Euler, stable at much larger steps; each step costs a few Newton
+    /// iterations, each one force evaluation plus one force-derivative pass per GMRES
+    /// iteration (see [`Counters::newton_iterations`], [`Counters::linear_iterations`]).
+    Implicit,
 }
 
 impl Integrator {
-    /// Parse a name (`"euler"`, `"heun"`).
+    /// Parse a name (`"euler"`, `"heun"`, `"implicit"`).
     pub fn from_name(name: &str) -> Result<Self> {
         match name {
             "euler" => Ok(Self::Euler),
             "heun" => Ok(Self::Heun),
-            "implicit" => Err(invalid("integrator", "\"implicit\" is not available yet; use \"euler\" or \"heun\"")),
-            other => Err(invalid("integrator", format!("unknown integrator {other:?}; choose \"euler\" or \"heun\""))),
+            "implicit" => Ok(Self::Implicit),
+            other => Err(invalid("integrator", format!("unknown integrator {other:?}; choose \"euler\", \"heun\" or \"implicit\""))),
         }
     }
 }
@@ -178,6 +188,10 @@ pub struct SimConfig {
     pub threads: Option<usize>,
     /// Integrator.
     pub integrator: Integrator,
+    /// Newton tolerance of the implicit integrator, in (0, 1): a move is solved when
+    /// `‖R‖∞ ≤ implicit_tol · (dt/η) · max(‖F(x0)‖∞, λ A0^{3/2})`, i.e. this fraction of the
+    /// length an Euler step would move the fastest vertex (at least the model's force scale).
+    pub implicit_tol: f64,
     /// Check every mesh invariant after every step (slow; for debugging).
     pub validate_every_step: bool,
 }
@@ -195,6 +209,7 @@ impl Default for SimConfig {
             t2_area: 0.05,
             threads: None,
             integrator: Integrator::Euler,
+            implicit_tol: 1e-10,
             validate_every_step: false,
         }
     }
@@ -265,6 +280,12 @@ pub struct Counters {
     pub t2: u64,
     /// T2 attempts refused.
     pub t2_rejected: u64,
+    /// Newton iterations of the implicit integrator (each: one force evaluation, one linear
+    /// solve, and one more force evaluation per line-search trial).
+    pub newton_iterations: u64,
+    /// Products with the Jacobian in the implicit integrator's linear solves (each: one pass
+    /// of the force derivative over the cells and a gather).
+    pub linear_iterations: u64,
 }
 
 /// Compiled flat arrays for the hot loop, rebuilt after each topology change.
@@ -304,6 +325,8 @@ struct Kernel {
     cell_m: Vec<f64>,
     cell_m_ids: Vec<u64>,
     trial: Vec<Vec2>,
+    /// Work arrays of the implicit integrator.
+    implicit: implicit::Work,
 }
 
 const CELL_CHUNK: usize = 256;
@@ -434,6 +457,7 @@ impl Simulation {
         check("t1_length", cfg.t1_length, cfg.t1_length >= 0.0, "≥ 0 (0 disables T1)")?;
         check("t1_reset_factor", cfg.t1_reset_factor, cfg.t1_reset_factor > 1.0, "> 1 so a new edge starts longer than the threshold")?;
         check("t2_area", cfg.t2_area, cfg.t2_area >= 0.0, "≥ 0 (0 disables T2)")?;
+        check("implicit_tol", cfg.implicit_tol, cfg.implicit_tol > 0.0 && cfg.implicit_tol < 1.0, "in (0, 1)")?;
         if cfg.t1_length > 0.0 {
             let typical = (mesh.n_cells() as f64).recip()
                 * (0..mesh.n_cells()).map(|c| mesh.perimeter(c) / mesh.cells()[c].len() as f64).sum::<f64>();
@@ -1018,6 +1042,7 @@ impl Simulation {
                     let scan2 = Self::cell_pass(wrap_space, &self.model, k, &predictor, 0.0, 0.0);
                     if let Some((c, a)) = scan2.inverted {
                         k.predictor = predictor;
+                        k.fresh = false; // the corner forces are the predictor's now
                         let id = self.mesh.cell_ids()[c];
                         return Err(self.diverged(format!("cell {id} inverts in the predictor stage (area {a:.3e}); reduce dt")));
                     }
@@ -1033,6 +1058,14 @@ impl Simulation {
                 } else {
                     predictor_bad
                 }
+            }
+            Integrator::Implicit => {
+                let solved = implicit::solve(wrap_space, &self.model, self.cfg.implicit_tol, k, pos, &ctx, &mut self.counters);
+                if let Err(what) = solved {
+                    k.fresh = false; // the corner forces are those of the last iterate
+                    return Err(self.diverged(what));
+                }
+                None
             }
         };
         if let Some(v) = bad {
@@ -1077,7 +1110,14 @@ impl Simulation {
                 self.mesh = mesh;
                 self.mesh.pos = before_move;
                 self.mesh.space = box_before;
-                self.counters = Counters { substeps: self.counters.substeps, ..counters };
+                let c = self.counters;
+                // The cost of the failed attempt stays counted.
+                self.counters = Counters {
+                    substeps: c.substeps,
+                    newton_iterations: c.newton_iterations,
+                    linear_iterations: c.linear_iterations,
+                    ..counters
+                };
                 self.events.truncate(n_events);
                 self.touched.clear();
                 self.slots_shifted = false;

@@ -233,6 +233,8 @@ fn counters_dict(c: Counters) -> HashMap<&'static str, u64> {
         ("moves_rejected", c.moves_rejected),
         ("t2", c.t2),
         ("t2_rejected", c.t2_rejected),
+        ("newton_iterations", c.newton_iterations),
+        ("linear_iterations", c.linear_iterations),
     ])
 }
 
@@ -243,7 +245,7 @@ struct PySim(sim::Simulation);
 #[pymethods]
 impl PySim {
     #[new]
-    #[pyo3(signature = (mesh, model, *, dt, eta, motility, frame, seed, t1_length, t1_reset_factor, t2_area, threads, integrator, validate))]
+    #[pyo3(signature = (mesh, model, *, dt, eta, motility, frame, seed, t1_length, t1_reset_factor, t2_area, threads, integrator, validate, implicit_tol=1e-10))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         mesh: &PyMesh,
@@ -259,6 +261,7 @@ impl PySim {
         threads: Option<usize>,
         integrator: &str,
         validate: bool,
+        implicit_tol: f64,
     ) -> PyResult<Self> {
         let frame = match frame {
             "material" => Frame::Material,
@@ -276,6 +279,7 @@ impl PySim {
             t2_area,
             threads,
             integrator: Integrator::from_name(integrator).map_err(to_py)?,
+            implicit_tol,
             validate_every_step: validate,
         };
         Ok(Self(sim::Simulation::new(mesh.0.clone(), model.0, cfg).map_err(to_py)?))
@@ -383,6 +387,8 @@ impl PySim {
             moves_rejected: get("moves_rejected"),
             t2: get("t2"),
             t2_rejected: get("t2_rejected"),
+            newton_iterations: get("newton_iterations"),
+            linear_iterations: get("linear_iterations"),
         };
         self.0.restore(mesh.0.clone(), step, c).map_err(to_py)
     }

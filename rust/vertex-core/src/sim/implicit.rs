@@ -1,0 +1,377 @@
+//! Backward Euler on the deterministic part, solved by Newton–Krylov.
+//!
+//! Over an interval of length `h = dt/η` (a whole step, or a part of it when the step is
+//! sub-stepped), the new positions solve
+//!
+//! ```text
+//! R(x) = x − b − h F(x) = 0,   b = x0 + Δx_stream + Δξ
+//! ```
+//!
+//! where `F` is the force of the energy plus the external and body forces (evaluated at the
+//! new positions), `Δξ = sqrt(2 M dt/η) N` is exactly the noise the Euler step draws (same
+//! counter-based generator, streams and Brownian-bridge splits), and `Δx_stream = Δε y x̂` is
+//! the affine streaming of a box shear, as in the Euler step. Clamped vertices are not
+//! unknowns: they stay, or follow the imposed clamped shear, exactly as in the Euler step.
+//!
+//! Newton's method starts from the explicit Euler predictor `x = b + h F(x0)` (or from `b`
+//! when the predictor inverts a cell or is no closer), and solves each linear system
+//! `J δ = −R`, `J = I − h ∂F/∂x`, with restarted GMRES. `J` is applied matrix-free with the
+//! analytic derivative of the forces ([`cell_corner_force_jvp`], one pass over the cells
+//! and one per-vertex gather in fixed order, like the force). A backtracking line search on
+//! `‖R‖₂` rejects steps that invert a cell. The solve stops when
+//! `‖R‖∞ ≤ implicit_tol · h · max(‖F(x0)‖∞, λ A0^{3/2})` — `implicit_tol` times the length an
+//! Euler step with the current force (at least the model's force scale) would move a vertex.
+//! If that is not reached in [`MAX_NEWTON`] iterations the move fails (a divergence), so the
+//! step is retaken in halves like any failed move. Every reduction (dot products, norms) is
+//! summed over fixed chunks in a fixed order: results do not depend on the thread count.
+
+use rayon::prelude::*;
+
+use super::{Counters, Gather, Kernel, Simulation, VERTEX_CHUNK, VertexCtx};
+use crate::geometry::{Space, Vec2};
+use crate::model::{Model, cell_corner_force_jvp};
+
+/// Newton iterations before a move counts as failed.
+pub(super) const MAX_NEWTON: u32 = 25;
+/// GMRES restart length.
+const RESTART: usize = 20;
+/// Matrix–vector products per linear solve at most.
+const MAX_LINEAR: usize = 300;
+/// Backtracking halvings of a Newton step at most.
+const MAX_BACKTRACK: u32 = 6;
+/// Relative residual each linear solve aims for (inexact Newton forcing term).
+const FORCING: f64 = 1e-4;
+
+/// Work arrays of the solve, kept between steps.
+#[derive(Debug, Default)]
+pub(super) struct Work {
+    /// Base point `b` (old positions, streaming, noise; clamped targets).
+    base: Vec<Vec2>,
+    /// Whether each vertex is an unknown (not clamped).
+    free: Vec<bool>,
+    /// Displacement `d = x − b` of the current iterate.
+    d: Vec<Vec2>,
+    /// Positions `wrap(b + d)` of the last evaluated point.
+    p: Vec<Vec2>,
+    /// Residual at the last evaluated point.
+    r: Vec<Vec2>,
+    /// Newton direction.
+    delta: Vec<Vec2>,
+    /// Trial displacement of the line search.
+    trial: Vec<Vec2>,
+    /// Accepted iterate's positions and residual (kept while a trial is evaluated).
+    p_ok: Vec<Vec2>,
+    r_ok: Vec<Vec2>,
+    /// Corner force derivatives (layout of the kernel's corner forces).
+    corner_jv: Vec<Vec2>,
+    /// Krylov basis and a work vector.
+    basis: Vec<Vec<Vec2>>,
+    w: Vec<Vec2>,
+    rhs: Vec<Vec2>,
+}
+
+/// `Σ a·b`, summed over fixed chunks in order (independent of the thread count).
+fn dot(a: &[Vec2], b: &[Vec2]) -> f64 {
+    let parts: Vec<f64> =
+        a.par_chunks(VERTEX_CHUNK).zip(b.par_chunks(VERTEX_CHUNK)).map(|(x, y)| x.iter().zip(y).map(|(p, q)| p.dot(q)).sum()).collect();
+    parts.iter().sum()
+}
+
+fn norm2(a: &[Vec2]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// Largest component magnitude (`NaN` if any is not finite).
+fn norm_inf(a: &[Vec2]) -> f64 {
+    let parts: Vec<f64> = a
+        .par_chunks(VERTEX_CHUNK)
+        .map(|x| x.iter().fold(0.0f64, |m, p| if p.x.is_finite() && p.y.is_finite() { m.max(p.x.abs()).max(p.y.abs()) } else { f64::NAN }))
+        .collect();
+    parts.iter().fold(0.0f64, |m, &x| if m.is_nan() || x.is_nan() { f64::NAN } else { m.max(x) })
+}
+
+/// `y += a x`.
+fn axpy(y: &mut [Vec2], a: f64, x: &[Vec2]) {
+    y.par_iter_mut().zip(x.par_iter()).for_each(|(p, q)| *p += q * a);
+}
+
+/// Residual norms at a point: `(‖R‖∞, ‖R‖₂)`.
+#[derive(Debug, Clone, Copy)]
+struct Norms {
+    inf: f64,
+    two: f64,
+}
+
+/// The problem of one move.
+struct Problem<'a, S: Space> {
+    space: S,
+    model: &'a Model,
+    h: f64,
+    ctx: &'a VertexCtx<'a>,
+}
+
+impl<S: Space> Problem<'_, S> {
+    /// Evaluate the residual at `b + d` into `w.p`, `w.r`; `None` if a cell inverts or a value
+    /// is not finite.
+    fn residual(&self, k: &mut Kernel, w: &mut Work, use_trial: bool) -> Option<Norms> {
+        let d = if use_trial { &w.trial } else { &w.d };
+        let (space, base) = (self.space, &w.base);
+        w.p.par_iter_mut().enumerate().for_each(|(v, p)| *p = space.wrap(base[v] + d[v]));
+        let scan = Simulation::cell_pass(self.space, self.model, k, &w.p, 0.0, 0.0);
+        if scan.inverted.is_some() {
+            return None;
+        }
+        let g = Gather::new(k, self.ctx.body);
+        let (p, free, h) = (&w.p, &w.free, self.h);
+        w.r.par_iter_mut().enumerate().for_each(|(v, r)| *r = if free[v] { d[v] - g.force(p, v) * h } else { Vec2::zeros() });
+        let inf = norm_inf(&w.r);
+        if !inf.is_finite() {
+            return None;
+        }
+        Some(Norms { inf, two: norm2(&w.r) })
+    }
+
+    /// `out = J z = z − h ∂F/∂x z` at positions `p` (identity on clamped vertices).
+    fn apply(&self, k: &Kernel, p: &[Vec2], free: &[bool], corner_jv: &mut [Vec2], z: &[Vec2], out: &mut [Vec2]) {
+        let mut slices = Vec::with_capacity(k.chunks.len());
+        let mut rest = &mut corner_jv[..];
+        for &(s, e) in &k.chunks {
+            let (head, tail) = rest.split_at_mut(k.cell_off[e] - k.cell_off[s]);
+            slices.push(head);
+            rest = tail;
+        }
+        let (space, model) = (self.space, self.model);
+        k.chunks.par_iter().zip(slices).for_each(|(&(s, e), out)| {
+            let (mut ring, mut dir, mut scratch) = (Vec::with_capacity(16), Vec::with_capacity(16), Vec::with_capacity(32));
+            let base = k.cell_off[s];
+            for c in s..e {
+                let vs = &k.cell_vtx[k.cell_off[c]..k.cell_off[c] + k.cell_len[c] as usize];
+                ring.clear();
+                dir.clear();
+                let mut r = p[vs[0] as usize];
+                ring.push(r);
+                for w in vs.windows(2) {
+                    r += space.delta(p[w[0] as usize], p[w[1] as usize]);
+                    ring.push(r);
+                }
+                dir.extend(vs.iter().map(|&v| z[v as usize]));
+                let o = k.cell_off[c] - base;
+                cell_corner_force_jvp(model, k.cell_bnd[c], &ring, &dir, &mut scratch, &mut out[o..o + vs.len()]);
+            }
+        });
+        let corner_jv = &*corner_jv;
+        let (h, body) = (self.h, self.ctx.body);
+        out.par_iter_mut().enumerate().for_each(|(v, o)| {
+            if !free[v] {
+                *o = z[v];
+                return;
+            }
+            let mut df = Vec2::zeros();
+            let s = k.vtx_off[v];
+            for &c in &k.vtx_corner[s..s + k.vtx_len[v] as usize] {
+                df += corner_jv[c as usize];
+            }
+            if let Some(b) = body {
+                df.x += b.f0 * b.k0 * (b.k0 * p[v].y + b.phase).cos() * z[v].y;
+            }
+            *o = z[v] - df * h;
+        });
+    }
+
+    /// Restarted GMRES for `J x = rhs` from `x = 0`, to `‖rhs − J x‖₂ ≤ atol`. Returns the
+    /// number of products with `J`; `x` is the best iterate found.
+    fn gmres(&self, k: &Kernel, w: &mut Work, atol: f64) -> usize {
+        let n = w.rhs.len();
+        w.delta.clear();
+        w.delta.resize(n, Vec2::zeros());
+        if w.basis.len() < RESTART + 1 {
+            w.basis.resize_with(RESTART + 1, Vec::new);
+        }
+        for b in &mut w.basis {
+            b.resize(n, Vec2::zeros());
+        }
+        w.w.resize(n, Vec2::zeros());
+        let mut products = 0;
+        let mut corner_jv = std::mem::take(&mut w.corner_jv);
+        corner_jv.resize(k.corner.len(), Vec2::zeros());
+        // Residual of the current x (x = 0 at first).
+        w.basis[0].copy_from_slice(&w.rhs);
+        loop {
+            let beta = norm2(&w.basis[0]);
+            if beta.is_nan() || beta <= atol || products >= MAX_LINEAR {
+                break;
+            }
+            let inv = beta.recip();
+            w.basis[0].par_iter_mut().for_each(|x| *x *= inv);
+            let mut hess = [[0.0f64; RESTART]; RESTART + 1];
+            let (mut cs, mut sn) = ([0.0f64; RESTART], [0.0f64; RESTART]);
+            let mut g = [0.0f64; RESTART + 1];
+            g[0] = beta;
+            let mut m = 0;
+            for j in 0..RESTART {
+                let (head, tail) = w.basis.split_at_mut(j + 1);
+                self.apply(k, &w.p, &w.free, &mut corner_jv, &head[j], &mut tail[0]);
+                products += 1;
+                for (i, vi) in head.iter().enumerate() {
+                    let hij = dot(&tail[0], vi);
+                    hess[i][j] = hij;
+                    axpy(&mut tail[0], -hij, vi);
+                }
+                let hn = norm2(&tail[0]);
+                hess[j + 1][j] = hn;
+                if hn > 0.0 {
+                    let inv = hn.recip();
+                    tail[0].par_iter_mut().for_each(|x| *x *= inv);
+                }
+                for i in 0..j {
+                    let (a, b) = (hess[i][j], hess[i + 1][j]);
+                    hess[i][j] = cs[i] * a + sn[i] * b;
+                    hess[i + 1][j] = -sn[i] * a + cs[i] * b;
+                }
+                let (a, b) = (hess[j][j], hess[j + 1][j]);
+                let rho = a.hypot(b);
+                (cs[j], sn[j]) = if rho > 0.0 { (a / rho, b / rho) } else { (1.0, 0.0) };
+                hess[j][j] = rho;
+                hess[j + 1][j] = 0.0;
+                g[j + 1] = -sn[j] * g[j];
+                g[j] *= cs[j];
+                m = j + 1;
+                if g[j + 1].abs() <= atol || hn.is_nan() || hn <= 0.0 || products >= MAX_LINEAR {
+                    break;
+                }
+            }
+            // Back substitution, then x += V y.
+            let mut y = [0.0f64; RESTART];
+            for i in (0..m).rev() {
+                let s: f64 = ((i + 1)..m).map(|l| hess[i][l] * y[l]).sum();
+                y[i] = if hess[i][i] != 0.0 { (g[i] - s) / hess[i][i] } else { 0.0 };
+            }
+            for (i, &yi) in y.iter().enumerate().take(m) {
+                axpy(&mut w.delta, yi, &w.basis[i]);
+            }
+            if g[m].abs() <= atol || products >= MAX_LINEAR {
+                break;
+            }
+            // Restart from the true residual rhs − J x.
+            let (head, tail) = w.basis.split_at_mut(1);
+            self.apply(k, &w.p, &w.free, &mut corner_jv, &w.delta, &mut tail[0]);
+            products += 1;
+            let (rhs, jx) = (&w.rhs, &tail[0]);
+            head[0].par_iter_mut().enumerate().for_each(|(v, x)| *x = rhs[v] - jx[v]);
+        }
+        w.corner_jv = corner_jv;
+        products
+    }
+}
+
+/// One backward-Euler move into `k.trial`. `Err` is the reason it failed (a divergence).
+pub(super) fn solve<S: Space>(
+    space: S,
+    model: &Model,
+    tol_rel: f64,
+    k: &mut Kernel,
+    pos: &[Vec2],
+    ctx: &VertexCtx<'_>,
+    counters: &mut Counters,
+) -> std::result::Result<(), String> {
+    let mut w = std::mem::take(&mut k.implicit);
+    let out = solve_with(space, model, tol_rel, k, &mut w, pos, ctx, counters);
+    k.implicit = w;
+    out
+}
+
+#[allow(clippy::too_many_arguments)]
+fn solve_with<S: Space>(
+    space: S,
+    model: &Model,
+    tol_rel: f64,
+    k: &mut Kernel,
+    w: &mut Work,
+    pos: &[Vec2],
+    ctx: &VertexCtx<'_>,
+    counters: &mut Counters,
+) -> std::result::Result<(), String> {
+    let n = pos.len();
+    let h = ctx.dt / ctx.eta;
+    for buf in [&mut w.base, &mut w.d, &mut w.p, &mut w.r, &mut w.trial, &mut w.rhs, &mut w.p_ok, &mut w.r_ok] {
+        buf.resize(n, Vec2::zeros());
+    }
+    w.free.resize(n, true);
+    let (amp, clamped) = (&k.amp, &k.clamped);
+    w.free.par_iter_mut().enumerate().for_each(|(v, f)| *f = clamped.is_empty() || !clamped[v]);
+    // Base point: the Euler update without the force (same noise, streaming, clamping).
+    w.base.par_iter_mut().enumerate().for_each(|(v, b)| *b = ctx.advance(space, pos[v], Vec2::zeros(), v, amp, clamped));
+    // Euler predictor from the forces at the old positions (the kernel's corner forces are current).
+    let g = Gather::new(k, ctx.body);
+    let free = &w.free;
+    w.d.par_iter_mut().enumerate().for_each(|(v, d)| *d = if free[v] { g.force(pos, v) * h } else { Vec2::zeros() });
+    let f_scale = norm_inf(&w.d) / h;
+    if !f_scale.is_finite() {
+        return Err("non-finite force at the start of the implicit step".into());
+    }
+    let tol = tol_rel * h * f_scale.max(model.lam * model.a0.powf(1.5));
+    let problem = Problem { space, model, h, ctx };
+    let predictor_len = norm2(&w.d);
+    let mut norms = problem.residual(k, w, false);
+    // The predictor can overshoot at large dt: start from the base point if that is better.
+    if norms.is_none_or(|r| r.two >= predictor_len && predictor_len > 0.0) {
+        w.p_ok.copy_from_slice(&w.p);
+        w.r_ok.copy_from_slice(&w.r);
+        w.trial.iter_mut().for_each(|d| *d = Vec2::zeros());
+        let alt = problem.residual(k, w, true);
+        match (norms, alt) {
+            (_, Some(a)) if norms.is_none_or(|r| a.two < r.two) => {
+                std::mem::swap(&mut w.d, &mut w.trial);
+                norms = alt;
+            }
+            (Some(_), _) => {
+                std::mem::swap(&mut w.p, &mut w.p_ok);
+                std::mem::swap(&mut w.r, &mut w.r_ok);
+            }
+            (None, _) => {}
+        }
+    }
+    let Some(mut cur) = norms else {
+        return Err("the implicit step's starting point inverts a cell; reduce dt or the motility".into());
+    };
+    let mut iterations = 0;
+    while cur.inf > tol {
+        if iterations == MAX_NEWTON {
+            return Err(format!(
+                "the implicit solve did not converge in {MAX_NEWTON} Newton iterations (‖R‖∞ = {:.2e}, tolerance {tol:.2e}); reduce dt",
+                cur.inf
+            ));
+        }
+        iterations += 1;
+        counters.newton_iterations += 1;
+        // J δ = −R.
+        w.rhs.par_iter_mut().zip(w.r.par_iter()).for_each(|(b, r)| *b = -r);
+        let products = problem.gmres(k, w, (FORCING * cur.two).max(0.1 * tol));
+        counters.linear_iterations += products as u64;
+        // Backtracking line search on ‖R‖₂; rejects steps that invert a cell.
+        w.p_ok.copy_from_slice(&w.p);
+        w.r_ok.copy_from_slice(&w.r);
+        let mut alpha = 1.0;
+        let mut accepted = None;
+        for _ in 0..=MAX_BACKTRACK {
+            let (d, delta) = (&w.d, &w.delta);
+            w.trial.par_iter_mut().enumerate().for_each(|(v, t)| *t = d[v] + delta[v] * alpha);
+            if let Some(next) = problem.residual(k, w, true)
+                && (next.two < (1.0 - 1e-4 * alpha) * cur.two || next.inf <= tol)
+            {
+                accepted = Some(next);
+                break;
+            }
+            alpha *= 0.5;
+        }
+        let Some(next) = accepted else {
+            return Err(format!("the implicit Newton step made no progress (‖R‖∞ = {:.2e}, tolerance {tol:.2e}); reduce dt", cur.inf));
+        };
+        std::mem::swap(&mut w.d, &mut w.trial);
+        cur = next;
+    }
+    // Converged: free vertices at wrap(b + d), clamped ones exactly at their targets.
+    let (base, free, p) = (&w.base, &w.free, &w.p);
+    k.trial.par_iter_mut().enumerate().for_each(|(v, t)| *t = if free[v] { p[v] } else { base[v] });
+    Ok(())
+}
