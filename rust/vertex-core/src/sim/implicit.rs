@@ -19,7 +19,7 @@
 //! analytic derivative of the forces ([`cell_corner_force_jvp`], one pass over the cells
 //! and one per-vertex gather in fixed order, like the force). A backtracking line search on
 //! `‖R‖₂` rejects steps that invert a cell. The solve stops when
-//! `‖R‖∞ ≤ implicit_tol · h · max(‖F(x0)‖∞, λ A0^{3/2})` — `implicit_tol` times the length an
+//! `‖R‖∞ ≤ implicit_tol · h · max(‖F(x0)‖∞, λ A0^{3/2} + β A0^{1/2} + |γ|)` — `implicit_tol` times the length an
 //! Euler step with the current force (at least the model's force scale) would move a vertex.
 //! If that is not reached in [`MAX_NEWTON`] iterations the move fails (a divergence), so the
 //! step is retaken in halves like any failed move. Every reduction (dot products, norms) is
@@ -68,6 +68,12 @@ pub(super) struct Work {
     basis: Vec<Vec<Vec2>>,
     w: Vec<Vec2>,
     rhs: Vec<Vec2>,
+}
+
+/// The model's force scale `λ A0^{3/2} + β A0^{1/2} + |γ|` (the size of each term of `−∇U`
+/// on a cell of area `A0`), the floor of the Newton tolerance's force.
+fn force_scale(model: &Model) -> f64 {
+    model.lam * model.a0.powf(1.5) + model.beta * model.a0.sqrt() + model.gamma.abs()
 }
 
 /// `Σ a·b`, summed over fixed chunks in order (independent of the thread count).
@@ -309,7 +315,7 @@ fn solve_with<S: Space>(
     if !f_scale.is_finite() {
         return Err("non-finite force at the start of the implicit step".into());
     }
-    let tol = tol_rel * h * f_scale.max(model.lam * model.a0.powf(1.5));
+    let tol = tol_rel * h * f_scale.max(force_scale(model));
     let problem = Problem { space, model, h, ctx };
     let predictor_len = norm2(&w.d);
     let mut norms = problem.residual(k, w, false);
@@ -374,4 +380,181 @@ fn solve_with<S: Space>(
     let (base, free, p) = (&w.base, &w.free, &w.p);
     k.trial.par_iter_mut().enumerate().for_each(|(v, t)| *t = if free[v] { p[v] } else { base[v] });
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::{Rng, SeedableRng, rngs::StdRng};
+
+    use crate::Error;
+    use crate::geometry::Vec2;
+    use crate::mesh::Mesh;
+    use crate::model::Model;
+    use crate::motility::Field;
+    use crate::sim::{Integrator, ShearMode, ShearProtocol, SimConfig, Simulation};
+
+    fn jittered(nx: usize, ny: usize, periodic: bool, seed: u64, amount: f64) -> Mesh {
+        let mut m = Mesh::hexagonal(nx, ny, periodic).unwrap();
+        let mut rng = StdRng::seed_from_u64(seed);
+        let pos: Vec<Vec2> =
+            m.positions().iter().map(|p| p + Vec2::new(rng.random_range(-amount..amount), rng.random_range(-amount..amount))).collect();
+        m.set_positions(&pos).unwrap();
+        m.validate().unwrap();
+        m
+    }
+
+    fn deterministic(integrator: Integrator, dt: f64) -> SimConfig {
+        SimConfig { dt, integrator, t1_length: 0.0, t2_area: 0.0, threads: Some(1), ..SimConfig::default() }
+    }
+
+    fn run(mesh: &Mesh, model: Model, cfg: SimConfig, duration: f64) -> crate::Result<Simulation> {
+        let n = (duration / cfg.dt).round() as u64;
+        let mut sim = Simulation::new(mesh.clone(), model, cfg)?;
+        sim.run_steps(n)?;
+        Ok(sim)
+    }
+
+    fn max_diff(a: &Mesh, b: &Mesh) -> f64 {
+        (0..a.n_vertices()).map(|v| a.delta_to(b.positions()[v], v).amax()).fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn implicit_relaxes_to_the_euler_state() {
+        let mesh = jittered(6, 6, true, 3, 0.1);
+        // A solid (p0 = 3.6); its slowest mode decays at a rate ≈ 0.02, so at t = 200 the
+        // largest force is ≈ 5e-6.
+        let model = Model::new(10.0, 1.0, 0.2, -1.44).unwrap();
+        let euler = run(&mesh, model, deterministic(Integrator::Euler, 0.02), 200.0).unwrap();
+        let implicit = run(&mesh, model, deterministic(Integrator::Implicit, 0.02), 200.0).unwrap();
+        let (e0, e1, e2) = (model.energy(&mesh), model.energy(euler.mesh()), model.energy(implicit.mesh()));
+        assert!(e2 < e0 - 1.0, "implicit relaxation lowered the energy only from {e0} to {e2}");
+        assert!((e1 - e2).abs() < 1e-9 * e1.abs(), "relaxed energies differ: Euler {e1}, implicit {e2}");
+        let fmax = model.forces(implicit.mesh()).iter().map(|f| f.amax()).fold(0.0, f64::max);
+        let d = max_diff(euler.mesh(), implicit.mesh());
+        assert!(fmax < 2e-5, "implicit state not relaxed: max force {fmax} (distance to Euler's {d})");
+        assert!(d < 5e-6, "relaxed states differ by {d}");
+        let c = implicit.counters();
+        assert!(c.newton_iterations > 0 && c.linear_iterations >= c.newton_iterations, "{c:?}");
+        assert_eq!(euler.counters().newton_iterations, 0);
+    }
+
+    #[test]
+    fn implicit_is_first_order_in_dt() {
+        let mesh = jittered(5, 5, false, 7, 0.12);
+        let model = Model::new(1.0, 1.0, 0.1, -0.74).unwrap();
+        let t = 0.5;
+        let reference = run(&mesh, model, deterministic(Integrator::Heun, 1.25e-4), t).unwrap();
+        let err = |dt: f64| max_diff(run(&mesh, model, deterministic(Integrator::Implicit, dt), t).unwrap().mesh(), reference.mesh());
+        let (e1, e2, e3) = (err(0.02), err(0.01), err(0.005));
+        for (a, b) in [(e1, e2), (e2, e3)] {
+            let order = (a / b).log2();
+            assert!((order - 1.0).abs() < 0.15, "observed order {order} (errors {e1:.3e}, {e2:.3e}, {e3:.3e})");
+        }
+        // Backward and forward Euler err on opposite sides, by about the same amount.
+        let euler = max_diff(run(&mesh, model, deterministic(Integrator::Euler, 0.01), t).unwrap().mesh(), reference.mesh());
+        assert!(euler > 0.5 * e2 && euler < 2.0 * e2, "Euler error {euler:.3e}, implicit {e2:.3e}");
+    }
+
+    #[test]
+    fn implicit_is_stable_where_euler_diverges() {
+        // Stiff area term: explicit Euler is stable at dt = 7.5e-3 and diverges from 1e-2 on
+        // (measured); the implicit step is stable at 16 times that.
+        let mesh = jittered(6, 6, true, 3, 0.1);
+        let model = Model::new(50.0, 1.0, 0.1, -0.74).unwrap();
+        let dt = 0.04;
+        match run(&mesh, model, deterministic(Integrator::Euler, dt), 40.0) {
+            Err(Error::Diverged { .. }) => {}
+            other => panic!("expected Euler to diverge at dt = {dt}, got {:?}", other.map(|s| model.energy(s.mesh()))),
+        }
+        let mut sim = Simulation::new(mesh.clone(), model, deterministic(Integrator::Implicit, dt)).unwrap();
+        let mut energy = model.energy(&mesh);
+        for _ in 0..40 {
+            sim.run_steps(25).unwrap();
+            let e = model.energy(sim.mesh());
+            assert!(e <= energy + 1e-12 * energy.abs(), "energy rose from {energy} to {e}");
+            energy = e;
+        }
+        assert_eq!(sim.counters().substeps, 0);
+        let fine = run(&mesh, model, deterministic(Integrator::Euler, 2.5e-3), 40.0).unwrap();
+        assert!((model.energy(fine.mesh()) - energy).abs() < 1e-6, "{} vs {energy}", model.energy(fine.mesh()));
+    }
+
+    #[test]
+    fn implicit_draws_the_euler_noise() {
+        // Negligible forces: backward and forward Euler coincide, so the trajectories with
+        // the same seed agree to rounding, including the affine streaming of a box shear.
+        let mesh = Mesh::hexagonal(8, 8, true).unwrap();
+        let model = Model::new(1e-9, 1.0, 0.0, 0.0).unwrap();
+        let noisy = |integrator| SimConfig {
+            motility: Field::Uniform(1e-4),
+            seed: 5,
+            integrator,
+            t1_length: 0.0,
+            t2_area: 0.0,
+            threads: Some(1),
+            ..SimConfig::default()
+        };
+        let shear = ShearProtocol::new(0.0, 0.05, 2.0, 0.0, ShearMode::Box).unwrap();
+        let mut sims: Vec<Simulation> = [Integrator::Euler, Integrator::Implicit]
+            .into_iter()
+            .map(|i| {
+                let mut s = Simulation::new(mesh.clone(), model, noisy(i)).unwrap();
+                s.set_shear(Some(shear)).unwrap();
+                s.run_steps(200).unwrap();
+                s
+            })
+            .collect();
+        let (b, a) = (sims.pop().unwrap(), sims.pop().unwrap());
+        let moved = max_diff(&mesh, a.mesh());
+        assert!(moved > 0.01, "the noise moved the vertices by only {moved}");
+        let d = max_diff(a.mesh(), b.mesh());
+        assert!(d < 1e-12, "Euler and implicit differ by {d} with negligible forces");
+        // A different seed gives a different realisation.
+        let mut other = Simulation::new(mesh.clone(), model, SimConfig { seed: 6, ..noisy(Integrator::Implicit) }).unwrap();
+        other.set_shear(Some(shear)).unwrap();
+        other.run_steps(200).unwrap();
+        assert!(max_diff(other.mesh(), b.mesh()) > 1e-3);
+    }
+
+    #[test]
+    fn implicit_holds_clamped_vertices_and_is_thread_independent() {
+        let mesh = jittered(24, 24, true, 11, 0.08); // more cells and vertices than one chunk
+        let model = Model::new(1.0, 1.0, 0.1, -0.74).unwrap();
+        let run_with = |threads| {
+            let cfg = SimConfig {
+                motility: Field::Uniform(0.01),
+                seed: 3,
+                integrator: Integrator::Implicit,
+                t1_length: 0.04,
+                threads: Some(threads),
+                ..SimConfig::default()
+            };
+            let mut sim = Simulation::new(mesh.clone(), model, cfg).unwrap();
+            let ids: Vec<u64> = sim.mesh().vertex_ids()[..40].to_vec();
+            sim.set_clamped(&ids).unwrap();
+            sim.run_steps(60).unwrap();
+            (sim.mesh().positions().to_vec(), sim.mesh().vertex_ids().to_vec(), sim.counters())
+        };
+        let (p1, ids1, c1) = run_with(1);
+        let (p2, ids2, c2) = run_with(2);
+        assert_eq!(ids1, ids2);
+        assert!(p1.iter().zip(&p2).all(|(a, b)| a.x.to_bits() == b.x.to_bits() && a.y.to_bits() == b.y.to_bits()));
+        assert_eq!(c1, c2);
+        // Clamped vertices did not move.
+        let start: std::collections::HashMap<u64, Vec2> = mesh.vertex_ids().iter().copied().zip(mesh.positions().iter().copied()).collect();
+        for (id, p) in ids1.iter().zip(&p1).take(40) {
+            assert_eq!(start[id], *p, "clamped vertex {id} moved");
+        }
+    }
+
+    #[test]
+    fn implicit_tolerance_is_checked() {
+        let mesh = Mesh::hexagonal(4, 4, true).unwrap();
+        let model = Model::new(1.0, 1.0, 0.1, -0.74).unwrap();
+        for tol in [0.0, -1.0, 1.0, f64::NAN] {
+            let err = Simulation::new(mesh.clone(), model, SimConfig { implicit_tol: tol, ..SimConfig::default() }).unwrap_err();
+            assert!(err.to_string().contains("implicit_tol"), "{err}");
+        }
+        assert_eq!(Integrator::from_name("implicit").unwrap(), Integrator::Implicit);
+    }
 }
