@@ -167,7 +167,8 @@ def test_bad_meshes_get_clear_errors(kwargs, match):
     (dict(motility=-0.1), "motility"), (dict(motility="high"), "motility"),
     (dict(t1_length=-1.0), "t1_length"), (dict(t1_length=0.5), "t1_length"),
     (dict(t2_area=2.0), "t2_area"), (dict(integrator="rk4"), "integrator"),
-    (dict(integrator="implicit"), "implicit"), (dict(threads=0), "threads"), (dict(seed=-1), "seed"),
+    (dict(implicit_tol=0.0), "implicit_tol"), (dict(implicit_tol=1.0), "implicit_tol"),
+    (dict(threads=0), "threads"), (dict(seed=-1), "seed"),
     (dict(frame="body"), "frame"), (dict(t1_reset_factor=0.5), "t1_reset_factor"),
 ])
 def test_bad_settings_get_clear_errors(kwargs, match):

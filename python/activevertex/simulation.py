@@ -20,7 +20,7 @@ from activevertex.model import Model
 from activevertex.motility import Field, as_field
 from activevertex.tissue import Tissue
 
-INTEGRATORS = ("euler", "heun")
+INTEGRATORS = ("euler", "heun", "implicit")
 FRAMES = ("material", "lab")
 
 
@@ -49,8 +49,21 @@ class Simulation:
         Time step (default 2.5e-3, the study's).
     motility : float or motility field
         ``M`` (energy units; an effective temperature). A number means uniform.
-    integrator : {"euler", "heun"}
-        Euler–Maruyama, or stochastic Heun (two force evaluations, same noise).
+    integrator : {"euler", "heun", "implicit"}
+        How the deterministic part is integrated; all three add the same noise
+        ``sqrt(2 M dt / η) ξ`` (same seed, same realisation).
+
+        - ``"euler"`` (default): Euler–Maruyama, one force evaluation per step; order 1 without
+          noise (strong order 1/2 with it).
+        - ``"heun"``: stochastic Heun (predictor–corrector), two force evaluations per step;
+          order 2 without noise.
+        - ``"implicit"``: backward Euler on the deterministic part (the study's scheme),
+          ``r' = r + dt F(r')/η + ξ``, solved by Newton–Krylov (GMRES with the analytic force
+          derivative); order 1, stable at steps far beyond Euler's limit for stiff tissues.
+          A step costs one force evaluation per Newton iteration and line-search trial plus
+          one force-derivative pass per GMRES iteration (about 4–5 passes per step at the default
+          dt; ``counters["newton_iterations"]`` and ``counters["linear_iterations"]`` count them).
+          A step whose solve does not converge is retaken in halves like any failed move.
     seed : int or None
         Noise seed; ``None`` draws one from the OS and stores it in :attr:`seed`.
     t1_length : float
@@ -66,6 +79,10 @@ class Simulation:
         Whether motility moves with the cells or stays in space (see ``activevertex.motility``).
     validate : bool
         Check every mesh invariant after every step (slow; for debugging).
+    implicit_tol : float
+        Newton tolerance of ``"implicit"``, in (0, 1): a step is solved when the residual
+        ``max |r' − r − dt F(r')/η − ξ|`` is below ``implicit_tol · (dt/η) · max(max|F(r)|,
+        λ A0^{3/2} + β A0^{1/2} + |γ|)``, that fraction of an Euler step's largest move.
 
     Examples
     --------
@@ -79,14 +96,13 @@ class Simulation:
     def __init__(self, tissue: Tissue, model: Model, dt: float = 2.5e-3, motility: Any = 0.0,
                  integrator: str = "euler", seed: int | None = 0, t1_length: float = 0.04,
                  t2_area: float = 0.05, threads: int | None = None, *, frame: str = "material",
-                 t1_reset_factor: float = 1.5, validate: bool = False) -> None:
+                 t1_reset_factor: float = 1.5, validate: bool = False, implicit_tol: float = 1e-10) -> None:
         if not isinstance(tissue, Tissue):
             raise TypeError(f"tissue must be a Tissue, got {type(tissue).__name__}")
         if not isinstance(model, Model):
             raise TypeError(f"model must be a Model, got {type(model).__name__}")
         if integrator not in INTEGRATORS:
-            hint = " (the implicit integrator is not available yet)" if integrator == "implicit" else ""
-            raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}{hint}")
+            raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
         if frame not in FRAMES:
             raise ValueError(f"frame must be one of {FRAMES}, got {frame!r}")
         if seed is None:
@@ -106,11 +122,15 @@ class Simulation:
         self.t1_length = finite("t1_length", t1_length, nonneg=True)
         self.t2_area = finite("t2_area", t2_area, nonneg=True)
         self.t1_reset_factor = finite("t1_reset_factor", t1_reset_factor, positive=True)
+        self.implicit_tol = finite("implicit_tol", implicit_tol, positive=True)
+        if not self.implicit_tol < 1:
+            raise ValueError(f"implicit_tol must be in (0, 1), got {implicit_tol!r}")
         self._initial = tissue
         self._sim = _core.Simulation(
             tissue._mesh, model._core, dt=self.dt, eta=model.eta, motility=self.motility.to_core(),
             frame=frame, seed=self.seed, t1_length=self.t1_length, t1_reset_factor=self.t1_reset_factor,
-            t2_area=self.t2_area, threads=threads, integrator=integrator, validate=bool(validate))
+            t2_area=self.t2_area, threads=threads, integrator=integrator, validate=bool(validate),
+            implicit_tol=self.implicit_tol)
         # Settings made after construction, recorded for state() (checkpoints).
         self._validate = bool(validate)
         self._clamped: list[int] = []
@@ -166,7 +186,9 @@ class Simulation:
 
     @property
     def counters(self) -> dict[str, int]:
-        """T1/T2 counts: applied (``t1``, of which ``t1_boundary``; ``t2``) and refused."""
+        """Event counts: T1/T2 applied (``t1``, of which ``t1_boundary``; ``t2``) and refused,
+        the guard's ``folds_reverted``, ``substeps``, ``moves_rejected``, and the implicit
+        integrator's ``newton_iterations`` and ``linear_iterations``."""
         return dict(self._sim.counters)
 
     @property
@@ -266,8 +288,8 @@ class Simulation:
         objects and Tissues (``activevertex.io.save_checkpoint`` writes it to a file).
 
         Keys: ``initial`` and ``tissue`` (Tissues: at construction, now), ``model`` (Model),
-        ``motility`` (field), ``config`` (dt, integrator, seed, frame, thresholds, threads,
-        validate), ``step``, ``counters``, ``next_vertex_id``, ``clamped`` (ids),
+        ``motility`` (field), ``config`` (dt, integrator, implicit_tol, seed, frame, thresholds,
+        threads, validate), ``step``, ``counters``, ``next_vertex_id``, ``clamped`` (ids),
         ``external_forces`` (``(ids, (n, 2) forces)`` or None), ``body_force`` (dict or None).
         Pending :meth:`take_events` rows are not part of it.
 
@@ -289,7 +311,8 @@ class Simulation:
             "initial": self._initial, "tissue": tissue, "model": self.model, "motility": self.motility,
             "config": {"dt": self.dt, "integrator": self.integrator, "seed": self.seed, "frame": self.frame,
                        "t1_length": self.t1_length, "t1_reset_factor": self.t1_reset_factor,
-                       "t2_area": self.t2_area, "threads": self.threads, "validate": self._validate},
+                       "t2_area": self.t2_area, "threads": self.threads, "validate": self._validate,
+                       "implicit_tol": self.implicit_tol},
             "step": self.step, "counters": counters, "next_vertex_id": next_vid,
             "clamped": list(self._clamped),
             "external_forces": None if self._external is None else (list(self._external[0]),
@@ -308,7 +331,8 @@ class Simulation:
         sim = cls(state["initial"], state["model"], dt=c["dt"], motility=state["motility"],
                   integrator=c["integrator"], seed=c["seed"], t1_length=c["t1_length"], t2_area=c["t2_area"],
                   threads=c.get("threads") if threads == "saved" else threads, frame=c["frame"],
-                  t1_reset_factor=c["t1_reset_factor"], validate=bool(c.get("validate", False)))
+                  t1_reset_factor=c["t1_reset_factor"], validate=bool(c.get("validate", False)),
+                  implicit_tol=float(c.get("implicit_tol", 1e-10)))
         mesh = state["tissue"]._mesh
         vids, cids = mesh.vertex_ids(), mesh.cell_ids()
         target = int(state.get("next_vertex_id", 0))
