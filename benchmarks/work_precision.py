@@ -168,6 +168,9 @@ def weak(tissue, model, dts, threads, t_warm, t_eq, t_measure, blocks):
         for r in rows:
             r[key + "_error"] = abs(r[key] - a)
             r[key + "_error_bar"] = math.hypot(r[key + "_se"], sa)
+            r[key + "_significant"] = r[key + "_error"] > 2 * r[key + "_error_bar"]
+        sig = [f"{r['integrator']} dt={r['dt']:.3g}" for r in rows if r[key + "_significant"]]
+        print(f"    {key}: bias > 2 error bars only for: {', '.join(sig) or 'none'}", flush=True)
         print(f"(b) dt → 0 extrapolation of {key}: {a:.5f} ± {sa:.5f}", flush=True)
     return out
 
