@@ -100,3 +100,15 @@ def test_implicit_tolerance_controls_the_solve(disordered_free):
         s.run(0.25)
     assert loose.counters["linear_iterations"] < tight.counters["linear_iterations"]
     assert np.abs(loose.tissue.vertices - tight.tissue.vertices).max() < 1e-6
+
+
+def test_implicit_settings_survive_a_checkpoint():
+    s = av.Simulation(av.Tissue.hexagonal(4, 4, periodic=True), av.Model(), integrator="implicit", implicit_tol=1e-6,
+                      motility=0.01, seed=2)
+    s.run_steps(5)
+    r = av.Simulation.from_state(s.state())
+    assert r.integrator == "implicit" and r.implicit_tol == 1e-6
+    assert r.counters["newton_iterations"] == s.counters["newton_iterations"] > 0
+    s.run_steps(5)
+    r.run_steps(5)
+    assert s.tissue.vertices.tobytes() == r.tissue.vertices.tobytes()
