@@ -32,6 +32,16 @@ pub struct CellGeometry {
     /// Corners where the boundary turns back (`û_{i−1} · û_i < 0`), bit `i` for corner
     /// `i` (corners from 63 on share bit 63): the precondition of a folded edge.
     pub sharp: u64,
+    /// Edges `i → i+1` that can have folded (bit `i`): their neighbours `i−1` and `i+1` can
+    /// cross only if the turns at corners `i` and `i+1` add up to at least π (the crossing
+    /// closes a triangle with them, whose absolute turns sum to 2π, the third one at most π),
+    /// i.e. `cos θ_i + cos θ_{i+1} ≤ 0`. Conservative (a small margin); every edge next to a
+    /// sharp corner in rings longer than 63 or with a zero-length edge.
+    pub fold_edges: u64,
+    /// Sharp corners `i` that can be the tip of a two-edge spike (bit `i`): edges `i−2` and
+    /// `i+1` can cross only if the absolute turns at corners `i−1, i, i+1` add up to at least π
+    /// (Fenchel: a closed polygon turns by at least 2π in total). Conservative like `fold_edges`.
+    pub fold_tips: u64,
 }
 
 impl Model {
@@ -202,23 +212,72 @@ pub fn cell_corner_forces(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGe
     let ka = -model.lam * (area - model.a0); // −2λ(A−A0) · ½
     let kp = -(2.0 * model.beta * perimeter + model.gamma);
     let mut sharp = 0u64;
+    // Cosines of the turns at the corners (the first 64), for the fold masks.
+    let mut cos = [0.0f64; 64];
     let corner = |p: Vec2, q: Vec2, u_prev: Vec2, u_next: Vec2| Vec2::new(q.y - p.y, p.x - q.x) * ka + (u_prev - u_next) * kp;
     let u_last = out[n - 1];
     let mut u_prev = u_last;
     for i in 0..n - 1 {
         let u_next = out[i];
-        if u_prev.dot(&u_next) < 0.0 {
+        let c = u_prev.dot(&u_next);
+        cos[i.min(63)] = c;
+        if c < 0.0 {
             sharp |= 1 << i.min(63);
         }
         let p = if i == 0 { r[n - 1] } else { r[i - 1] };
         out[i] = corner(p, r[i + 1], u_prev, u_next);
         u_prev = u_next;
     }
-    if u_prev.dot(&u_last) < 0.0 {
+    let c = u_prev.dot(&u_last);
+    cos[(n - 1).min(63)] = c;
+    if c < 0.0 {
         sharp |= 1 << (n - 1).min(63);
     }
     out[n - 1] = corner(r[n - 2], r[0], u_prev, u_last);
-    CellGeometry { area, perimeter, min_edge, sharp }
+    let (fold_edges, fold_tips) = fold_masks(n, sharp, &cos, min_edge > 0.0);
+    CellGeometry { area, perimeter, min_edge, sharp, fold_edges, fold_tips }
+}
+
+/// Margin of the fold masks' angle tests (on sums of cosines, far above their rounding).
+const FOLD_MARGIN: f64 = 1e-6;
+
+/// The fold masks of [`CellGeometry`] from the sharp corners and the turns' cosines.
+#[inline]
+fn fold_masks(n: usize, sharp: u64, cos: &[f64; 64], nonzero_edges: bool) -> (u64, u64) {
+    if sharp == 0 || n < 4 {
+        return (0, 0);
+    }
+    // Candidates without angle filter: an edge next to a sharp corner; a sharp corner.
+    let all = if n >= 64 { u64::MAX } else { (1u64 << n) - 1 };
+    let edges = (sharp | sharp >> 1 | (sharp & 1) << (n - 1).min(63)) & all;
+    if n > 63 || !nonzero_edges {
+        return (edges, sharp);
+    }
+    let wrap = |i: usize| if i >= n { i - n } else { i };
+    let (mut fe, mut ft) = (0u64, 0u64);
+    let mut bits = edges;
+    while bits != 0 {
+        let j = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        if cos[j] + cos[wrap(j + 1)] <= FOLD_MARGIN {
+            fe |= 1 << j;
+        }
+    }
+    if n >= 5 {
+        let mut bits = sharp;
+        while bits != 0 {
+            let j = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            // α + β + γ ≥ π with γ the tip's turn: α + β ≥ π (cos α + cos β ≤ 0), or
+            // cos(α + β) = cα cβ − sα sβ ≤ cos(π − γ) = −cγ.
+            let (ca, cb, cg) = (cos[wrap(j + n - 1)], cos[wrap(j + 1)], cos[j]);
+            let sin = |c: f64| (1.0 - c * c).max(0.0).sqrt();
+            if ca + cb <= FOLD_MARGIN || ca * cb - sin(ca) * sin(cb) + cg <= FOLD_MARGIN {
+                ft |= 1 << j;
+            }
+        }
+    }
+    (fe, ft)
 }
 
 /// Directional derivative of a cell's corner forces: given the unwrapped ring `r` and a

@@ -30,7 +30,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result, check, invalid};
 use crate::geometry::{PeriodicBox, Plane, Space, Vec2, segments_intersect};
 use crate::mesh::Mesh;
-use crate::model::{Model, add_boundary_tension, cell_corner_forces};
+use crate::model::{CellGeometry, Model, add_boundary_tension, cell_corner_forces};
 use crate::motility::{Field, Frame};
 use crate::rng::{StepKey, Stream};
 use crate::topology::{Rejected, apply_t1_at, apply_t2, detach_cell, locally_valid, merge_corner, star_edges_cross};
@@ -349,11 +349,12 @@ struct CellScan {
 /// Local folds of a ring, reported as `(edge to flip, first vertex of the crossing, number of
 /// its vertices)`: an edge `j → j+1` whose neighbours `j−1 → j` and `j+1 → j+2` cross (it
 /// passed through zero length within one step), and a two-edge spike whose sides' outer
-/// neighbours cross. Both need a corner that turns back (`sharp`, bit `i` for corner `i`;
-/// rings longer than 63 test every corner).
-fn folded_edges(r: &[Vec2], sharp: u64, mut found: impl FnMut(usize, usize, usize)) {
+/// neighbours cross. Only the candidates of the cell's fold masks are tested
+/// ([`CellGeometry::fold_edges`], [`CellGeometry::fold_tips`]: both need a corner that turns
+/// back, and turns that add up to at least π); rings longer than 63 test every edge and corner.
+fn folded_edges(r: &[Vec2], g: &CellGeometry, mut found: impl FnMut(usize, usize, usize)) {
     let n = r.len();
-    if n < 4 || sharp == 0 {
+    if n < 4 || g.sharp == 0 {
         return;
     }
     if n > 63 {
@@ -361,14 +362,12 @@ fn folded_edges(r: &[Vec2], sharp: u64, mut found: impl FnMut(usize, usize, usiz
         (0..n).for_each(|j| fold_tests(r, j, true, true, &mut found));
         return;
     }
-    let wrap = |i: usize| if i >= n { i - n } else { i };
-    // Edge j is a one-edge-fold candidate if corner j or j+1 is sharp; corner j is a spike tip if sharp.
-    let edges = (sharp | sharp >> 1 | (sharp & 1) << (n - 1)) & ((1 << n) - 1);
-    let mut bits = edges | sharp;
+    let (edges, tips) = (g.fold_edges, g.fold_tips);
+    let mut bits = edges | tips;
     while bits != 0 {
         let j = bits.trailing_zeros() as usize;
         bits &= bits - 1;
-        fold_tests(r, wrap(j), edges >> j & 1 == 1, sharp >> j & 1 == 1, &mut found);
+        fold_tests(r, j, edges >> j & 1 == 1, tips >> j & 1 == 1, &mut found);
     }
 }
 
@@ -1512,7 +1511,7 @@ fn scan_cell<S: Space>(
         scan.t2.push(c as u32);
     }
     let n = vs.len();
-    folded_edges(ring, g.sharp, |i, first, count| {
+    folded_edges(ring, &g, |i, first, count| {
         scan.folded.push((vs[i], vs[(i + 1) % n]));
         scan.fold_spans.push((0..count).map(|d| vs[(first + d) % n]).collect());
     });
@@ -1586,4 +1585,50 @@ fn par_vertices(out: &mut [Vec2], update: impl Fn(usize) -> Vec2 + Sync) -> Opti
                 (None, y) => y,
             },
         )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Model;
+    use crate::rng::{CounterRng, Stream};
+    use rand_core::RngCore;
+
+    /// The fold masks only skip tests that cannot succeed: on random rings (convex, bent,
+    /// spiky and folded, with short edges), the masked tests find exactly the folds that
+    /// testing every edge and corner next to a sharp corner finds, in the same order.
+    #[test]
+    fn fold_masks_skip_no_fold() {
+        let model = Model::new(1.0, 1.0, 0.1, -0.74).unwrap();
+        let (mut rings, mut with_folds) = (0, 0);
+        for case in 0..200_000u64 {
+            let mut rng = CounterRng::new(7, case, Stream::VertexNoise, 0);
+            let n = 4 + (rng.next_u64() % 7) as usize;
+            let jitter = [0.0, 0.05, 0.3, 1.0][(rng.next_u64() % 4) as usize];
+            let r: Vec<Vec2> = (0..n)
+                .map(|i| {
+                    let a = i as f64 * std::f64::consts::TAU / n as f64;
+                    Vec2::new(a.cos() + jitter * rng.normal(), a.sin() + jitter * rng.normal())
+                })
+                .collect();
+            let mut out = vec![Vec2::zeros(); n];
+            let g = cell_corner_forces(&model, &r, &mut out);
+            let mut filtered = Vec::new();
+            folded_edges(&r, &g, |i, first, count| filtered.push((i, first, count)));
+            let mut all = Vec::new();
+            if g.sharp != 0 {
+                let edges = (g.sharp | g.sharp >> 1 | (g.sharp & 1) << (n - 1)) & ((1 << n) - 1);
+                let mut bits = edges | g.sharp;
+                while bits != 0 {
+                    let j = bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    fold_tests(&r, j, edges >> j & 1 == 1, g.sharp >> j & 1 == 1, &mut |i, first, count| all.push((i, first, count)));
+                }
+            }
+            assert_eq!(filtered, all, "ring {r:?}");
+            rings += 1;
+            with_folds += usize::from(!all.is_empty());
+        }
+        assert!(with_folds > rings / 20, "too few folded rings to be a test: {with_folds} of {rings}");
+    }
 }
