@@ -212,15 +212,15 @@ pub fn cell_corner_forces(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGe
     let ka = -model.lam * (area - model.a0); // −2λ(A−A0) · ½
     let kp = -(2.0 * model.beta * perimeter + model.gamma);
     let mut sharp = 0u64;
-    // Cosines of the turns at the corners (the first 64), for the fold masks.
-    let mut cos = [0.0f64; 64];
+    // Cosines of the turns at the corners, for the fold masks (rings up to FOLD_RING only).
+    let mut cos = [0.0f64; FOLD_RING];
     let corner = |p: Vec2, q: Vec2, u_prev: Vec2, u_next: Vec2| Vec2::new(q.y - p.y, p.x - q.x) * ka + (u_prev - u_next) * kp;
     let u_last = out[n - 1];
     let mut u_prev = u_last;
     for i in 0..n - 1 {
         let u_next = out[i];
         let c = u_prev.dot(&u_next);
-        cos[i.min(63)] = c;
+        cos[i % FOLD_RING] = c;
         if c < 0.0 {
             sharp |= 1 << i.min(63);
         }
@@ -229,7 +229,7 @@ pub fn cell_corner_forces(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGe
         u_prev = u_next;
     }
     let c = u_prev.dot(&u_last);
-    cos[(n - 1).min(63)] = c;
+    cos[(n - 1) % FOLD_RING] = c;
     if c < 0.0 {
         sharp |= 1 << (n - 1).min(63);
     }
@@ -241,38 +241,35 @@ pub fn cell_corner_forces(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGe
 /// Margin of the fold masks' angle tests (on sums of cosines, far above their rounding).
 const FOLD_MARGIN: f64 = 1e-6;
 
+/// Longest ring whose fold candidates are filtered by angle (longer ones test every
+/// candidate next to a sharp corner).
+const FOLD_RING: usize = 16;
+
 /// The fold masks of [`CellGeometry`] from the sharp corners and the turns' cosines.
 #[inline]
-fn fold_masks(n: usize, sharp: u64, cos: &[f64; 64], nonzero_edges: bool) -> (u64, u64) {
+fn fold_masks(n: usize, sharp: u64, cos: &[f64; FOLD_RING], nonzero_edges: bool) -> (u64, u64) {
     if sharp == 0 || n < 4 {
         return (0, 0);
     }
-    // Candidates without angle filter: an edge next to a sharp corner; a sharp corner.
-    let all = if n >= 64 { u64::MAX } else { (1u64 << n) - 1 };
-    let edges = (sharp | sharp >> 1 | (sharp & 1) << (n - 1).min(63)) & all;
-    if n > 63 || !nonzero_edges {
-        return (edges, sharp);
+    if n > FOLD_RING || !nonzero_edges {
+        // Candidates without the angle filter: edges next to a sharp corner; sharp corners.
+        let all = if n >= 64 { u64::MAX } else { (1u64 << n) - 1 };
+        return ((sharp | sharp >> 1 | (sharp & 1) << (n - 1).min(63)) & all, sharp);
     }
-    let wrap = |i: usize| if i >= n { i - n } else { i };
     let (mut fe, mut ft) = (0u64, 0u64);
-    let mut bits = edges;
+    let mut bits = sharp;
     while bits != 0 {
         let j = bits.trailing_zeros() as usize;
         bits &= bits - 1;
-        if cos[j] + cos[wrap(j + 1)] <= FOLD_MARGIN {
-            fe |= 1 << j;
-        }
-    }
-    if n >= 5 {
-        let mut bits = sharp;
-        while bits != 0 {
-            let j = bits.trailing_zeros() as usize;
-            bits &= bits - 1;
-            // α + β + γ ≥ π with γ the tip's turn: α + β ≥ π (cos α + cos β ≤ 0), or
-            // cos(α + β) = cα cβ − sα sβ ≤ cos(π − γ) = −cγ.
-            let (ca, cb, cg) = (cos[wrap(j + n - 1)], cos[wrap(j + 1)], cos[j]);
+        let (jm, jp) = (if j == 0 { n - 1 } else { j - 1 }, if j + 1 == n { 0 } else { j + 1 });
+        let (cm, cj, cp) = (cos[jm], cos[j], cos[jp]);
+        // Edges j−1 and j (either side of the sharp corner j).
+        fe |= u64::from(cm + cj <= FOLD_MARGIN) << jm | u64::from(cj + cp <= FOLD_MARGIN) << j;
+        // Tip j: α + β + γ ≥ π with γ the tip's turn: α + β ≥ π (cos α + cos β ≤ 0), or
+        // cos(α + β) = cα cβ − sα sβ ≤ cos(π − γ) = −cγ.
+        if n >= 5 {
             let sin = |c: f64| (1.0 - c * c).max(0.0).sqrt();
-            if ca + cb <= FOLD_MARGIN || ca * cb - sin(ca) * sin(cb) + cg <= FOLD_MARGIN {
+            if cm + cp <= FOLD_MARGIN || cm * cp - sin(cm) * sin(cp) + cj <= FOLD_MARGIN {
                 ft |= 1 << j;
             }
         }
