@@ -1,6 +1,7 @@
 """activevertex.io: HDF5 trajectories and checkpoints (exact, atomic, checked), VTK, movies."""
 
 import json
+import pickle
 from datetime import datetime
 
 import h5py
@@ -215,6 +216,41 @@ def test_checkpoint_resumes_bitwise(tmp_path):
     same_tissue(full.tissue, resumed.tissue)
     assert full.counters == resumed.counters and full.t1_count > 100
     assert resumed.time == full.time
+
+
+def test_checkpoint_keeps_the_vertex_id_counter_exactly(tmp_path):
+    # A tissue whose highest-id vertex was removed before the run: its counter of new vertex
+    # ids is above its largest id + 1 (ids are never reused). The old reconstruction from the
+    # initial tissue's largest id and the T2 count missed this, so the T2 after the resume gave
+    # the new vertex another id (and, through the id-keyed noise, another trajectory).
+    t = av.Tissue.voronoi(100, periodic=True, seed=9, relax=0)  # one triangle of area 0.149
+    vids, cids = t.vertex_ids, t.cell_ids
+    gap = av.Tissue(t._mesh.with_ids([int(i) for i in vids], [int(i) for i in cids], int(vids.max()) + 4))
+    assert gap.next_vertex_id == int(vids.max()) + 4 and np.array_equal(gap.vertex_ids, vids)
+    heuristic = max(int(gap.vertex_ids.max()) + 1 + 0, int(gap.vertex_ids.max()) + 1)
+    assert heuristic != gap.next_vertex_id
+
+    def make():
+        return av.Simulation(gap, av.Model(), motility=0.01, seed=4, t2_area=0.3)
+
+    full = make()
+    full.run_steps(200)
+    assert full.t2_count == 1 and int(vids.max()) + 4 in set(full.tissue.vertex_ids.tolist())
+    half = make()
+    avio.save_checkpoint(half, tmp_path / "ck.h5")  # before the T2
+    resumed = avio.load_checkpoint(tmp_path / "ck.h5")
+    assert resumed.tissue.next_vertex_id == gap.next_vertex_id
+    resumed.run_steps(200)
+    same_tissue(full.tissue, resumed.tissue)
+    assert full.counters == resumed.counters
+    assert full.tissue.next_vertex_id == resumed.tissue.next_vertex_id == int(vids.max()) + 5
+    # The same through Simulation.state()/from_state() and through pickling a Tissue.
+    again = av.Simulation.from_state(make().state())
+    again.run_steps(200)
+    same_tissue(full.tissue, again.tissue)
+    assert pickle.loads(pickle.dumps(gap)).next_vertex_id == gap.next_vertex_id
+    with pytest.raises(ValueError, match="next_vertex_id"):
+        t._mesh.with_ids([int(i) for i in vids], [int(i) for i in cids], int(vids.max()))
 
 
 def test_checkpoint_keeps_clamps_forces_and_refuses_an_active_shear(tmp_path):

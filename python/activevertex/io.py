@@ -256,12 +256,14 @@ def _sim_json(sim: Simulation) -> dict[str, Any]:
 
 
 def _tissue_from_arrays(vertices: np.ndarray, offsets: np.ndarray, indices: np.ndarray, box: Any,
-                        vertex_ids: np.ndarray, cell_ids: np.ndarray) -> Tissue:
+                        vertex_ids: np.ndarray, cell_ids: np.ndarray,
+                        next_vertex_id: int | None = None) -> Tissue:
     mesh = _core.Mesh.from_arrays(np.ascontiguousarray(vertices, dtype=np.float64),
                                   np.ascontiguousarray(offsets, dtype=np.int64),
                                   np.ascontiguousarray(indices, dtype=np.int64),
                                   None if box is None else tuple(float(x) for x in box))
-    return Tissue(mesh.with_ids([int(i) for i in vertex_ids], [int(i) for i in cell_ids]))
+    return Tissue(mesh.with_ids([int(i) for i in vertex_ids], [int(i) for i in cell_ids],
+                                None if next_vertex_id is None else int(next_vertex_id)))
 
 
 # ---- trajectories -------------------------------------------------------------------------------
@@ -624,12 +626,15 @@ def _write_tissue(g: Any, t: Tissue) -> None:
                        ("offsets", off), ("indices", idx)):
         g.create_dataset(name, data=data, **_COMPRESSION)
     g.attrs["box"] = json.dumps(None if t.box is None else list(t.box))
+    g.attrs["next_vertex_id"] = np.uint64(t.next_vertex_id)
 
 
 def _read_tissue(g: Any) -> Tissue:
     box = json.loads(g.attrs["box"])
+    # Checkpoints written before the counter was saved per tissue lack the attribute.
+    nv = int(g.attrs["next_vertex_id"]) if "next_vertex_id" in g.attrs else None
     return _tissue_from_arrays(g["vertices"][()], g["offsets"][()], g["indices"][()], box,
-                               g["vertex_ids"][()], g["cell_ids"][()])
+                               g["vertex_ids"][()], g["cell_ids"][()], nv)
 
 
 def save_checkpoint(sim: Simulation, path: str | os.PathLike[str], *,

@@ -303,10 +303,8 @@ class Simulation:
                              "accessible; checkpoint before set_shear or after set_shear(None)")
         tissue = self.tissue
         counters = self.counters
-        # The core hands out new vertex ids (T2) from a counter; it is not exposed, but it is
-        # the initial one plus one per T2 (and never below the largest id in use).
-        next_vid = max(int(self._initial.vertex_ids.max()) + 1 + counters["t2"],
-                       int(tissue.vertex_ids.max()) + 1)
+        # The core's counter of new vertex ids (T2), exactly (ids are never reused).
+        next_vid = tissue.next_vertex_id
         return {
             "initial": self._initial, "tissue": tissue, "model": self.model, "motility": self.motility,
             "config": {"dt": self.dt, "integrator": self.integrator, "seed": self.seed, "frame": self.frame,
@@ -335,13 +333,9 @@ class Simulation:
                   implicit_tol=float(c.get("implicit_tol", 1e-10)))
         mesh = state["tissue"]._mesh
         vids, cids = mesh.vertex_ids(), mesh.cell_ids()
-        target = int(state.get("next_vertex_id", 0))
-        if len(vids) and target > int(vids.max()) + 1:
-            # Raise the mesh's id counter to `target` (set_ids keeps the larger counter).
-            bumped = vids.copy()
-            bumped[int(np.argmax(vids))] = target - 1
-            mesh = mesh.with_ids([int(i) for i in bumped], [int(i) for i in cids])
-            mesh = mesh.with_ids([int(i) for i in vids], [int(i) for i in cids])
+        if state.get("next_vertex_id") is not None:
+            # The counter of new vertex ids (T2) exactly as saved.
+            mesh = mesh.with_ids([int(i) for i in vids], [int(i) for i in cids], int(state["next_vertex_id"]))
         sim._sim.restore(mesh, int(state["step"]), {k: int(v) for k, v in state["counters"].items()})
         present = {int(i) for i in vids}
         if state.get("clamped"):

@@ -162,6 +162,12 @@ class Tissue:
         return self._mesh.cell_ids()
 
     @property
+    def next_vertex_id(self) -> int:
+        """The id the next vertex created by a T2 will get. Ids are never reused, so this can
+        exceed ``vertex_ids.max() + 1`` (e.g. after the highest-id vertex was merged away)."""
+        return int(self._mesh.next_vertex_id)
+
+    @property
     def n_cells(self) -> int:
         """Number of cells."""
         return len(self._mesh.cell_ids())
@@ -208,11 +214,14 @@ class Tissue:
     def __getstate__(self) -> dict[str, Any]:
         off, idx = self._mesh.cells_csr()
         return {"vertices": self.vertices, "offsets": off, "indices": idx, "box": self.box,
-                "vertex_ids": self.vertex_ids, "cell_ids": self.cell_ids}
+                "vertex_ids": self.vertex_ids, "cell_ids": self.cell_ids,
+                "next_vertex_id": self.next_vertex_id}
 
     def __setstate__(self, s: dict[str, Any]) -> None:
         m = _core.Mesh.from_arrays(s["vertices"], s["offsets"], s["indices"], s["box"])
-        self._mesh = m.with_ids([int(i) for i in s["vertex_ids"]], [int(i) for i in s["cell_ids"]])
+        nv = s.get("next_vertex_id")
+        self._mesh = m.with_ids([int(i) for i in s["vertex_ids"]], [int(i) for i in s["cell_ids"]],
+                                None if nv is None else int(nv))
 
     def __repr__(self) -> str:
         kind = f"periodic box {self.box}" if self.periodic else "free boundary"

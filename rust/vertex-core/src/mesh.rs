@@ -194,6 +194,26 @@ impl Mesh {
         Ok(())
     }
 
+    /// The id the next new vertex (T2) will get: above every id in use, and above every id
+    /// this mesh's history handed out (ids are never reused, so it can exceed the largest id
+    /// in use by more than one, e.g. after a T2 merged the highest-id vertex away).
+    #[must_use]
+    pub fn next_vertex_id(&self) -> u64 {
+        self.next_vertex_id
+    }
+
+    /// Set the counter of new vertex ids (restoring a saved state exactly); it must exceed every
+    /// vertex id in use.
+    pub fn set_next_vertex_id(&mut self, next: u64) -> Result<()> {
+        if let Some(&m) = self.vertex_ids.iter().max() {
+            if next <= m {
+                return Err(invalid("next_vertex_id", format!("{next} does not exceed the largest vertex id in use, {m}")));
+            }
+        }
+        self.next_vertex_id = next;
+        Ok(())
+    }
+
     /// Replace all positions (must be finite; wrapped if periodic). Topology is unchanged.
     pub fn set_positions(&mut self, positions: &[Vec2]) -> Result<()> {
         if positions.len() != self.pos.len() {

@@ -81,11 +81,23 @@ impl PyMesh {
         Ok(Self(mesh::Mesh::hexagonal(nx, ny, periodic).map_err(to_py)?))
     }
 
-    /// A copy with the given stable ids.
-    fn with_ids(&self, vertex_ids: Vec<u64>, cell_ids: Vec<u64>) -> PyResult<Self> {
+    /// A copy with the given stable ids; `next_vertex_id` (if given) sets the counter of new
+    /// vertex ids exactly (it must exceed every vertex id), else the counter is kept, raised
+    /// above the largest id if needed.
+    #[pyo3(signature = (vertex_ids, cell_ids, next_vertex_id=None))]
+    fn with_ids(&self, vertex_ids: Vec<u64>, cell_ids: Vec<u64>, next_vertex_id: Option<u64>) -> PyResult<Self> {
         let mut m = self.0.clone();
         m.set_ids(vertex_ids, cell_ids).map_err(to_py)?;
+        if let Some(next) = next_vertex_id {
+            m.set_next_vertex_id(next).map_err(to_py)?;
+        }
         Ok(Self(m))
+    }
+
+    /// The id the next new vertex (T2) will get (ids are never reused).
+    #[getter]
+    fn next_vertex_id(&self) -> u64 {
+        self.0.next_vertex_id()
     }
 
     fn vertices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
