@@ -56,6 +56,10 @@ impl PeriodicBox {
     #[must_use]
     pub fn minimum_image_near(&self, mut d: Vec2) -> Vec2 {
         let (hx, hy) = (0.5 * self.lx, 0.5 * self.ly);
+        // Already the minimum image (the usual case: an edge inside the box), decided first.
+        if d.x.abs() <= hx && d.y.abs() <= hy {
+            return d;
+        }
         if d.y > hy {
             d.y -= self.ly;
             d.x -= self.tilt;

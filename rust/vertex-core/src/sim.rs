@@ -1430,7 +1430,7 @@ impl VertexCtx<'_> {
     /// amplitude `sqrt(2 M dt / η)`: the step's draw `ξ`, split along the interval's path of
     /// halvings by a Brownian bridge — a half of an interval of length `h` with increment
     /// `W` gets `W/2 ± sqrt(h/4) ζ`, `ζ` keyed by (step, level, node, id).
-    #[inline]
+    #[inline(always)] // called once per vertex and step: no call overhead
     fn noise(&self, id: u64) -> Vec2 {
         let mut rng = self.key.rng(id);
         let mut w = Vec2::new(rng.normal(), rng.normal());
@@ -1447,7 +1447,7 @@ impl VertexCtx<'_> {
     }
 
     /// `r + dt f / η + sqrt(2 M dt / η) ξ`, wrapped; clamped vertices stay.
-    #[inline]
+    #[inline(always)] // called once per vertex and step: no call overhead
     fn advance<S: Space>(&self, space: S, r: Vec2, f: Vec2, v: usize, amp: &[f64], clamped: &[bool]) -> Vec2 {
         if !clamped.is_empty() && clamped[v] {
             return match self.clamp_shift {
