@@ -1,6 +1,6 @@
 //! A fingerprint of a fixed noisy run with T1 (fluid, p0 = 3.7, 4096 periodic cells): a hash
 //! of the bit patterns of every position and the counters after `STEPS` steps (default 2000),
-//! for one and two threads. Optimisations of the step must keep it unchanged (or say why not).
+//! for one, two and three threads. Optimisations of the step must keep it unchanged (or say why not).
 use vertex_core::{
     mesh::Mesh,
     model::Model,
@@ -10,7 +10,7 @@ use vertex_core::{
 
 fn main() {
     let steps = std::env::var("STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(2000);
-    for threads in [1, 2] {
+    for threads in [1, 2, 3] {
         let mesh = Mesh::hexagonal(64, 64, true).expect("mesh");
         let model = Model::new(1.0, 1.0, 0.1, -0.74).expect("model");
         let cfg = SimConfig { motility: Field::Uniform(0.01), t1_length: 0.04, threads: Some(threads), seed: 1, ..SimConfig::default() };

@@ -205,10 +205,10 @@ impl Mesh {
     /// Set the counter of new vertex ids (restoring a saved state exactly); it must exceed every
     /// vertex id in use.
     pub fn set_next_vertex_id(&mut self, next: u64) -> Result<()> {
-        if let Some(&m) = self.vertex_ids.iter().max() {
-            if next <= m {
-                return Err(invalid("next_vertex_id", format!("{next} does not exceed the largest vertex id in use, {m}")));
-            }
+        if let Some(&m) = self.vertex_ids.iter().max()
+            && next <= m
+        {
+            return Err(invalid("next_vertex_id", format!("{next} does not exceed the largest vertex id in use, {m}")));
         }
         self.next_vertex_id = next;
         Ok(())

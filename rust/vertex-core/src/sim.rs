@@ -327,6 +327,27 @@ struct Kernel {
     trial: Vec<Vec2>,
     /// Work arrays of the implicit integrator.
     implicit: implicit::Work,
+    /// The fused Euler pass (see [`Part`]): one part per worker thread; the local index of each
+    /// ring corner's vertex in its part's position buffer (same layout as `cell_vtx`); each
+    /// part's buffer; the corner forces being written while `corner` is read.
+    parts: Vec<Part>,
+    cell_loc: Vec<u32>,
+    part_pos: Vec<Vec<Vec2>>,
+    corner_next: Vec<Vec2>,
+}
+
+/// A fixed share of one Euler move, for one worker: it moves the vertex slots `verts` (its
+/// own, written to the new positions) and the `halo` (vertices of its cells owned by another
+/// part, recomputed — the update is a pure function of the old state, so bitwise the same),
+/// then runs the cell pass of its cells `cells` on those positions. One parallel region per
+/// move instead of two (vertex pass, then cell pass), for any split the same result.
+#[derive(Debug, Default, Clone)]
+struct Part {
+    cells: (usize, usize),
+    verts: (usize, usize),
+    halo: Vec<u32>,
+    /// Halo size at the last rebuild (entries only join it in between, some go stale).
+    halo_built: usize,
 }
 
 const CELL_CHUNK: usize = 256;
@@ -671,6 +692,7 @@ impl Simulation {
             k.cell_vtx[start..start + ring.len()].copy_from_slice(ring);
             k.cell_len[c] = ring.len() as u32;
             k.cell_bnd[c] = boundary_mask(m, c);
+            locate_ring(k, c);
         }
         let mut verts: Vec<u32> = cells.iter().flat_map(|&c| m.cells()[c as usize].iter().copied()).collect();
         verts.sort_unstable();
@@ -698,6 +720,11 @@ impl Simulation {
         if !k.on_boundary.is_empty() {
             k.boundary_loops = m.boundary_loops_from(&k.on_boundary);
         }
+        // Drop stale halo entries once they have doubled a halo (T1s add entries, none leave).
+        if k.parts.iter().any(|p| p.halo.len() > 2 * p.halo_built + 64) {
+            let n = k.parts.len();
+            build_parts(k, m.n_cells(), m.n_vertices(), n);
+        }
         true
     }
 
@@ -714,6 +741,7 @@ impl Simulation {
                 k.cell_bnd[c],
                 space,
                 model,
+                vs,
                 vs,
                 pos,
                 &mut ring,
@@ -798,6 +826,9 @@ impl Simulation {
         // `trial` keeps the positions before the last move (the fold guard reads them);
         // only its length follows the mesh.
         k.trial.resize(nv, Vec2::zeros());
+        k.corner_next = vec![Vec2::zeros(); k.cell_vtx.len()];
+        let n_parts = self.pool.current_num_threads().clamp(1, m.n_cells().max(1));
+        build_parts(k, m.n_cells(), nv, n_parts);
     }
 
     /// Advance `n` steps. On a divergence the state is that of the last valid step.
@@ -839,20 +870,102 @@ impl Simulation {
                 for c in s..e {
                     let vs = &cell_vtx[cell_off[c]..cell_off[c] + cell_len[c] as usize];
                     let o = cell_off[c] - base;
-                    scan_cell(cell_bnd[c], space, model, vs, pos, &mut ring, &mut out[o..o + vs.len()], c, t1, t2, &mut scan);
+                    scan_cell(cell_bnd[c], space, model, vs, vs, pos, &mut ring, &mut out[o..o + vs.len()], c, t1, t2, &mut scan);
                 }
                 scan
             })
             .collect();
-        let mut all = CellScan::default();
-        for s in scans {
-            all.inverted = all.inverted.or(s.inverted);
-            all.t1.extend(s.t1);
-            all.t2.extend(s.t2);
-            all.folded.extend(s.folded);
-            all.fold_spans.extend(s.fold_spans);
+        merge_scans(scans)
+    }
+
+    /// One Euler move fused with the cell pass at the moved positions, one [`Part`] per worker:
+    /// new positions into `k.trial`, corner forces into `k.corner_next` (`k.corner`, read by the
+    /// gather, is left alone). Returns the first vertex with a non-finite position, and the scan.
+    fn fused_euler<S: Space>(
+        space: S,
+        model: &Model,
+        k: &mut Kernel,
+        pos: &[Vec2],
+        ctx: &VertexCtx<'_>,
+        t1: f64,
+        t2: f64,
+    ) -> (Option<usize>, CellScan) {
+        let mut trial = std::mem::take(&mut k.trial);
+        let mut corner_next = std::mem::take(&mut k.corner_next);
+        let mut part_pos = std::mem::take(&mut k.part_pos);
+        part_pos.resize_with(k.parts.len(), Vec::new);
+        let (mut trial_parts, mut corner_parts) = (Vec::with_capacity(k.parts.len()), Vec::with_capacity(k.parts.len()));
+        let (mut tr, mut co) = (trial.as_mut_slice(), corner_next.as_mut_slice());
+        for part in &k.parts {
+            let (a, b) = tr.split_at_mut(part.verts.1 - part.verts.0);
+            trial_parts.push(a);
+            tr = b;
+            let (a, b) = co.split_at_mut(k.cell_off[part.cells.1] - k.cell_off[part.cells.0]);
+            corner_parts.push(a);
+            co = b;
         }
-        all
+        let g = Gather::new(k, ctx.body);
+        let (amp, clamped) = (&k.amp, &k.clamped);
+        let (cell_off, cell_len, cell_vtx, cell_bnd, cell_loc) = (&k.cell_off, &k.cell_len, &k.cell_vtx, &k.cell_bnd, &k.cell_loc);
+        let work = |part: &Part, own: &mut [Vec2], out: &mut [Vec2], local: &mut Vec<Vec2>| {
+            let mut bad = None;
+            local.clear();
+            for (i, slot) in own.iter_mut().enumerate() {
+                let v = part.verts.0 + i;
+                let r = ctx.advance(space, pos[v], g.force(pos, v), v, amp, clamped);
+                if !(r.x.is_finite() && r.y.is_finite()) && bad.is_none() {
+                    bad = Some(v);
+                }
+                *slot = r;
+                local.push(r);
+            }
+            local.extend(part.halo.iter().map(|&h| {
+                let v = h as usize;
+                ctx.advance(space, pos[v], g.force(pos, v), v, amp, clamped)
+            }));
+            let mut scan = CellScan::default();
+            if bad.is_some() {
+                return (bad, scan);
+            }
+            let mut ring = Vec::with_capacity(16);
+            let base = cell_off[part.cells.0];
+            for c in part.cells.0..part.cells.1 {
+                let (s, n) = (cell_off[c], cell_len[c] as usize);
+                let o = s - base;
+                scan_cell(
+                    cell_bnd[c],
+                    space,
+                    model,
+                    &cell_vtx[s..s + n],
+                    &cell_loc[s..s + n],
+                    local,
+                    &mut ring,
+                    &mut out[o..o + n],
+                    c,
+                    t1,
+                    t2,
+                    &mut scan,
+                );
+            }
+            (bad, scan)
+        };
+        let results: Vec<(Option<usize>, CellScan)> = if k.parts.len() == 1 {
+            vec![work(&k.parts[0], trial_parts.pop().unwrap_or_default(), corner_parts.pop().unwrap_or_default(), &mut part_pos[0])]
+        } else {
+            k.parts
+                .par_iter()
+                .zip(trial_parts)
+                .zip(corner_parts)
+                .zip(part_pos.par_iter_mut())
+                .map(|(((part, own), out), local)| work(part, own, out, local))
+                .collect()
+        };
+        let bad = results.iter().filter_map(|r| r.0).min();
+        let scan = merge_scans(results.into_iter().map(|r| r.1));
+        k.trial = trial;
+        k.corner_next = corner_next;
+        k.part_pos = part_pos;
+        (bad, scan)
     }
 
     /// Cell pass at the current positions into the kernel; a divergence if a cell is inverted.
@@ -1021,12 +1134,12 @@ impl Simulation {
         };
         let k = &mut self.kernel;
         let pos = self.mesh.pos.as_slice();
+        // The Euler move also runs the cell pass at the new positions (in `corner_next`).
+        let mut fused = None;
         let bad = match self.cfg.integrator {
             Integrator::Euler => {
-                let mut trial = std::mem::take(&mut k.trial);
-                let (g, amp, clamped) = (Gather::new(k, ctx.body), &k.amp, &k.clamped);
-                let bad = par_vertices(&mut trial, |v| ctx.advance(wrap_space, pos[v], g.force(pos, v), v, amp, clamped));
-                k.trial = trial;
+                let (bad, scan) = Self::fused_euler(wrap_space, &self.model, k, pos, &ctx, self.cfg.t1_length, self.cfg.t2_area);
+                fused = Some(scan);
                 bad
             }
             Integrator::Heun => {
@@ -1074,7 +1187,14 @@ impl Simulation {
         std::mem::swap(&mut self.mesh.pos, &mut self.kernel.trial);
         self.mesh.space = box_after;
         let space = wrap_space;
-        let scan = match self.scan(space) {
+        let scanned = match fused {
+            Some(scan) => {
+                std::mem::swap(&mut self.kernel.corner, &mut self.kernel.corner_next);
+                self.finish_scan(scan)
+            }
+            None => self.scan(space),
+        };
+        let scan = match scanned {
             Ok(scan) => scan,
             Err(e) => {
                 std::mem::swap(&mut self.mesh.pos, &mut self.kernel.trial);
@@ -1481,6 +1601,7 @@ fn scan_cell<S: Space>(
     space: S,
     model: &Model,
     vs: &[u32],
+    at: &[u32],
     pos: &[Vec2],
     ring: &mut Vec<Vec2>,
     out: &mut [Vec2],
@@ -1489,10 +1610,11 @@ fn scan_cell<S: Space>(
     t2: f64,
     scan: &mut CellScan,
 ) {
+    // Positions are `pos[at[i]]` (`at` is `vs`, or local indices into a part's buffer).
     ring.clear();
-    let mut r = pos[vs[0] as usize];
+    let mut r = pos[at[0] as usize];
     ring.push(r);
-    for w in vs.windows(2) {
+    for w in at.windows(2) {
         r += space.delta(pos[w[0] as usize], pos[w[1] as usize]);
         ring.push(r);
     }
@@ -1515,6 +1637,58 @@ fn scan_cell<S: Space>(
         scan.folded.push((vs[i], vs[(i + 1) % n]));
         scan.fold_spans.push((0..count).map(|d| vs[(first + d) % n]).collect());
     });
+}
+
+/// The scans of consecutive cell ranges as one (in cell order).
+fn merge_scans(scans: impl IntoIterator<Item = CellScan>) -> CellScan {
+    let mut all = CellScan::default();
+    for s in scans {
+        all.inverted = all.inverted.or(s.inverted);
+        all.t1.extend(s.t1);
+        all.t2.extend(s.t2);
+        all.folded.extend(s.folded);
+        all.fold_spans.extend(s.fold_spans);
+    }
+    all
+}
+
+/// Split cells and vertex slots into `n` consecutive ranges ([`Part`]s) and locate every ring
+/// corner in its part's position buffer (own vertices first, then the halo).
+fn build_parts(k: &mut Kernel, nc: usize, nv: usize, n: usize) {
+    k.parts = (0..n)
+        .map(|p| Part { cells: (p * nc / n, (p + 1) * nc / n), verts: (p * nv / n, (p + 1) * nv / n), halo: Vec::new(), halo_built: 0 })
+        .collect();
+    k.cell_loc = vec![u32::MAX; k.cell_vtx.len()];
+    for c in 0..nc {
+        locate_ring(k, c);
+    }
+    for part in &mut k.parts {
+        part.halo_built = part.halo.len();
+    }
+}
+
+/// Local indices of cell `c`'s ring corners in its part's buffer; vertices new to the part
+/// join its halo (a halo only grows until the next full rebuild).
+fn locate_ring(k: &mut Kernel, c: usize) {
+    let Some(p) = k.parts.iter().position(|part| c >= part.cells.0 && c < part.cells.1) else { return };
+    let part = &mut k.parts[p];
+    let (vs, ve) = part.verts;
+    let (s, n) = (k.cell_off[c], k.cell_len[c] as usize);
+    for i in s..s + n {
+        let v = k.cell_vtx[i] as usize;
+        k.cell_loc[i] = if v >= vs && v < ve {
+            (v - vs) as u32
+        } else {
+            let h = match part.halo.iter().position(|&x| x as usize == v) {
+                Some(h) => h,
+                None => {
+                    part.halo.push(v as u32);
+                    part.halo.len() - 1
+                }
+            };
+            (ve - vs + h) as u32
+        };
+    }
 }
 
 /// Free-boundary edges of cell slot `c` as a bit mask (bit `i`: edge `i → i+1`; none in a box).
@@ -1593,6 +1767,35 @@ mod tests {
     use crate::model::Model;
     use crate::rng::{CounterRng, Stream};
     use rand_core::RngCore;
+
+    /// The fused Euler pass (one part per thread, halos recomputed) gives the bitwise-same
+    /// trajectory for 1, 2 and 3 threads: a periodic fluid with T1s and a free explant with
+    /// boundary T1s, fold reverts and sub-steps.
+    #[test]
+    fn fused_parts_are_thread_independent() {
+        use crate::mesh::Mesh;
+        use crate::motility::Field;
+        let model = Model::new(1.0, 1.0, 0.1, -0.74).unwrap();
+        let run = |periodic: bool, threads: usize| {
+            let (mesh, m, t1, steps) = if periodic {
+                (Mesh::hexagonal(16, 16, true).unwrap(), 0.01, 0.04, 1500)
+            } else {
+                (Mesh::hexagonal(10, 10, false).unwrap(), 0.04, 0.08, 3000)
+            };
+            let cfg = SimConfig { motility: Field::Uniform(m), t1_length: t1, threads: Some(threads), seed: 5, ..SimConfig::default() };
+            let mut sim = Simulation::new(mesh, model, cfg).unwrap();
+            sim.run_steps(steps).unwrap();
+            let bits: Vec<(u64, u64)> = sim.mesh().positions().iter().map(|p| (p.x.to_bits(), p.y.to_bits())).collect();
+            (bits, sim.mesh().vertex_ids().to_vec(), sim.mesh().cells().to_vec(), sim.counters())
+        };
+        for periodic in [true, false] {
+            let one = run(periodic, 1);
+            assert!(one.3.t1 > 10, "{:?}", one.3);
+            for threads in [2, 3] {
+                assert!(run(periodic, threads) == one, "periodic {periodic}: {threads} threads differ from 1");
+            }
+        }
+    }
 
     /// The fold masks only skip tests that cannot succeed: on random rings (convex, bent,
     /// spiky and folded, with short edges), the masked tests find exactly the folds that
