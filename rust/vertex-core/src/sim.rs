@@ -1718,7 +1718,7 @@ impl<'a> Gather<'a> {
     }
 
     /// `F_v = Σ corner forces (ascending cell order) + external + body force at `pos[v]`.
-    #[inline]
+    #[inline(always)] // once per vertex and step
     fn force(&self, pos: &[Vec2], v: usize) -> Vec2 {
         let mut f = Vec2::zeros();
         let s = self.off[v];
