@@ -328,24 +328,32 @@ struct Kernel {
     /// Work arrays of the implicit integrator.
     implicit: implicit::Work,
     /// The fused Euler pass (see [`Part`]): one part per worker thread; the local index of each
-    /// ring corner's vertex in its part's position buffer (same layout as `cell_vtx`); each
-    /// part's buffer; the corner forces being written while `corner` is read.
+    /// ring corner's vertex (same layout as `cell_vtx`: below the part's own vertex count an own
+    /// vertex, else a halo entry); the vertices whose cells span parts (every halo entry), their
+    /// index there per slot (`u32::MAX`: none) and their forces, gathered before the parallel
+    /// region (each part then overwrites only its own cells' corner forces).
     parts: Vec<Part>,
     cell_loc: Vec<u32>,
-    part_pos: Vec<Vec<Vec2>>,
-    corner_next: Vec<Vec2>,
+    seam: Vec<u32>,
+    seam_idx: Vec<u32>,
+    seam_force: Vec<Vec2>,
 }
 
 /// A fixed share of one Euler move, for one worker: it moves the vertex slots `verts` (its
 /// own, written to the new positions) and the `halo` (vertices of its cells owned by another
 /// part, recomputed — the update is a pure function of the old state, so bitwise the same),
-/// then runs the cell pass of its cells `cells` on those positions. One parallel region per
-/// move instead of two (vertex pass, then cell pass), for any split the same result.
+/// then runs the cell pass of its cells `cells` on those positions, writing their corner
+/// forces in place. One parallel region per move instead of two (vertex pass, then cell pass),
+/// for any split the same result. A vertex whose cells all lie in its part gathers its force
+/// from the part's own corners (before the part overwrites them); the others' forces are
+/// gathered before the region.
 #[derive(Debug, Default, Clone)]
 struct Part {
     cells: (usize, usize),
     verts: (usize, usize),
     halo: Vec<u32>,
+    /// New positions of the halo.
+    halo_pos: Vec<Vec2>,
     /// Halo size at the last rebuild (entries only join it in between, some go stale).
     halo_built: usize,
 }
@@ -742,7 +750,6 @@ impl Simulation {
                 space,
                 model,
                 vs,
-                vs,
                 pos,
                 &mut ring,
                 &mut k.corner[start..start + vs.len()],
@@ -826,7 +833,6 @@ impl Simulation {
         // `trial` keeps the positions before the last move (the fold guard reads them);
         // only its length follows the mesh.
         k.trial.resize(nv, Vec2::zeros());
-        k.corner_next = vec![Vec2::zeros(); k.cell_vtx.len()];
         let n_parts = self.pool.current_num_threads().clamp(1, m.n_cells().max(1));
         build_parts(k, m.n_cells(), nv, n_parts);
     }
@@ -870,7 +876,7 @@ impl Simulation {
                 for c in s..e {
                     let vs = &cell_vtx[cell_off[c]..cell_off[c] + cell_len[c] as usize];
                     let o = cell_off[c] - base;
-                    scan_cell(cell_bnd[c], space, model, vs, vs, pos, &mut ring, &mut out[o..o + vs.len()], c, t1, t2, &mut scan);
+                    scan_cell(cell_bnd[c], space, model, vs, pos, &mut ring, &mut out[o..o + vs.len()], c, t1, t2, &mut scan);
                 }
                 scan
             })
@@ -879,8 +885,8 @@ impl Simulation {
     }
 
     /// One Euler move fused with the cell pass at the moved positions, one [`Part`] per worker:
-    /// new positions into `k.trial`, corner forces into `k.corner_next` (`k.corner`, read by the
-    /// gather, is left alone). Returns the first vertex with a non-finite position, and the scan.
+    /// new positions into `k.trial`, corner forces in place into `k.corner`. Returns the first
+    /// vertex with a non-finite position, and the scan.
     fn fused_euler<S: Space>(
         space: S,
         model: &Model,
@@ -890,13 +896,18 @@ impl Simulation {
         t1: f64,
         t2: f64,
     ) -> (Option<usize>, CellScan) {
+        // Forces of the vertices whose cells span parts, from the corner forces before the move.
+        let mut seam_force = std::mem::take(&mut k.seam_force);
+        {
+            let g = Gather::new(k, ctx.body);
+            seam_force.clear();
+            seam_force.extend(k.seam.iter().map(|&v| g.force(pos, v as usize)));
+        }
         let mut trial = std::mem::take(&mut k.trial);
-        let mut corner_next = std::mem::take(&mut k.corner_next);
-        let mut part_pos = std::mem::take(&mut k.part_pos);
-        part_pos.resize_with(k.parts.len(), Vec::new);
-        let (mut trial_parts, mut corner_parts) = (Vec::with_capacity(k.parts.len()), Vec::with_capacity(k.parts.len()));
-        let (mut tr, mut co) = (trial.as_mut_slice(), corner_next.as_mut_slice());
-        for part in &k.parts {
+        let mut parts = std::mem::take(&mut k.parts);
+        let (mut trial_parts, mut corner_parts) = (Vec::with_capacity(parts.len()), Vec::with_capacity(parts.len()));
+        let (mut tr, mut co) = (trial.as_mut_slice(), k.corner.as_mut_slice());
+        for part in &parts {
             let (a, b) = tr.split_at_mut(part.verts.1 - part.verts.0);
             trial_parts.push(a);
             tr = b;
@@ -904,67 +915,80 @@ impl Simulation {
             corner_parts.push(a);
             co = b;
         }
-        let g = Gather::new(k, ctx.body);
-        let (amp, clamped) = (&k.amp, &k.clamped);
+        let (amp, clamped, seam_idx, seam_f) = (&k.amp, &k.clamped, &k.seam_idx, &seam_force);
+        let (vtx_off, vtx_len, vtx_corner, ext) = (&k.vtx_off, &k.vtx_len, &k.vtx_corner, &k.external);
         let (cell_off, cell_len, cell_vtx, cell_bnd, cell_loc) = (&k.cell_off, &k.cell_len, &k.cell_vtx, &k.cell_bnd, &k.cell_loc);
-        let work = |part: &Part, own: &mut [Vec2], out: &mut [Vec2], local: &mut Vec<Vec2>| {
+        let work = |part: &mut Part, own: &mut [Vec2], out: &mut [Vec2]| {
+            let base = cell_off[part.cells.0];
             let mut bad = None;
-            local.clear();
             for (i, slot) in own.iter_mut().enumerate() {
                 let v = part.verts.0 + i;
-                let r = ctx.advance(space, pos[v], g.force(pos, v), v, amp, clamped);
+                let f = match seam_idx[v] {
+                    u32::MAX => {
+                        // As `Gather::force`, from this part's own corners.
+                        let s = vtx_off[v];
+                        let g = Gather {
+                            off: vtx_off,
+                            len: vtx_len,
+                            idx: &vtx_corner[s..s + vtx_len[v] as usize],
+                            corner: out,
+                            ext,
+                            body: ctx.body,
+                        };
+                        g.force_shifted(pos, v, s, base)
+                    }
+                    j => seam_f[j as usize],
+                };
+                let r = ctx.advance(space, pos[v], f, v, amp, clamped);
                 if !(r.x.is_finite() && r.y.is_finite()) && bad.is_none() {
                     bad = Some(v);
                 }
                 *slot = r;
-                local.push(r);
             }
-            local.extend(part.halo.iter().map(|&h| {
+            let mut halo_pos = std::mem::take(&mut part.halo_pos);
+            halo_pos.clear();
+            halo_pos.extend(part.halo.iter().map(|&h| {
                 let v = h as usize;
-                ctx.advance(space, pos[v], g.force(pos, v), v, amp, clamped)
+                ctx.advance(space, pos[v], seam_f[seam_idx[v] as usize], v, amp, clamped)
             }));
             let mut scan = CellScan::default();
-            if bad.is_some() {
-                return (bad, scan);
+            if bad.is_none() {
+                let mut ring = Vec::with_capacity(16);
+                let n_own = own.len();
+                for c in part.cells.0..part.cells.1 {
+                    let (s, n) = (cell_off[c], cell_len[c] as usize);
+                    let o = s - base;
+                    let at = |i: u32| if (i as usize) < n_own { own[i as usize] } else { halo_pos[i as usize - n_own] };
+                    scan_cell_at(
+                        cell_bnd[c],
+                        space,
+                        model,
+                        &cell_vtx[s..s + n],
+                        &cell_loc[s..s + n],
+                        at,
+                        &mut ring,
+                        &mut out[o..o + n],
+                        c,
+                        t1,
+                        t2,
+                        &mut scan,
+                    );
+                }
             }
-            let mut ring = Vec::with_capacity(16);
-            let base = cell_off[part.cells.0];
-            for c in part.cells.0..part.cells.1 {
-                let (s, n) = (cell_off[c], cell_len[c] as usize);
-                let o = s - base;
-                scan_cell(
-                    cell_bnd[c],
-                    space,
-                    model,
-                    &cell_vtx[s..s + n],
-                    &cell_loc[s..s + n],
-                    local,
-                    &mut ring,
-                    &mut out[o..o + n],
-                    c,
-                    t1,
-                    t2,
-                    &mut scan,
-                );
-            }
+            part.halo_pos = halo_pos;
             (bad, scan)
         };
-        let results: Vec<(Option<usize>, CellScan)> = if k.parts.len() == 1 {
-            vec![work(&k.parts[0], trial_parts.pop().unwrap_or_default(), corner_parts.pop().unwrap_or_default(), &mut part_pos[0])]
+        let results: Vec<(Option<usize>, CellScan)> = if parts.len() == 1 {
+            let (own, out) = (trial_parts.pop().unwrap_or_default(), corner_parts.pop().unwrap_or_default());
+            vec![work(&mut parts[0], own, out)]
         } else {
-            k.parts
-                .par_iter()
-                .zip(trial_parts)
-                .zip(corner_parts)
-                .zip(part_pos.par_iter_mut())
-                .map(|(((part, own), out), local)| work(part, own, out, local))
-                .collect()
+            parts.par_iter_mut().zip(trial_parts).zip(corner_parts).map(|((part, own), out)| work(part, own, out)).collect()
         };
         let bad = results.iter().filter_map(|r| r.0).min();
         let scan = merge_scans(results.into_iter().map(|r| r.1));
         k.trial = trial;
-        k.corner_next = corner_next;
-        k.part_pos = part_pos;
+        k.parts = parts;
+        k.seam_force = seam_force;
         (bad, scan)
     }
 
@@ -1134,7 +1158,7 @@ impl Simulation {
         };
         let k = &mut self.kernel;
         let pos = self.mesh.pos.as_slice();
-        // The Euler move also runs the cell pass at the new positions (in `corner_next`).
+        // The Euler move also runs the cell pass at the new positions.
         let mut fused = None;
         let bad = match self.cfg.integrator {
             Integrator::Euler => {
@@ -1188,10 +1212,7 @@ impl Simulation {
         self.mesh.space = box_after;
         let space = wrap_space;
         let scanned = match fused {
-            Some(scan) => {
-                std::mem::swap(&mut self.kernel.corner, &mut self.kernel.corner_next);
-                self.finish_scan(scan)
-            }
+            Some(scan) => self.finish_scan(scan),
             None => self.scan(space),
         };
         let scan = match scanned {
@@ -1601,7 +1622,6 @@ fn scan_cell<S: Space>(
     space: S,
     model: &Model,
     vs: &[u32],
-    at: &[u32],
     pos: &[Vec2],
     ring: &mut Vec<Vec2>,
     out: &mut [Vec2],
@@ -1610,13 +1630,35 @@ fn scan_cell<S: Space>(
     t2: f64,
     scan: &mut CellScan,
 ) {
-    // Positions are `pos[at[i]]` (`at` is `vs`, or local indices into a part's buffer).
+    scan_cell_at(bnd, space, model, vs, vs, |v| pos[v as usize], ring, out, c, t1, t2, scan);
+}
+
+/// [`scan_cell`] with the corner positions `at(loc[i])` (a part's own and halo positions).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn scan_cell_at<S: Space>(
+    bnd: u64,
+    space: S,
+    model: &Model,
+    vs: &[u32],
+    loc: &[u32],
+    at: impl Fn(u32) -> Vec2,
+    ring: &mut Vec<Vec2>,
+    out: &mut [Vec2],
+    c: usize,
+    t1: f64,
+    t2: f64,
+    scan: &mut CellScan,
+) {
     ring.clear();
-    let mut r = pos[at[0] as usize];
+    let mut prev = at(loc[0]);
+    let mut r = prev;
     ring.push(r);
-    for w in at.windows(2) {
-        r += space.delta(pos[w[0] as usize], pos[w[1] as usize]);
+    for &l in &loc[1..] {
+        let next = at(l);
+        r += space.delta(prev, next);
         ring.push(r);
+        prev = next;
     }
     let g = cell_corner_forces(model, ring, out);
     if bnd != 0 && model.boundary_tension > 0.0 {
@@ -1653,12 +1695,20 @@ fn merge_scans(scans: impl IntoIterator<Item = CellScan>) -> CellScan {
 }
 
 /// Split cells and vertex slots into `n` consecutive ranges ([`Part`]s) and locate every ring
-/// corner in its part's position buffer (own vertices first, then the halo).
+/// corner in its part's positions (own vertices first, then the halo).
 fn build_parts(k: &mut Kernel, nc: usize, nv: usize, n: usize) {
     k.parts = (0..n)
-        .map(|p| Part { cells: (p * nc / n, (p + 1) * nc / n), verts: (p * nv / n, (p + 1) * nv / n), halo: Vec::new(), halo_built: 0 })
+        .map(|p| Part {
+            cells: (p * nc / n, (p + 1) * nc / n),
+            verts: (p * nv / n, (p + 1) * nv / n),
+            halo: Vec::new(),
+            halo_pos: Vec::new(),
+            halo_built: 0,
+        })
         .collect();
     k.cell_loc = vec![u32::MAX; k.cell_vtx.len()];
+    k.seam.clear();
+    k.seam_idx = vec![u32::MAX; nv];
     for c in 0..nc {
         locate_ring(k, c);
     }
@@ -1667,8 +1717,8 @@ fn build_parts(k: &mut Kernel, nc: usize, nv: usize, n: usize) {
     }
 }
 
-/// Local indices of cell `c`'s ring corners in its part's buffer; vertices new to the part
-/// join its halo (a halo only grows until the next full rebuild).
+/// Local indices of cell `c`'s ring corners in its part's positions; vertices new to the part
+/// join its halo and the seam (both only grow until the next full rebuild).
 fn locate_ring(k: &mut Kernel, c: usize) {
     let Some(p) = k.parts.iter().position(|part| c >= part.cells.0 && c < part.cells.1) else { return };
     let part = &mut k.parts[p];
@@ -1683,6 +1733,10 @@ fn locate_ring(k: &mut Kernel, c: usize) {
                 Some(h) => h,
                 None => {
                     part.halo.push(v as u32);
+                    if k.seam_idx[v] == u32::MAX {
+                        k.seam_idx[v] = k.seam.len() as u32;
+                        k.seam.push(v as u32);
+                    }
                     part.halo.len() - 1
                 }
             };
@@ -1715,6 +1769,23 @@ struct Gather<'a> {
 impl<'a> Gather<'a> {
     fn new(k: &'a Kernel, body: Option<PulsedShearForce>) -> Self {
         Self { off: &k.vtx_off, len: &k.vtx_len, idx: &k.vtx_corner, corner: &k.corner, ext: &k.external, body }
+    }
+
+    /// [`Self::force`] with `idx` already the corner list of `v` and `corner` a slice of the
+    /// corner forces starting at corner `base` (`_s`: the list's start, for symmetry).
+    #[inline(always)]
+    fn force_shifted(&self, pos: &[Vec2], v: usize, _s: usize, base: usize) -> Vec2 {
+        let mut f = Vec2::zeros();
+        for &k in self.idx {
+            f += self.corner[k as usize - base];
+        }
+        if !self.ext.is_empty() {
+            f += self.ext[v];
+        }
+        if let Some(b) = self.body {
+            f.x += b.f0 * (b.k0 * pos[v].y + b.phase).sin();
+        }
+        f
     }
 
     /// `F_v = Σ corner forces (ascending cell order) + external + body force at `pos[v]`.
