@@ -55,7 +55,9 @@ Root attributes ``format, schema_version, package_version, created``, and JSON a
 checksum over every other attribute and dataset (checked on reading). Groups
 ``initial`` and ``tissue`` (the tissue at construction, needed for the material-frame motility
 of each cell, and now) each hold ``vertices`` (Nv, 2) f8, ``vertex_ids`` u8, ``cell_ids`` u8,
-``offsets`` and ``indices`` i8 (CSR rings) and a JSON attribute ``box``. Datasets ``clamped``
+``offsets`` and ``indices`` i8 (CSR rings), a JSON attribute ``box`` and an integer attribute
+``next_vertex_id`` (the tissue's counter of new vertex ids; absent in older files, which then
+take the largest id + 1, and the root attribute for the resumed run). Datasets ``clamped``
 (u8 ids) and, if set, ``external_forces/ids`` and ``external_forces/forces``.
 """
 

@@ -36,7 +36,7 @@ pub struct CellGeometry {
     /// cross only if the turns at corners `i` and `i+1` add up to at least π (the crossing
     /// closes a triangle with them, whose absolute turns sum to 2π, the third one at most π),
     /// i.e. `cos θ_i + cos θ_{i+1} ≤ 0`. Conservative (a small margin); every edge next to a
-    /// sharp corner in rings longer than 63 or with a zero-length edge.
+    /// sharp corner in rings longer than 16 or with a zero-length edge.
     pub fold_edges: u64,
     /// Sharp corners `i` that can be the tip of a two-edge spike (bit `i`): edges `i−2` and
     /// `i+1` can cross only if the absolute turns at corners `i−1, i, i+1` add up to at least π
