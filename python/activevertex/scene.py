@@ -63,6 +63,7 @@ import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from activevertex import _progress
 from activevertex._json import jsonable
 
 if sys.version_info >= (3, 11):
@@ -266,12 +267,11 @@ def _run_simulation(scene: Mapping[str, Any], path: pathlib.Path, d: pathlib.Pat
     if every < 0 or ck_every <= 0:
         raise _err(path, "recording.every must be >= 0 and recording.checkpoint_every > 0")
     traj = d / "trajectory.h5" if every > 0 else None
-    bar = _progress(progress, duration, sim.time)
-    sim = _wrap(path, "recording", lambda: io.run_with_checkpoints(
-        sim, duration, d / "checkpoint.h5", every=min(ck_every, duration), trajectory=traj,
-        record_every=every if every > 0 else None, callback=bar.update if bar else None))
-    if bar:
-        bar.close()
+    with _progress.bar(duration, "run", unit="t", enable=progress) as bar:
+        start = sim.time
+        sim = _wrap(path, "recording", lambda: io.run_with_checkpoints(
+            sim, duration, d / "checkpoint.h5", every=min(ck_every, duration), trajectory=traj,
+            record_every=every if every > 0 else None, callback=lambda s: bar.update(s.time - start - bar.n)))
     output = scene.get("output", {})
     files = ["result.json", "checkpoint.h5"] + (["trajectory.h5"] if traj else [])
     final = sim.tissue
@@ -285,22 +285,3 @@ def _run_simulation(scene: Mapping[str, Any], path: pathlib.Path, d: pathlib.Pat
         files.append("movie.gif")
     return {"time": sim.time, "step": sim.step, "counters": sim.counters, "n_cells": final.n_cells,
             "energy": sim.energy(), "stress": sim.stress(), "files": files}
-
-
-class _Bar:
-    def __init__(self, total: float, start: float):
-        from tqdm.auto import tqdm
-
-        self.bar = tqdm(total=total, initial=0.0, unit="t", desc="run", leave=False)
-        self.last = start
-
-    def update(self, sim) -> None:
-        self.bar.update(sim.time - self.last)
-        self.last = sim.time
-
-    def close(self) -> None:
-        self.bar.close()
-
-
-def _progress(enabled: bool, total: float, start: float) -> _Bar | None:
-    return _Bar(total, start) if enabled else None

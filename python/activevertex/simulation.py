@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from activevertex import _core
+from activevertex import _core, _progress
 from activevertex._checks import finite, points
 from activevertex.model import Model
 from activevertex.motility import Field, as_field
@@ -149,18 +149,20 @@ class Simulation:
         return n
 
     def run(self, duration: float, *, callback: Callable[[Simulation], None] | None = None,
-            chunk: int = 2000) -> None:
+            chunk: int = 2000, progress: bool = False) -> None:
         """Advance by ``duration`` (time units). The loop runs in Rust without the GIL, in
         chunks of ``chunk`` steps; Ctrl-C stops it between chunks, and ``callback(self)`` (if
-        given) runs after each chunk. A divergence raises ``SimulationDivergedError`` and the
-        state stays at the last valid step."""
+        given) runs after each chunk; ``progress=True`` shows a progress bar (tqdm). A divergence
+        raises ``SimulationDivergedError`` and the state stays at the last valid step."""
         n = self.steps_for(duration)
-        while n > 0:
-            k = min(n, chunk)
-            self._sim.run_steps(k, chunk=k)
-            n -= k
-            if callback is not None:
-                callback(self)
+        with _progress.bar(n * self.dt, "run", unit="t", enable=progress) as bar:
+            while n > 0:
+                k = min(n, chunk)
+                self._sim.run_steps(k, chunk=k)
+                n -= k
+                bar.update(k * self.dt)
+                if callback is not None:
+                    callback(self)
 
     def run_steps(self, steps: int) -> None:
         """Advance by a whole number of steps."""

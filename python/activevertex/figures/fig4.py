@@ -15,38 +15,20 @@ The protocol and its parameter choices are documented in :mod:`activevertex.prot
 
 from __future__ import annotations
 
-import json
 import math
-import os
 import pathlib
-import tempfile
 import time
 from typing import Any
 
 import numpy as np
 
 from activevertex._json import jsonable
+from activevertex.figures import finding, write_json
 from activevertex.protocols import limb
 
 #: Protocol settings per mode (the rest are the protocol's defaults).
 QUICK: dict[str, Any] = {"scale": "quick", "members": 2}
 FULL: dict[str, Any] = {"scale": "paper", "members": 3}
-
-
-def _finding(holds: Any, study: str, figure: str, **numbers: Any) -> dict[str, Any]:
-    return {"holds": bool(holds), "study": study, "figure": figure, **numbers}
-
-
-def _write_json(path: pathlib.Path, data: dict[str, Any]) -> None:
-    text = json.dumps(jsonable(data), indent=1, allow_nan=False)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        pathlib.Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def findings(r: limb.LimbBudResult) -> dict[str, Any]:
@@ -62,7 +44,7 @@ def findings(r: limb.LimbBudResult) -> dict[str, Any]:
     clearly = bool(np.isfinite(diff) and diff > 2 * err and diff >= threshold)
     growth = r.amplitude_t[-1] - r.amplitude_t[len(r.amplitude_t) // 2] if len(r.amplitude_t) > 2 else math.nan
     return {
-        "protrusions_at_hotspots": _finding(
+        "protrusions_at_hotspots": finding(
             round(r.n_protrusions) == n_h and r.n_at_hotspots >= n_h - 0.5 and clearly,
             "four localized motility hotspots trigger protrusive outgrowths (one per hotspot)",
             "4d",
@@ -71,13 +53,13 @@ def findings(r: limb.LimbBudResult) -> dict[str, Any]:
             protrusion_hotspots=r.protrusion_hotspots, protrusion_hotspots_err=r.protrusion_hotspots_err,
             protrusion_control=r.protrusion_control_mean, protrusion_control_err=r.protrusion_control_mean_err,
             difference=diff, difference_err=err, prominence_threshold=threshold),
-        "no_protrusions_without_hotspots": _finding(
+        "no_protrusions_without_hotspots": finding(
             r.n_protrusions_control < 0.5,
             "without hotspots the compressed sheet forms no outgrowths",
             "4d",
             n_protrusions_control=r.n_protrusions_control, n_protrusions_control_err=r.n_protrusions_control_err,
             protrusion_control=r.protrusion_control_mean, prominence_threshold=threshold),
-        "outgrowths_grow": _finding(
+        "outgrowths_grow": finding(
             np.isfinite(growth) and growth > 0 and clearly,
             "the outgrowths grow further over time (II → III)",
             "4d",
@@ -173,6 +155,7 @@ def run(out: pathlib.Path, quick: bool = True, *, seed: int = 0, workers: int | 
         "peaks_control": r.peaks_first_control,
         "prominence": r.prominence,
         "roughness_control": r.roughness_control,
+        "cell_shapes": r.cell_shapes,
         "params": d["params"],
         "runs": d["runs"],
         "wall_seconds": round(wall, 1),
@@ -182,6 +165,6 @@ def run(out: pathlib.Path, quick: bool = True, *, seed: int = 0, workers: int | 
         "findings": findings(r),
         "settings": {"quick": quick, "seed": seed, "seeds": seeds, "wall_seconds": round(wall, 1)},
     })
-    _write_json(out / "fig4.json", result)
+    write_json(out / "fig4.json", result)
     plot(r, out / "fig4.png")
     return result

@@ -7,17 +7,24 @@ data, ``.plot()`` and ``.to_dict()``.
 (3, 3)
 """
 
-from activevertex.protocols import explant, rheology
+from activevertex.protocols import explant, limb, pulsed, rheology
 from activevertex.protocols.explant import bulging, green_kubo, overlap, record_bulk, rounding, t1_counts
+from activevertex.protocols.limb import limb_bud
+from activevertex.protocols.pulsed import bulk_rotation, pulsed_forcing
 from activevertex.protocols.rheology import honeycomb_moduli, oscillatory_shear, stress_relaxation
 
 __all__ = [
     "bulging",
+    "bulk_rotation",
     "explant",
     "green_kubo",
     "honeycomb_moduli",
+    "limb",
+    "limb_bud",
     "oscillatory_shear",
     "overlap",
+    "pulsed",
+    "pulsed_forcing",
     "record_bulk",
     "rheology",
     "rounding",

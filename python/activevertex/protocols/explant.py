@@ -117,7 +117,7 @@ from typing import Any
 
 import numpy as np
 
-from activevertex import analysis
+from activevertex import _progress, analysis
 from activevertex.model import Model
 from activevertex.motility import ExponentialGradient
 from activevertex._json import jsonable
@@ -347,14 +347,17 @@ def _run_explant(
     n_cells = np.full(len(times), np.nan)
     n_cells[0] = tissue.n_cells
     t1_times: list[np.ndarray] = []
+    bar = _progress.bar(len(times) - 1, f"explant M={label}", unit="frame")
     for k in range(1, len(times)):
         ev = run.advance(per)
+        bar.update()
         if ev is None:
             break
         t = run.tissue
         pos[k, [ids[int(i)] for i in t.cell_ids]] = t.centroids()
         n_cells[k] = t.n_cells
         t1_times.append(ev)
+    bar.close()
     recorded = np.isfinite(n_cells)
     t1 = analysis.cumulative_count(np.concatenate(t1_times) if t1_times else np.empty(0), times).astype(float)
     t1[~recorded] = np.nan
@@ -965,7 +968,9 @@ def record_bulk(
             unwrapped = prev.copy()
             P[j, 0] = unwrapped
             t1_start = run.t1_count
+            bar = _progress.bar(n_samples, f"bulk M={m:g}", unit="sample")
             for k in range(n_samples):
+                bar.update()
                 if run.advance(per_s) is None:
                     break
                 t = run.tissue

@@ -57,6 +57,23 @@ deviation of its final smoothed profile about a quadratic fit, which removes the
 clamped ends), :math:`k_p` = ``prominence_factor`` (3) and :math:`p_{\min}` =
 ``min_prominence`` (0.3 cell lengths). The same threshold is applied to the control.
 
+What this model shows (measured, seed 0)
+----------------------------------------
+No buds. Quick (24 × 8, 400 time units, 2 members): mean hotspot amplitude 0.15 ± 0.08
+against 0.06 ± 0.06 for the control, 0 peaks in either. Paper (40 × 12, 1500, 3 members):
+the hotspot edge stands 0.1–0.2 cell lengths above the control for the first ~600 time units,
+then sinks to the control's level (final −0.015 ± 0.090 against 0.022 ± 0.024); 1.3 ± 0.3
+peaks with hotspots (0.7 at a hotspot) against 0.3 ± 0.3 without. The reason is in
+``cell_shapes``: motility raises the shape index of the hotspot cells (3.75 → 3.98, above
+:math:`p_0 = 3.6`), so their perimeter tension :math:`2\beta P + \gamma` grows and they
+shrink (area 0.95 → 0.92) instead of pushing the edge out; the compression is relieved
+elastically within the ``relax`` period, so nothing keeps pushing material into the fluidised
+spots. Variants tried (isotropic or x-only compression to 0.8, lateral convergence of the
+clamped frame by 20 % over the run, lab frame, :math:`\Lambda_b` = 0.2 / 0.05 / 0, the
+default p0 = 3.7 model, hotspot peaks 0.02–0.04, Voronoi sheets) gave no protrusions either;
+lab-frame hotspots at 0.04 on a 16 × 5 sheet raise the edge by about 0.05 over the control
+(the physics test), a roughening, not a bud.
+
 Units: lengths :math:`\sqrt{A_0}`, time :math:`\eta/(\lambda A_0)`, motility
 :math:`\lambda A_0^2`. Ensembles over ``seeds``: ``*_err`` is the standard error over members.
 """
@@ -94,7 +111,7 @@ _SCALES: dict[str, dict[str, Any]] = {
 def _check_positive(name: str, value: Any, *, integer: bool = False, minimum: float = 0.0,
                     strict: bool = True) -> Any:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name} must be a number, got {value!r}")
+        raise TypeError(f"{name} must be a number, got {value!r}")
     if integer and int(value) != value:
         raise ValueError(f"{name} must be an integer, got {value!r}")
     v = float(value)
@@ -199,7 +216,7 @@ class _ClampedRun(RecordedRun):
 
     def _restore(self, seed: int) -> None:
         super()._restore(seed)
-        present = set(int(i) for i in self.sim.tissue.vertex_ids)
+        present = {int(i) for i in self.sim.tissue.vertex_ids}
         self.sim.clamp([i for i in self.clamped if i in present])
 
 
@@ -284,6 +301,10 @@ class LimbBudResult:
         First member with hotspots at start, middle and end; then the control at the end.
     motility_max : float
         Largest motility (for the colour scale: motility / motility_max).
+    cell_shapes : dict
+        First member, hotspot run: mean area and shape index P/√A of the motile
+        cells (motility > motility_max / 2) and of the background cells (< motility_max / 5)
+        at start and end (``{"hot": {"area": [start, end], "shape_index": [...]}, "background": ...}``).
     params, runs : dict, list of dict
     """
 
@@ -316,6 +337,7 @@ class LimbBudResult:
     peaks_first_control: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     snapshots: list[Snapshot] = field(default_factory=list, repr=False)
     motility_max: float = math.nan
+    cell_shapes: dict[str, Any] = field(default_factory=dict, repr=False)
     params: dict[str, Any] = field(default_factory=dict, repr=False)
     runs: list[dict[str, Any]] = field(default_factory=list, repr=False)
 
@@ -432,7 +454,7 @@ def limb_bud(
         raise ValueError(f"average = {average} exceeds the number of recorded frames ({n_frames})")
     model = Model(**EXPLANT_MODEL) if model is None else model
     if not isinstance(model, Model):
-        raise ValueError(f"model must be an activevertex.Model, got {type(model).__name__}")
+        raise TypeError(f"model must be an activevertex.Model, got {type(model).__name__}")
 
     # the sheet, relaxed (noise-free) with its clamps on
     sheet, clamped = limb_sheet(s["nx"], s["ny"], compression)
@@ -451,7 +473,7 @@ def limb_bud(
         raise ValueError(f"the free edge ({width:.1f} wide) is too short for {n_hotspots} hotspots; increase nx")
     centres_x = xa + width * (np.arange(n_hotspots) + 0.5) / n_hotspots
     centres = [(float(x), y_edge - depth) for x in centres_x]
-    n_bins = max(3, int(round(width / bin_width)))
+    n_bins = max(3, round(width / bin_width))
     edges = np.linspace(xa, xb, n_bins + 1)
     xm = 0.5 * (edges[1:] + edges[:-1])
     near_w, away_w = _windows(xm, centres_x, sigma)
@@ -565,6 +587,16 @@ def limb_bud(
     nh, nhe = _mean_err(np.array(n_hot, dtype=float))
     nc, nce = _mean_err(np.array(n_ctl, dtype=float))
     mmax = amplitude + background  # the field's peak (a hotspot centre)
+    shapes: dict[str, Any] = {}
+    if len(snaps) >= 2:
+        for name, sel in (("hot", lambda m: m > 0.5 * mmax), ("background", lambda m: m < 0.2 * mmax)):
+            area, shape = [], []
+            for sn in (snaps[0], snaps[-2]):
+                t = Tissue.from_arrays(sn.vertices, sn.cells)
+                mask = sel(sn.motility)
+                area.append(float(t.areas()[mask].mean()) if mask.any() else math.nan)
+                shape.append(float(t.shape_index()[mask].mean()) if mask.any() else math.nan)
+            shapes[name] = {"area": area, "shape_index": shape}
     params = {
         **s,
         "seeds": seeds_,
@@ -606,7 +638,7 @@ def limb_bud(
         n_protrusions_control=float(nc), n_protrusions_control_err=float(nce),
         n_at_hotspots=float(np.mean(n_at)), prominence=proms, roughness_control=roughs,
         final_profile=first_prof, final_profile_control=first_prof_c, peaks_first=peaks0, peaks_first_control=peaks0c,
-        snapshots=snaps, motility_max=float(mmax), params=params, runs=runs,
+        snapshots=snaps, motility_max=float(mmax), cell_shapes=shapes, params=params, runs=runs,
     )
 
 
