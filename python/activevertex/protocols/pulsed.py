@@ -195,12 +195,14 @@ def _map(fn, tasks: list[dict[str, Any]], workers: int | None, desc: str) -> lis
 
 
 def _mean_err(x: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Mean over ``axis`` ignoring NaN, and its standard error (NaN with fewer than two values)."""
     x = np.asarray(x, dtype=float)
-    n = np.sum(np.isfinite(x), axis=axis)
+    ok = np.isfinite(x)
+    n = ok.sum(axis=axis)
     with np.errstate(invalid="ignore", divide="ignore"):
-        mean = np.nanmean(x, axis=axis) if x.shape[axis] else np.full(x.shape[1:], np.nan)
-        err = np.where(n > 1, np.nanstd(x, axis=axis, ddof=1) / np.sqrt(np.maximum(n, 1)), np.nan) \
-            if x.shape[axis] > 1 else np.full(mean.shape, np.nan)
+        mean = np.where(n > 0, np.where(ok, x, 0.0).sum(axis=axis) / n, np.nan)
+        dev = np.where(ok, x - np.expand_dims(mean, axis), 0.0)
+        err = np.where(n > 1, np.sqrt((dev**2).sum(axis=axis) / np.maximum(n - 1, 1) / np.maximum(n, 1)), np.nan)
     return mean, err
 
 
@@ -530,7 +532,7 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
     amp, amp_err = amp_cyc[..., -1], amp_cyc_err[..., -1]
     amp_end, amp_end_err = amp_cyc[..., n_cyc], amp_cyc_err[..., n_cyc]
     control, control_err = _mean_err(ctrl, axis=1)
-    tau_a = np.nanmean(q_tau, axis=1) if n_members > 1 else q_tau[:, 0]
+    tau_a = _mean_err(q_tau, axis=1)[0]
     zeta = model.eta * vdens  # friction per area; force density vdens·f0; η1 = 2 η_s
 
     def drift(eta_s: float) -> np.ndarray:

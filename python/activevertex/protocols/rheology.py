@@ -9,23 +9,50 @@ the crossover time :math:`\tau_V` (panels d–f).
 Geometries
 ----------
 ``"lees_edwards"`` (default)
-    A periodic tissue in a sheared box: the strain :math:`\varepsilon` is the box tilt
-    divided by :math:`L_y` (Lees–Edwards), applied affinely to every vertex. There are no
-    walls, every cell is "bulk", and the stress is the tissue virial stress.
+    A periodic tissue in a sheared box (Lees–Edwards): the strain :math:`\varepsilon` is the
+    box tilt divided by :math:`L_y`. There are no walls, every cell is "bulk", and the stress
+    is the tissue virial stress.
 ``"clamped"``
     The study's method: a free rectangular explant whose outermost cell layers at the top
-    and bottom are clamped. The whole tissue is sheared affinely,
-    :math:`x \to x + \varepsilon\,(y - y_\mathrm{mid})`, the clamped layers are then held
-    at the imposed strain, and the stress is the area-weighted mean of the cell stresses
-    of the bulk cells (those whose centroid lies in the central ``bulk_fraction`` of the
-    unclamped height and of the width at the time of the step).
+    and bottom are clamped, and held at the imposed strain,
+    :math:`x = x_\mathrm{ref} + \varepsilon\,(y_\mathrm{ref} - y_\mathrm{mid})`. The stress is
+    the area-weighted mean of the cell stresses of the bulk cells (those whose centroid lies
+    in the central ``bulk_fraction`` of the unclamped height and of the width at the time of
+    the step).
 
-In both geometries a strain change is applied *affinely to all vertices* (the
-substrate frame follows the imposed shear, as in SLLOD/Lees–Edwards dynamics). This matters
-for this model: with vertex friction η against a substrate, a deformation imposed only at
-the boundary penetrates the tissue only over :math:`\ell \sim \sqrt{G / (\eta n_v \omega)}`
-(:math:`n_v \approx 2` vertices per unit area), about one cell at ω = 0.1, so a
-boundary-driven oscillation would not shear the bulk at all.
+Imposed strain (evaluated every step, in Rust)
+----------------------------------------------
+Both protocols hand the strain history to :meth:`Simulation.set_shear`, which evaluates
+:math:`\varepsilon(t) = \varepsilon_\mathrm{base} + \varepsilon_0 \sin(\omega (t - t_0))` at the
+end of every step, so the strain is exact at every step (no staircase) and Python only
+samples the stress between chunks of steps (:attr:`Simulation.imposed_strain` is the strain
+applied so far, and is tested against :math:`\varepsilon(t)`).
+
+* ``"lees_edwards"`` → ``mode="box"``: each step the box tilt is set to
+  :math:`\varepsilon(t + dt) L_y` and every vertex streams affinely,
+  :math:`\Delta x = [\varepsilon(t + dt) - \varepsilon(t)]\, y` (SLLOD-like: the substrate frame
+  follows the imposed shear, so the bulk is sheared at any frequency).
+* ``"clamped"`` → ``mode="clamped"``: the clamped vertices follow
+  :math:`x_\mathrm{ref} + \varepsilon(t)(y_\mathrm{ref} - y_\mathrm{mid})`; the other vertices
+  are *not* streamed, they follow through the tissue's forces. For the step strain the
+  protocol first deforms the whole tissue affinely (:meth:`Simulation.set_positions`), as the
+  study did, so the bulk starts at the imposed strain. For the oscillatory shear the bulk is
+  driven from the clamped layers only: with vertex friction η against a substrate a
+  deformation imposed at the boundary penetrates only
+  :math:`\ell \sim \sqrt{G / (\eta n_v \omega)}` (:math:`n_v \approx 2` vertices per unit area),
+  well under a cell at ω ≳ 0.01 for these moduli, so the bulk strain is far below ε0 and the
+  clamped oscillatory moduli are *not* the material's (use ``"lees_edwards"``; moduli are
+  still computed with the imposed ε0). Streaming the free vertices in clamped mode would
+  need an option of the Rust ``set_shear``.
+
+*Step strain: a jump, not a ramp.* ``set_shear(base=ε)`` applies the whole of ``base`` in the
+first move after it is set (``ShearProtocol`` is relative to the state when set, and the first
+move goes from 0 to ε(t + dt) = ε). In box mode that first move streams every vertex by
+:math:`\varepsilon y` and tilts the box by :math:`\varepsilon L_y` in one step: an affine jump
+(the forces of that one step are those of the unstrained state, an O(dt/τ) effect), so the
+record's :math:`t = 0` is the end of that step. In clamped mode the affine jump is the
+``set_positions`` call before the first step, which is :math:`t = 0`; from the first move on,
+the clamped layers are held at ε.
 
 Sign convention: :math:`\sigma` is the virial stress :math:`(1/A)\,\partial U/\partial\varepsilon`
 (tensile positive), so a positive shear strain gives a positive elastic shear stress.
@@ -50,18 +77,6 @@ is itself a narrow-band filter at ω, so any zero-phase low-pass filter with uni
 cannot change it except through end effects; the filtered estimate is therefore reported as
 a cross-check (``storage_filtered``, ``loss_filtered``) next to the unfiltered projection and
 the lock-in estimate.
-
-Strain stepping (oscillatory shear)
------------------------------------
-The engine changes the box (or the clamped positions) only between Python chunks, so the
-imposed strain is a staircase. Each chunk of length Δ holds the strain at its *midpoint*
-value :math:`\varepsilon(t_k + \Delta/2)`; the fundamental of this staircase is then
-exactly :math:`\mathrm{sinc}(\omega\Delta/2)\,\varepsilon_0 \sin\omega t` (no phase lag), and
-the moduli are computed with that effective amplitude. The stress is sampled just after
-each jump and at the end of each chunk, so the trapezoid integrals of the projection never
-straddle a jump. The chunk length is at most ``max_chunk`` time units and at least
-``min_chunks`` chunks are used per period. The remaining stepping error is measured (see the
-tests and :func:`stepping_error`) against the analytic response of the honeycomb.
 
 Analytic reference: the regular honeycomb
 -----------------------------------------
@@ -342,17 +357,28 @@ class _Cell:
             sim.clamp(self.clamped)
         return sim
 
-    def set_strain(self, sim: Simulation, new: float, old: float) -> None:
-        """Change the imposed strain from ``old`` to ``new`` affinely (all vertices)."""
-        if new == old:
-            return
+    @property
+    def mode(self) -> str:
+        """The :meth:`Simulation.set_shear` mode of this geometry."""
+        return "box" if self.geometry == "lees_edwards" else "clamped"
+
+    def impose_step(self, sim: Simulation, strain: float) -> int:
+        """Impose a step strain ``strain`` from now on (held by the engine every step).
+
+        Returns the step at which the tissue is at the strained state (the record's t = 0):
+        box mode applies the whole strain affinely in the first move (step 1); clamped mode
+        deforms every vertex affinely now (step 0) and holds the clamped layers at it."""
+        sim.set_shear(self.mode, base=float(strain), y0=self.y_mid)
         if self.geometry == "lees_edwards":
-            lx, ly, tilt = self.box0
-            sim.set_box((lx, ly, tilt + new * ly), affine=True)
-        else:
-            v = sim.tissue.vertices
-            v[:, 0] += (new - old) * (v[:, 1] - self.y_mid)
-            sim.set_positions(v)
+            return sim.step + 1
+        v = sim.tissue.vertices
+        v[:, 0] += strain * (v[:, 1] - self.y_mid)
+        sim.set_positions(v)
+        return sim.step
+
+    def impose_oscillation(self, sim: Simulation, amplitude: float, omega: float) -> None:
+        """Impose ε(t) = amplitude · sin(ω (t − now)) from now on (evaluated every step)."""
+        sim.set_shear(self.mode, amplitude=float(amplitude), omega=float(omega), t0=sim.time, y0=self.y_mid)
 
     def stress(self, sim: Simulation) -> float:
         t = sim.tissue
@@ -713,7 +739,8 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
 
     For each motility and member: a prepared tissue (:func:`prepare_tissue`, one per member,
     shared by the motilities) is aged at the motility for ``age_time`` (clamped layers held
-    in the clamped geometry), sheared affinely by ``strain`` at :math:`t = 0` and held;
+    in the clamped geometry), sheared affinely by ``strain`` at :math:`t = 0` and held there
+    by the engine every step (``set_shear(base=strain)``: a jump, see the module docstring);
     :math:`\sigma_{xy}` of the bulk is sampled at ``n_samples`` log-spaced times and every
     ``sample_every`` up to ``duration``. With ``antisymmetric`` each member is a ± pair
     (module docstring).
@@ -833,13 +860,13 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
     t = steps * dt
     signs = (1.0, -1.0) if antisymmetric else (1.0,)
 
-    def record(sim: Simulation, cell: _Cell, upto: int) -> np.ndarray:
-        rec = np.empty(upto)
-        done = 0
-        for j, s in enumerate(steps[:upto]):
-            if s > done:
-                sim.run_steps(int(s - done))
-                done = int(s)
+    def record(sim: Simulation, cell: _Cell, start: int) -> np.ndarray:
+        # The engine holds the strain every step; Python only samples between chunks.
+        rec = np.empty(steps.size)
+        for j, s in enumerate(steps):
+            ahead = int(start + s) - sim.step
+            if ahead > 0:
+                sim.run_steps(ahead)
             rec[j] = cell.stress(sim)
         return rec
 
@@ -860,9 +887,8 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
                 out, t1c = [], 0
                 for sgn in signs:
                     sim = cell.simulation(aged, m, _seed(noise_seed, 3), dt, t1_length, threads)
-                    cell.set_strain(sim, sgn * strain, 0.0)
                     n0 = sim.t1_count
-                    out.append(sgn * record(sim, cell, steps.size))
+                    out.append(sgn * record(sim, cell, cell.impose_step(sim, sgn * strain)))
                     t1c += sim.t1_count - n0
                 return np.mean(out, axis=0), t1c / len(signs) / max(base.n_cells, 1) / (steps[-1] * dt)
 
@@ -927,71 +953,59 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
 
 @dataclass(frozen=True)
 class _Schedule:
-    """Strain staircase for one frequency: ``chunks`` chunks of ``chunk_steps`` steps per period."""
+    """Sampling of one frequency: ``samples`` stress samples per period, ``sample_steps``
+    steps apart (a whole number of steps per period, so the analysed window is whole periods
+    of samples)."""
 
-    omega: float          # realised angular frequency 2π/(chunks·chunk_steps·dt)
-    chunks: int           # chunks per period
-    chunk_steps: int
-    transient_chunks: int
+    omega: float          # realised angular frequency 2π/(samples·sample_steps·dt)
+    samples: int          # samples per period
+    sample_steps: int
+    transient_samples: int
     periods: int
 
-    @property
-    def gain(self) -> float:
-        """Fundamental amplitude of the midpoint staircase relative to ε0: sinc(π/N)."""
-        x = math.pi / self.chunks
-        return math.sin(x) / x
 
-
-def _schedule(omega: float, dt: float, periods: int, transient: float | None, max_chunk: float,
-              min_chunks: int, min_chunk_steps: int, window: float | None = None) -> _Schedule:
+def _schedule(omega: float, dt: float, periods: int, transient: float | None, sample_every: float,
+              min_samples: int, window: float | None = None) -> _Schedule:
     period = 2.0 * math.pi / omega
     if window is not None:
         periods = max(periods, math.floor(window / period + 0.5))
-    n = max(min_chunks, math.ceil(period / max_chunk))
-    k = max(min_chunk_steps, round(period / n / dt))
-    n = max(min_chunks, round(period / (k * dt)))
+    n = max(min_samples, math.ceil(period / sample_every))
+    k = max(1, round(period / n / dt))
+    n = max(min_samples, round(period / (k * dt)))
     w = 2.0 * math.pi / (n * k * dt)
     tr = period if transient is None else transient
-    return _Schedule(omega=w, chunks=n, chunk_steps=k, transient_chunks=math.ceil(tr / (k * dt) - 1e-9),
+    return _Schedule(omega=w, samples=n, sample_steps=k, transient_samples=math.ceil(tr / (k * dt) - 1e-9),
                      periods=periods)
 
 
 def _oscillate(cell: _Cell, sim: Simulation, eps0: float, sch: _Schedule) -> tuple[np.ndarray, np.ndarray]:
-    """Run the staircase; return (times, stress) with two samples per chunk: just after the
-    jump (time nudged by +1e-9 Δ so the series is strictly increasing) and at its end."""
-    total = sch.transient_chunks + sch.chunks * sch.periods
-    delta = sch.chunk_steps * sim.dt
-    times = np.empty(2 * total)
-    stress = np.empty(2 * total)
-    cur = 0.0
-    for k in range(total):
-        new = eps0 * math.sin(sch.omega * (k + 0.5) * delta)
-        cell.set_strain(sim, new, cur)
-        cur = new
-        times[2 * k] = k * delta + 1e-9 * delta
-        stress[2 * k] = cell.stress(sim)
-        sim.run_steps(sch.chunk_steps)
-        times[2 * k + 1] = (k + 1) * delta
-        stress[2 * k + 1] = cell.stress(sim)
+    """Impose ε0 sin(ω t) (in the engine, every step) and sample the stress every
+    ``sample_steps`` steps from t = 0 (the moment the shear is set) on; returns (times, stress)."""
+    total = sch.transient_samples + sch.samples * sch.periods
+    cell.impose_oscillation(sim, eps0, sch.omega)
+    times = np.arange(total + 1) * (sch.sample_steps * sim.dt)
+    stress = np.empty(total + 1)
+    stress[0] = cell.stress(sim)
+    for k in range(1, total + 1):
+        sim.run_steps(sch.sample_steps)
+        stress[k] = cell.stress(sim)
     return times, stress
 
 
-def _lowpass_moduli(t: np.ndarray, s: np.ndarray, eps_eff: float, omega: float, periods: int, cutoff: float):
+def _lowpass_moduli(t: np.ndarray, s: np.ndarray, eps0: float, omega: float, periods: int, cutoff: float):
     """Study-style filtered estimate: zero-phase Butterworth (order 2, forward–backward) at
-    ``cutoff``·ω on the chunk-mean series, gain at ω divided out, then the 3×3 projection."""
+    ``cutoff``·ω on the uniformly sampled series, gain at ω divided out, then the 3×3 projection."""
     from scipy import signal
 
-    mid = 0.5 * (t[0::2] + t[1::2])
-    mean = 0.5 * (s[0::2] + s[1::2])
-    fs = 1.0 / (mid[1] - mid[0])
+    fs = 1.0 / (t[1] - t[0])
     wc = cutoff * omega / (2 * math.pi)
     if wc >= 0.5 * fs:
-        return analysis.storage_loss_moduli(mid, mean, eps_eff, omega, periods=periods)
+        return analysis.storage_loss_moduli(t, s, eps0, omega, periods=periods)
     sos = signal.butter(2, wc, fs=fs, output="sos")
-    filt = signal.sosfiltfilt(sos, mean)
+    filt = signal.sosfiltfilt(sos, s)
     _, h = signal.sosfreqz(sos, worN=[omega / (2 * math.pi)], fs=fs)
     g = float(np.abs(h[0]) ** 2)
-    return analysis.storage_loss_moduli(mid, filt, eps_eff * g, omega, periods=periods)
+    return analysis.storage_loss_moduli(t, filt, eps0 * g, omega, periods=periods)
 
 
 @dataclass(frozen=True, eq=False)
@@ -1003,7 +1017,8 @@ class OscillatoryShear:
     motility : ndarray, shape (n_m,)
         Motilities, ascending.
     omega : ndarray, shape (n_w,)
-        Realised angular frequencies (a whole number of steps per chunk), ascending.
+        Realised angular frequencies (a whole number of steps between samples and of samples
+        per period), ascending.
     strain_amplitude : float
         :math:`\varepsilon_0`.
     storage, loss : ndarray, shape (n_m, n_w)
@@ -1125,7 +1140,7 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
                       geometry: str = "lees_edwards", n_cells: int = 100, aspect: float | None = None,
                       members: Any = 1, model: Model | None = None, dt: float = 2.5e-3,
                       t1_length: float = 0.04, relax_time: float = 100.0, age_time: float = 50.0,
-                      max_chunk: float = 0.5, min_chunks: int = 40, min_chunk_steps: int = 20,
+                      sample_every: float = 0.25, min_samples: int = 40,
                       antisymmetric: bool = True, lowpass: float | None = 4.0,
                       linear_check: bool = True, linear_factor: float = 0.5, omega_linear: float | None = None,
                       linear_motility: Any = None,
@@ -1136,7 +1151,8 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
 
     For each motility, member and frequency, a prepared tissue (shared by all motilities and
     frequencies of a member) is aged at the motility for ``age_time`` and then sheared with
-    :math:`\varepsilon(t) = \varepsilon_0 \sin\omega t` (staircase, see the module docstring)
+    :math:`\varepsilon(t) = \varepsilon_0 \sin\omega t` (imposed by the engine every step, see the
+    module docstring; the stress is sampled every ``sample_every`` or less)
     for ``transient`` + ``periods`` whole periods. On the last ``periods`` periods of the
     ensemble-mean stress: :math:`G'`, :math:`G''` by the study's 3×3 projection
     (:func:`activevertex.analysis.storage_loss_moduli`), the lock-in cross-check
@@ -1155,7 +1171,7 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
     ----------
     motility : float or sequence of float
     omega : float or sequence of float
-        Requested angular frequencies; each is realised as 2π/(N·k·dt) with N chunks of k
+        Requested angular frequencies; each is realised as 2π/(N·k·dt) with N samples k
         steps per period (``result.omega``).
     strain_amplitude : float
         ε0 (keep it small: linear response).
@@ -1172,10 +1188,11 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
         As in :func:`stress_relaxation`.
     members : int or sequence of int
         Members per motility (raise it with motility, as the study did).
-    max_chunk : float
-        Longest chunk of constant strain [time].
-    min_chunks, min_chunk_steps : int
-        At least this many chunks per period, and steps per chunk.
+    sample_every : float
+        Longest interval between stress samples [time] (the strain itself is exact at every
+        step; finer sampling only averages more of the fast stress noise).
+    min_samples : int
+        At least this many stress samples per period.
     antisymmetric : bool
         ± pairs with common noise.
     lowpass : float or None
@@ -1197,7 +1214,7 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
         raise ValueError(f"crossing must be 'last' or 'first', got {crossing!r}")
     eps0 = _positive("strain_amplitude", strain_amplitude)
     age_time = _positive("age_time", age_time, allow_zero=True)
-    max_chunk = _positive("max_chunk", max_chunk)
+    sample_every = _positive("sample_every", sample_every)
     if isinstance(periods, bool) or not isinstance(periods, (int, np.integer)) or periods < 1:
         raise ValueError(f"periods must be an integer >= 1, got {periods!r}")
     if transient is not None:
@@ -1206,8 +1223,8 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
         lowpass = _positive("lowpass", lowpass)
         if lowpass <= 1:
             raise ValueError(f"lowpass is the cut-off in units of omega and must exceed 1, got {lowpass!r}")
-    if isinstance(min_chunks, bool) or not isinstance(min_chunks, (int, np.integer)) or min_chunks < 4:
-        raise ValueError(f"min_chunks must be an integer >= 4, got {min_chunks!r}")
+    if isinstance(min_samples, bool) or not isinstance(min_samples, (int, np.integer)) or min_samples < 8:
+        raise ValueError(f"min_samples must be an integer >= 8, got {min_samples!r}")
     w_req = np.atleast_1d(np.asarray(omega, dtype=float))
     if w_req.ndim != 1 or w_req.size == 0 or not np.all(np.isfinite(w_req)) or np.any(w_req <= 0):
         raise ValueError(f"omega must be a number > 0 or a sequence of them, got {omega!r}")
@@ -1220,7 +1237,7 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
     nmem = [nmem[i] for i in order]
     if window is not None:
         window = _positive("window", window)
-    scheds = [_schedule(float(w), dt, int(periods), transient, max_chunk, int(min_chunks), int(min_chunk_steps),
+    scheds = [_schedule(float(w), dt, int(periods), transient, sample_every, int(min_samples),
                         window) for w in w_req]
     if len({s.omega for s in scheds}) != len(scheds):
         raise ValueError("omega: two requested frequencies map to the same realised frequency; space them further")
@@ -1266,7 +1283,7 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
         return _run_with_retries(one, base_seed, retries)
 
     def moduli(tt: np.ndarray, ss: np.ndarray, sch: _Schedule, amp: float):
-        e = amp * sch.gain
+        e = amp
         return (analysis.storage_loss_moduli(tt, ss, e, sch.omega, periods=sch.periods),
                 analysis.lockin_moduli(tt, ss, e, sch.omega, periods=sch.periods))
 
@@ -1302,7 +1319,7 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
                 E1[i, j] = E2[i, j] = NZ[i, j]
             T1[i, j] = float(np.mean(rates))
             if lowpass is not None:
-                fm = _lowpass_moduli(tt, mean, eps0 * sch.gain, sch.omega, sch.periods, lowpass)
+                fm = _lowpass_moduli(tt, mean, eps0, sch.omega, sch.periods, lowpass)
                 F1[i, j], F2[i, j] = fm.storage, fm.loss
     w = np.array([s.omega for s in scheds])
     omega_c = np.array([_crossover(w, G1[i], G2[i], crossing) for i in range(nm)])
@@ -1336,9 +1353,9 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
         linear = {"omega": float(sch.omega), "amplitudes": [eps0, amp2], "rows": rows}
 
     params = {"n_cells": n_cells, "aspect": aspect, "periods": int(periods), "transient": transient, "dt": dt,
-                  "t1_length": t1_length, "relax_time": relax_time, "age_time": age_time, "max_chunk": max_chunk,
-                  "min_chunks": int(min_chunks), "chunks_per_period": [s.chunks for s in scheds],
-                  "chunk_steps": [s.chunk_steps for s in scheds], "staircase_gain": [s.gain for s in scheds],
+                  "t1_length": t1_length, "relax_time": relax_time, "age_time": age_time, "sample_every": sample_every,
+                  "min_samples": int(min_samples), "samples_per_period": [s.samples for s in scheds],
+                  "sample_steps": [s.sample_steps for s in scheds], "imposed_by": "Simulation.set_shear",
                   "omega_requested": w_req.tolist(), "crossing": crossing, "antisymmetric": antisymmetric,
                   "lowpass": lowpass, "seed": seed,
                   "model": repr(model), "diverged_and_rerun": failures}
@@ -1392,57 +1409,3 @@ def _crossover_bootstrap(w, G1, G2, E1, E2, seed: int, draws: int = 400,
         if len(taus) >= 10:
             err[i] = float(np.std(taus, ddof=1))
     return err, frac
-
-
-# --------------------------------------------------------------------------------------
-# stepping error of the staircase
-# --------------------------------------------------------------------------------------
-
-
-def stepping_error(model: Model | None = None, omega: Any = None, chunks: Sequence[int] = (10, 20, 40, 80),
-                   *, strain_amplitude: float = 1e-3, nx: int = 4, ny: int = 4, dt: float = 2.5e-3,
-                   periods: int = 1) -> dict:
-    r"""Error of the strain staircase, measured on the honeycomb against its exact :math:`G^*`.
-
-    A regular honeycomb at M = 0 is a standard linear solid with known :math:`G^*(\omega)`
-    (:func:`honeycomb_moduli`). It is driven with N chunks per period (midpoint staircase,
-    transient of 8 τ0 discarded) and analysed exactly as :func:`oscillatory_shear` does;
-    also shown: the naive staircase (strain at the start of each chunk, one sample per chunk,
-    no sinc correction). Returns, for each ω and N, the relative errors
-    :math:`|G^*_\mathrm{meas} - G^*|/|G^*|`.
-    """
-    model = Model() if model is None else model
-    h = honeycomb_moduli(model)
-    ws = np.atleast_1d(np.asarray([0.3 / h.tau, 1.0 / h.tau, 3.0 / h.tau] if omega is None else omega, dtype=float))
-    t0 = Tissue.hexagonal(nx, ny, periodic=True)
-    out = {"tau0": h.tau, "omega": ws.tolist(), "chunks": list(chunks), "midpoint": [], "naive": []}
-    for w in ws:
-        row_mid, row_naive = [], []
-        for n in chunks:
-            k = max(1, round(2 * math.pi / w / n / dt))
-            sch = _Schedule(omega=2 * math.pi / (n * k * dt), chunks=int(n), chunk_steps=k,
-                            transient_chunks=math.ceil(8 * h.tau / (k * dt)), periods=periods)
-            exact = complex(h.complex_modulus(sch.omega))
-            cell = _Cell(t0, "lees_edwards", model, 1.0, 0.5)
-            sim = Simulation(t0, model, dt=dt, motility=0.0, t1_length=0.0, t2_area=0.0, threads=1)
-            tt, ss = _oscillate(cell, sim, strain_amplitude, sch)
-            g = analysis.storage_loss_moduli(tt, ss, strain_amplitude * sch.gain, sch.omega, periods=periods)
-            row_mid.append(abs(complex(g.storage, g.loss) - exact) / abs(exact))
-            # naive: strain at chunk start, sampled once per chunk (end), no sinc correction
-            sim = Simulation(t0, model, dt=dt, motility=0.0, t1_length=0.0, t2_area=0.0, threads=1)
-            total = sch.transient_chunks + sch.chunks * periods
-            delta = k * dt
-            tn, sn, cur = [], [], 0.0
-            for q in range(total):
-                new = strain_amplitude * math.sin(sch.omega * q * delta)
-                cell.set_strain(sim, new, cur)
-                cur = new
-                sim.run_steps(k)
-                tn.append((q + 1) * delta)
-                sn.append(cell.stress(sim))
-            g = analysis.storage_loss_moduli(np.array(tn), np.array(sn), strain_amplitude, sch.omega,
-                                             periods=periods)
-            row_naive.append(abs(complex(g.storage, g.loss) - exact) / abs(exact))
-        out["midpoint"].append(row_mid)
-        out["naive"].append(row_naive)
-    return out
