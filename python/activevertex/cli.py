@@ -31,9 +31,11 @@ from activevertex import __version__
 log = logging.getLogger("activevertex")
 
 
-def _figure(name: str, out: str, quick: bool, seed: int, workers: int | None) -> dict[str, Any]:
-    """One ensemble member: figure ``name`` into ``out`` (module level so workers can import it)."""
+def _figure(name: str, out: str, quick: bool, seed: int, workers: int | None, progress: bool = False) -> dict[str, Any]:
+    """One ensemble member: figure ``name`` into ``out`` (module level so workers can import it).
+    ``progress``: the figure's own progress bars (off when figures run side by side)."""
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    logging.getLogger("activevertex.progress").setLevel(logging.INFO if progress else logging.WARNING)
     from activevertex import figures
 
     t0 = time.perf_counter()
@@ -72,14 +74,15 @@ def reproduce(names: list[str], out: pathlib.Path, quick: bool, *, workers: int 
         raise SystemExit(f"activevertex reproduce: --workers must be >= 1, got {workers}")
     scale = "quick" if quick else "full"
 
-    def member(name: str, inner: int) -> Member:
+    def member(name: str, inner: int, alone: bool) -> Member:
         return Member(_figure, {"name": name, "out": str(out.resolve()), "quick": quick, "seed": seed,
-                                "workers": inner}, key=f"{name}-{scale}-seed{seed}")
+                                "workers": inner, "progress": progress and alone}, key=f"{name}-{scale}-seed{seed}")
 
     first = [n for n in names if n != "fig3"]
-    phases = [[member(n, 1) for n in first]] if first else []
+    alone = workers == 1 and scheduler is None
+    phases = [[member(n, 1, alone or len(first) == 1) for n in first]] if first else []
     if "fig3" in names:  # after fig2 (its timescales); alone, so it gets every worker
-        phases.append([member("fig3", workers)])
+        phases.append([member("fig3", workers, True)])
     results: dict[str, Any] = {}
     failed: dict[str, str] = {}
     for phase in phases:
