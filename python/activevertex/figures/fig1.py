@@ -37,8 +37,9 @@ def findings(bulge, rnd, ov, gk, t1) -> dict[str, Any]:
     return {
         "explant_shortens": finding(bulge.length_ratio < 1, "the explant shortens (tissue length decreases)", "1a,b",
                                     length_ratio=bulge.length_ratio, length_ratio_err=bulge.length_ratio_err),
-        "pear_shape": finding(bulge.width_ratio > 1, "pear shape: the posterior (motile) end rounds and widens, "
-                              "the anterior stays elongated", "1a,b",
+        "pear_shape": finding(bulge.width_ratio - 1 > 2 * np.nan_to_num(bulge.width_ratio_err, nan=np.inf),
+                              "pear shape: the posterior (motile) end rounds and widens, the anterior stays "
+                              "elongated", "1a,b", note="holds if the width ratio exceeds 1 by two standard errors",
                               width_ratio=bulge.width_ratio, width_ratio_err=bulge.width_ratio_err),
         "rounding_faster_with_motility": finding(faster, "rounding is faster at higher motility", "1c-e",
                                                  motility=rnd.motility, time_to_0_9=rnd.time_to_0_9),

@@ -35,10 +35,11 @@ from activevertex.protocols import rheology as rh
 log = logging.getLogger("activevertex.figures.fig2")
 
 QUICK = {
-    "relax": {"motility": [0.001, 0.003, 0.01], "strain": 0.1, "duration": 300.0, "members": 3, "n_cells": 100,
+    "relax": {"motility": [0.001, 0.003, 0.01], "strain": 0.1, "duration": 450.0, "members": 3, "n_cells": 100,
                "age_time": 50.0, "n_samples": 100},
-    "osc": {"motility": [0.005, 0.0075, 0.01], "omega": [0.01, 0.03, 0.1, 0.3], "strain_amplitude": 0.1, "members": 1,
-             "n_cells": 100, "window": 300.0, "transient": 75.0, "age_time": 50.0, "linear_motility": [0.01], "linear_factor": 0.5},
+    "osc": {"motility": [0.005, 0.008, 0.013], "omega": [0.01, 0.025, 0.06, 0.15, 0.4], "strain_amplitude": 0.1,
+             "members": 1, "n_cells": 100, "window": 300.0, "transient": 75.0, "age_time": 50.0,
+             "linear_motility": [0.008], "linear_factor": 0.5},
 }
 FULL = {
     "relax": {"motility": [0.001, 0.002, 0.003, 0.005, 0.0075, 0.01], "strain": 0.1, "duration": 600.0, "members": 8,
@@ -49,40 +50,113 @@ FULL = {
 }
 
 
-def findings(sr: rh.StressRelaxation, osc: rh.OscillatoryShear) -> dict[str, Any]:
-    """The study's Fig. 2 claims, each with the numbers behind the verdict."""
-    def decreasing(y):
-        y = np.asarray(y, dtype=float)
-        return bool(np.all(np.isfinite(y)) and np.all(np.diff(y) < 0))
+def _log(x: np.ndarray) -> np.ndarray:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.log(x)
 
+
+def trend(x: Any, y: Any, err: Any = None, *, log_y: bool = True) -> dict[str, Any]:
+    r"""Weighted least-squares slope of ``log y`` (or ``y``, if not ``log_y``) against ``log x``.
+
+    Errors: ``err/y`` (or ``err``) per point; a point without a finite error gets the largest
+    finite one (none at all: unweighted). The slope's error is the propagated one, scaled up by
+    :math:`\sqrt{\chi^2/\mathrm{dof}}` when the points scatter more than their error bars (never
+    down). Points whose ``y`` is not finite (or not > 0 with ``log_y``) are left out.
+
+    ``falls``: the slope is negative by more than two of its errors, and no step between
+    neighbouring points rises by more than two combined error bars (``significant_rise``).
+    This is the test of "falls with x" on noisy data: it asks for a resolved trend, not for
+    every neighbouring pair to be ordered (``strictly_decreasing`` is reported beside it).
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    e = np.full_like(y, np.nan) if err is None else np.asarray(
+        [np.nan if v is None else v for v in np.ravel(err)], dtype=float).reshape(y.shape)
+    ok = np.isfinite(y) & ((y > 0) if log_y else True)
+    out: dict[str, Any] = {"n": int(ok.sum()), "slope": math.nan, "slope_err": math.nan,
+                           "strictly_decreasing": bool(np.all(np.isfinite(y)) and np.all(np.diff(y) < 0))}
+    rises = [bool(y[i + 1] - y[i] > 2 * math.hypot(e[i] if math.isfinite(e[i]) else 0.0,
+                                                   e[i + 1] if math.isfinite(e[i + 1]) else 0.0))
+             for i in range(y.size - 1) if math.isfinite(y[i]) and math.isfinite(y[i + 1])]
+    out["significant_rise"] = any(rises)
+    if ok.sum() < 2:
+        out["falls"] = False
+        return out
+    X, Y = _log(x[ok]), (_log(y[ok]) if log_y else y[ok])
+    s = (e[ok] / y[ok]) if log_y else e[ok]
+    s = np.abs(s)
+    if np.any(np.isfinite(s) & (s > 0)):
+        s = np.where(np.isfinite(s) & (s > 0), s, np.nanmax(np.where(s > 0, s, np.nan)))
+        wgt = 1.0 / s**2
+    else:
+        s, wgt = None, np.ones_like(X)
+    A = np.stack([np.ones_like(X), X], axis=1)
+    cov = np.linalg.inv(A.T @ (wgt[:, None] * A))
+    coef = cov @ (A.T @ (wgt * Y))
+    dof = X.size - 2
+    chi2 = float(np.sum(wgt * (Y - A @ coef) ** 2))
+    if s is None:
+        scale = math.sqrt(chi2 / dof) if dof > 0 else math.nan
+    else:
+        scale = max(1.0, math.sqrt(chi2 / dof)) if dof > 0 else 1.0
+    slope, slope_err = float(coef[1]), float(math.sqrt(cov[1, 1]) * scale)
+    out.update(slope=slope, slope_err=slope_err, chi2=chi2, dof=dof,
+               falls=bool(math.isfinite(slope_err) and slope < -2 * slope_err and not out["significant_rise"]))
+    return out
+
+
+def findings(sr: rh.StressRelaxation, osc: rh.OscillatoryShear) -> dict[str, Any]:
+    """The study's Fig. 2 claims, each with the numbers behind the verdict.
+
+    A claim that something "falls with" motility or frequency holds when :func:`trend` finds
+    a log–log (residual stress: linear in y against log M, since it may be ≤ 0) slope below
+    zero by more than two standard errors, with no neighbouring pair rising significantly;
+    strict pairwise order is reported beside it (``strictly_decreasing``), but noisy
+    ensemble numbers are not required to have it.
+    """
     low = osc.loss[:, 0] > osc.storage[:, 0]
     high = osc.storage[:, -1] > osc.loss[:, -1]
     td = osc.tan_delta
+    with np.errstate(divide="ignore", invalid="ignore"):
+        td_err = np.abs(td) * np.hypot(osc.storage_err / osc.storage, osc.loss_err / osc.loss)
+    tau_s = trend(sr.motility, sr.tau_s, sr.tau_s_err)
+    residual = trend(sr.motility, sr.residual_stress, sr.residual_stress_err, log_y=False)
+    late = trend(sr.motility, sr.late_stress, sr.late_stress_err, log_y=False)
+    tan = [trend(osc.omega, td[i], td_err[i]) for i in range(osc.motility.size)]
+    tau_v = trend(osc.motility, osc.tau_V, osc.tau_V_err)
     return {
         "biphasic_relaxation": finding(
             np.all(sr.biphasic), "stress relaxation is biphasic: a fast elastic drop, then a slow decay", "2a",
             per_motility=[bool(b) for b in sr.biphasic], tau_fast=sr.tau_fast, amp_fast=sr.amp_fast,
-            amp_slow=sr.amp_slow, tau_s=sr.tau_s, rms_single_exponential_over_fit=sr.rms_single / sr.rms_fit),
+            amp_slow=sr.amp_slow, tau_slow=sr.tau_slow, residual_stress=sr.residual_stress, tau_s=sr.tau_s,
+            rms_single_exponential_over_fit=sr.rms_single / sr.rms_fit),
         "tau_s_falls_with_motility": finding(
-            decreasing(sr.tau_s), "the stress-relaxation time τ_s falls with motility", "2b",
+            tau_s["falls"], "the stress-relaxation time τ_s falls with motility", "2b",
             motility=sr.motility, tau_s=sr.tau_s, tau_s_err=sr.tau_s_err, tau_slow=sr.tau_slow,
-            tau_s_times_motility=sr.tau_s * sr.motility),
+            tau_s_times_motility=sr.tau_s * sr.motility, trend_log_tau_s_vs_log_M=tau_s),
         "residual_stress_falls_with_motility": finding(
-            decreasing(sr.residual_stress), "the residual (long-lived) stress falls with motility", "2c",
-            motility=sr.motility, residual_stress=sr.residual_stress, late_stress=sr.late_stress,
-            late_stress_falls=decreasing(sr.late_stress)),
+            residual["falls"], "the residual (long-lived) stress falls with motility", "2c",
+            motility=sr.motility, residual_stress=sr.residual_stress, residual_stress_err=sr.residual_stress_err,
+            late_stress=sr.late_stress, late_stress_err=sr.late_stress_err,
+            trend_residual_vs_log_M=residual, trend_late_stress_vs_log_M=late),
         "loss_exceeds_storage_at_low_omega": finding(
             np.all(low), "G'' > G' at low frequency (fluid-like)", "2d", omega=float(osc.omega[0]),
-            motility=osc.motility, storage=osc.storage[:, 0], loss=osc.loss[:, 0]),
+            motility=osc.motility, storage=osc.storage[:, 0], loss=osc.loss[:, 0],
+            storage_err=osc.storage_err[:, 0], loss_err=osc.loss_err[:, 0]),
         "storage_exceeds_loss_at_high_omega": finding(
             np.all(high), "G' > G'' at high frequency (solid-like)", "2d", omega=float(osc.omega[-1]),
-            motility=osc.motility, storage=osc.storage[:, -1], loss=osc.loss[:, -1]),
+            motility=osc.motility, storage=osc.storage[:, -1], loss=osc.loss[:, -1],
+            storage_err=osc.storage_err[:, -1], loss_err=osc.loss_err[:, -1]),
         "tan_delta_falls_with_omega": finding(
-            all(decreasing(r) for r in td), "the loss tangent tan δ falls with frequency", "2e",
-            fraction_of_decreasing_steps=float(np.mean(np.diff(td, axis=1) < 0)), tan_delta=td),
+            all(t["falls"] for t in tan), "the loss tangent tan δ falls with frequency", "2e",
+            motility=osc.motility, omega=osc.omega, tan_delta=td, tan_delta_err=td_err,
+            per_motility=[bool(t["falls"]) for t in tan],
+            strictly_decreasing=[bool(t["strictly_decreasing"]) for t in tan],
+            trend_log_tan_delta_vs_log_omega=tan,
+            fraction_of_decreasing_steps=float(np.mean(np.diff(td, axis=1) < 0))),
         "tau_V_falls_with_motility": finding(
-            decreasing(osc.tau_V), "the viscoelastic crossover time τ_V falls with motility", "2f",
-            motility=osc.motility, tau_V=osc.tau_V, tau_V_err=osc.tau_V_err),
+            tau_v["falls"], "the viscoelastic crossover time τ_V falls with motility", "2f",
+            motility=osc.motility, tau_V=osc.tau_V, tau_V_err=osc.tau_V_err,
+            crossing_fraction=osc.crossing_fraction, trend_log_tau_V_vs_log_M=tau_v),
     }
 
 

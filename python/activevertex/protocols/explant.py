@@ -90,17 +90,16 @@ is not reached within the record, the integral is cut at a quarter of the record
 
 What this model does and does not show
 --------------------------------------
-Quick run: :math:`\tau_\alpha` = 138, 71, 47, 29 at M = 0.01, 0.015, 0.02, 0.03, and the T1
-count of the 40-cell explants over 2000 time units is 8.7k, 23k, 52k at M = 0.005, 0.01, 0.02;
-:math:`\eta_{GK}` falls only weakly (1.16 ± 0.37 to 0.84 ± 0.08 from M = 0.01 to 0.03), because
-the stress fluctuations per unit M grow with M while their correlation time falls. Explant
-rounding is weak: the energy :math:`\sum_c U(A_c, P_c)` has no cost for exposing boundary, so a
-fluidised explant has almost no surface tension and its shape wanders. The most motile
-explants are the roundest on average, but the circularity of 40-cell explants stays below 0.8
-(a disc-shaped 40-cell explant itself fluctuates around 0.86 at M = 0.02 and 0.90 at 0.01), and
-the bulging explant shortens only by its initial contraction and does not become pear-shaped
-beyond the member-to-member scatter. Rounding and a pear shape as in the study need a line
-tension on free-boundary edges, which the model does not have.
+Quick run (``activevertex reproduce fig1 --quick``): the bulging explant shortens to
+0.50 ± 0.01 of its length and ends with its posterior fifth 1.14 ± 0.03 times as wide as the
+anterior one; the rounding explants reach circularity 0.9 at t = 232, 183, 174 for M = 0.005,
+0.01, 0.02 (final 0.97, 0.97, 0.95); :math:`\tau_\alpha` = 138, 71, 47, 29 at M = 0.01, 0.015,
+0.02, 0.03; :math:`\eta_{GK}` = 1.16 ± 0.37, 1.06 ± 0.21, 0.94 ± 0.09, 0.80 ± 0.05 (it falls only
+weakly, because the stress fluctuations per unit M grow with M while their correlation time
+falls); the rounding explants make 17k, 35k, 67k T1s in 2000 time units. The pear shape is
+modest and fluctuates over the run (the width ratio wanders between about 0.9 and 1.25 in single
+members, and the whole explant eventually rounds); a steeper gradient (decay length L0/6) keeps
+the anterior solid longer but did not give a larger ratio beyond the scatter of two members.
 
 Engine caveats, reported with every result: see :mod:`activevertex.protocols._runner` for the
 rewind-on-fold policy; ``runs`` lists the rewinds, where a run stopped, T1/T2 counts and the
