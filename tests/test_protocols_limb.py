@@ -44,6 +44,17 @@ def test_result_shape_and_snapshots(tiny):
     plt.close(fig)
 
 
+def test_hot_cells_become_contractile(tiny):
+    # The measured reason why no buds form (module docstring): vertex noise raises the hotspot
+    # cells' shape index well above p0 and so their edge tension, and they shrink, while the
+    # background cells keep their shape and area.
+    hot, bg = tiny.cell_shapes["hot"], tiny.cell_shapes["background"]
+    assert hot["shape_index"][1] > hot["shape_index"][0] + 0.15, hot
+    assert hot["area"][1] < hot["area"][0] - 0.01, hot
+    assert abs(bg["shape_index"][1] - bg["shape_index"][0]) < 0.05, bg
+    assert bg["area"][1] == pytest.approx(bg["area"][0], rel=0.02), bg
+
+
 def test_to_dict_is_json(tiny):
     d = tiny.to_dict()
     again = json.loads(json.dumps(d, allow_nan=False))

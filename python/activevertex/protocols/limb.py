@@ -74,6 +74,56 @@ default p0 = 3.7 model, hotspot peaks 0.02–0.04, Voronoi sheets) gave no protr
 lab-frame hotspots at 0.04 on a 16 × 5 sheet raise the edge by about 0.05 over the control
 (the physics test), a roughening, not a bud.
 
+Lateral-compression hypothesis (tested, not confirmed)
+------------------------------------------------------
+Idea: a free edge carries no normal stress, so isotropic compression relaxes elastically, but
+a compression :math:`\sigma_{xx}` along the clamped axis persists in a solid; a fluidised spot
+cannot hold it and should flow out through the free edge, fed by the compressed solid around
+it. Tested with an ad-hoc harness (not part of this module): the honeycomb scaled by
+:math:`s_x` along x only (:math:`s_y = 1`, so :math:`A \approx s_x A_0`), the clamps of
+:func:`limb_sheet`, 20 of noise-free relaxation, four material-frame hotspots, 24 × 8, the
+same amplitude definition, control with the same noise seeds. Numbers are final amplitudes
+per member (hotspots | control) and detected peaks.
+
+* Stored stress: after the relaxation the cell-mean virial stress (clamped cells included) is
+  nearly isotropic, :math:`\sigma_{xx} \approx \sigma_{yy}` = −0.13 / −0.15 at
+  :math:`s_x = 0.85` and −0.25 / −0.26 at 0.8 (p0 = 3.6, :math:`\Lambda_b` = 0): the
+  deviatoric part that should drive a lateral outflow is ≲ 0.03, because the vertex solid's
+  shear modulus is small next to its area modulus.
+* p0 = 3.6, :math:`s_x` = 0.8, :math:`\Lambda_b` = 0, M_b = 0.002, M_h = 0.02, 200 time units,
+  2 members: −0.34, −0.18 | 0.08, −0.07. The hot-run profile has its bumps *between* the
+  hotspots and dips at them.
+* p0 = 3.7 (β = 0.1), same otherwise: 0.23, 0.30 | 0.33, 0.70; the control itself forms 2–3
+  peaks (about 3000 T1 in 200: at M_b = 0.002 the compressed p0 = 3.7 sheet is not solid).
+* p0 = 3.7, :math:`\Lambda_b` = 0.02, M_b = 0.0005 (control solid and flat: 260–440 T1 in
+  300–400), s = 1.8, depth 2, M_h = 0.03: seeds 0, 1 gave 0.87, 0.41 | 0.05, 0.10 (300 time
+  units), but seeds 2–4 (400) gave 0.19, −0.11, −0.40 | 0.05, 0.15, 0.03 (lab frame:
+  −0.15, 0.05, −0.34): the first pair was noise. 1–3 peaks with hotspots, not at them.
+* p0 = 3.78 (β = 0.1, γ = −0.756), M_b = 0.0005, s = 1.8: M_h = 0.01, :math:`\Lambda_b` =
+  0.02: 0.18, −0.05, 0.04 | 0.02, 0.03, −0.01; M_h = 0.02, :math:`\Lambda_b` = 0: 0.24, 0.40,
+  −0.55 | 0.13, 0.06, 0.07, again with dips at hotspots 2 and 3.
+* p0 = 3.4 (γ = −1.36, stiffer solid), :math:`\Lambda_b` = 0.02, M_h = 0.04, 200 time units:
+  0.31, −0.62 | 0.15, 0.03.
+* Lateral convergence of the clamped frame (``convergence=0.2`` over 300, this module's
+  option): p0 = 3.6, :math:`\Lambda_b` = 0.2: −0.21 | −0.09; :math:`\Lambda_b` = 0.02: 0.11 |
+  0.04; p0 = 3.7, :math:`\Lambda_b` = 0.02: 0.45 | 0.14, but the control then bulges into
+  its own bumps of 0.5–0.7 (it yields: 1400–4200 T1), so no threshold separates them; lab
+  frame at M_h = 0.03 the moved clamped frame made a cell cross itself; such a run now stops
+  there and keeps its record (``runs[i]["message"]`` says why).
+
+Why: in every variant the hotspot cells' shape index rises (3.75 → 4.0–4.2) and their mean
+area ends below its start (0.95–0.97 → 0.86–0.96; least at p0 = 3.78, M_h = 0.01) while the
+background's stays at 3.72 (static compression). Vertex noise raises the mean perimeter and so the effective
+edge tension :math:`2\beta P + \gamma`: a hot region is *contractile*, an area sink (of the
+order of :math:`\Delta\sigma / 2\lambda`, with :math:`\Delta\sigma \approx 2\beta\,\Delta P\,
+P / 2A` ≈ 0.1–0.2), and the edge of the sheet with hotspots rises less overall than the
+control's (mean rise over the run 0.28–0.56 against 0.56–0.64 in the p0 = 3.7–3.78 runs).
+A lateral stress of −0.25, about what a "mild" compression gives, does not overcome it;
+larger compressions make the control yield (T1) and roughen by itself.
+In this model (motility as vertex noise, one mechanics for all cells) localized motility
+does not produce buds; it would need a mechanism the study does not specify, such as hot
+cells that also grow (larger A0) or a lower line tension where M is high.
+
 Units: lengths :math:`\sqrt{A_0}`, time :math:`\eta/(\lambda A_0)`, motility
 :math:`\lambda A_0^2`. Ensembles over ``seeds``: ``*_err`` is the standard error over members.
 """
@@ -522,7 +572,12 @@ def limb_bud(
                         r = ref.get(int(i))
                         if r is not None and int(i) in clamped_set:
                             pos[j, 0] = xc + (r[0] - xc) * (1 - eps)
-                    run.sim.set_positions(pos)
+                    try:
+                        run.sim.set_positions(pos)
+                    except ValueError as err:  # the moved frame made a cell cross itself: stop, keep the record
+                        run.log.stopped_at, run.log.message = run.time, f"convergence step: {err}"
+                        ok = False
+                        break
                 if run.advance(n) is None:
                     ok = False
                     break
