@@ -101,7 +101,9 @@ def findings(pf: pulsed.PulsedForcing, rot: pulsed.BulkRotation, timescales: dic
             rot.final[0] > 0 and rot.final[0] > rot.final[-1],
             "at low motility the asymmetric forcing drives a bulk rotation of the tissue", "3c I",
             motility=rot.motility, rotation_deg=np.degrees(rot.angle[:, rot.n_forced]),
-            rotation_control_deg=np.degrees(rot.angle_control[:, rot.n_forced])),
+            rotation_control_deg=np.degrees(rot.angle_control[:, rot.n_forced]),
+            rigid_body_deg=np.degrees(rot.n_forced * rot.rigid_angle_per_cycle),
+            note="rigid_body_deg: what a rigid tissue would turn by against the vertex friction"),
     }
 
 

@@ -576,13 +576,20 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
 
 @dataclass(frozen=True, eq=False)
 class BulkRotation:
-    """Rigid rotation angle [rad] of a free tissue at each cycle end, forced and unforced."""
+    r"""Rigid rotation angle [rad] of a free tissue at each cycle end, forced and unforced.
+
+    ``rigid_angle`` is what a rigid body with the same vertices would turn by per cycle under
+    the force's torque against the vertex friction,
+    :math:`\Delta\theta = \tau_{on}\,\sum_v (\mathbf r_v - \mathbf r_c)\times\mathbf f_v
+    / (\eta \sum_v |\mathbf r_v - \mathbf r_c|^2)`: the scale of any rotation in this model.
+    """
 
     motility: np.ndarray
     time: np.ndarray
     angle: np.ndarray          # (m, n) forced
     angle_control: np.ndarray  # (m, n) same seed, no force
     n_forced: int
+    rigid_angle_per_cycle: float
     params: dict[str, Any]
 
     @property
@@ -640,7 +647,11 @@ def bulk_rotation(motility: Sequence[float] = (0.001, 0.01), *, n_cells: int = 2
     runs = _map(_run_one, tasks, workers, "bulk rotation")
     angle = np.array([r["rotation"] for r in runs[0::2]])
     angle_c = np.array([r["rotation"] for r in runs[1::2]])
+    v = tissue.vertices
+    d = v - v.mean(axis=0)
+    fx = float(f0) * np.sin(k0 * (v[:, 1] - v[:, 1].min()))
+    rigid = float(tau_on) * float(np.sum(-d[:, 1] * fx)) / (model.eta * float(np.sum(d**2)))
     return BulkRotation(motility=mot, time=np.arange(angle.shape[1]) * (tau_on + tau_off), angle=angle,
-                        angle_control=angle_c, n_forced=int(cycles),
+                        angle_control=angle_c, n_forced=int(cycles), rigid_angle_per_cycle=rigid,
                         params={"n_cells": n_cells, "aspect": aspect, "mode": mode, "f0": f0, "tau_on": tau_on,
                                 "tau_off": tau_off, "boundary_tension": boundary_tension, "seed": seed})
