@@ -148,14 +148,38 @@ def test_oscillatory_shear_of_honeycomb_is_a_standard_linear_solid():
     assert np.all(r.noise[0] < 1e-6 * abs(g).max())      # M = 0: the symmetric half is noise-free
 
 
-def test_stepping_error_is_second_order_and_small_at_the_default_chunking():
-    e = rh.stepping_error(STIFF, chunks=(10, 20, 40))
-    mid = np.array(e["midpoint"])
-    naive = np.array(e["naive"])
-    assert np.all(mid[:, 2] < 6e-3)                       # N = 40: < 0.6 %
-    ratio = mid[:, 1] / mid[:, 2]
-    assert np.all((ratio > 3.5) & (ratio < 4.5))          # halving Δ quarters the error
-    assert np.all(naive[:, 2] > 10 * mid[:, 2])           # strain at chunk start: first order, ~7/N
+@pytest.mark.parametrize("geometry", ["lees_edwards", "clamped"])
+def test_imposed_strain_is_exact_every_step(geometry):
+    """The engine imposes ε(t) itself: the step is one affine jump held exactly, and the
+    oscillation is ε0 sin(ω t) at every step (no staircase)."""
+    if geometry == "lees_edwards":
+        t = honeycomb()
+    else:
+        t = rh.prepare_tissue("clamped", 60, seed=3, relax_time=0.0)
+    cell = rh._Cell(t, geometry, STIFF, 1.0, 0.5)
+    sim = cell.simulation(t, 0.0, 1, 2.5e-3, 0.0, 1)
+    start = cell.impose_step(sim, 0.02)
+    sim.run_steps(start)              # box: the first move applies the whole strain
+    v = sim.tissue.vertices
+    if geometry == "lees_edwards":
+        assert sim.tissue.box[2] == pytest.approx(t.box[2] + 0.02 * t.box[1], abs=1e-12)
+        lx, ly, tilt = sim.tissue.box     # affine: Δx = ε y, Δy = 0 (up to box images)
+        d = v - t.vertices
+        d[:, 0] -= 0.02 * t.vertices[:, 1]
+        n = np.round(d[:, 1] / ly)
+        d -= np.stack([n * tilt, n * ly], axis=1)
+        d[:, 0] -= np.round(d[:, 0] / lx) * lx
+        np.testing.assert_allclose(d, 0.0, atol=1e-12)   # (M = 0 and no forces at the honeycomb)
+    else:
+        np.testing.assert_allclose(v[:, 0], t.vertices[:, 0] + 0.02 * (t.vertices[:, 1] - cell.y_mid), atol=1e-12)
+    sim.run_steps(7)
+    assert sim.imposed_strain == pytest.approx(0.02, abs=1e-15)
+    sim = cell.simulation(t, 0.0, 1, 2.5e-3, 0.0, 1)
+    w, eps0 = 0.7, 0.01
+    cell.impose_oscillation(sim, eps0, w)
+    for _ in range(5):
+        sim.run_steps(13)
+        assert sim.imposed_strain == pytest.approx(eps0 * math.sin(w * sim.time), abs=1e-14)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -200,7 +224,7 @@ def test_stress_relaxation_clamped_free_rectangle():
     sim = cell.simulation(t, 0.003, 5, 2.5e-3, 0.04, 1)
     ids = t.vertex_ids
     before = t.vertices[np.isin(ids, cell.clamped)]
-    cell.set_strain(sim, 0.1, 0.0)
+    assert cell.impose_step(sim, 0.1) == 0          # the affine jump is applied now
     sim.run(2.0)
     now = sim.tissue
     after = now.vertices[np.isin(now.vertex_ids, cell.clamped)]
@@ -215,7 +239,7 @@ def test_oscillatory_shear_tiny(tiny_periodic):
     assert r.storage.shape == (1, 2) == r.loss.shape == r.storage_err.shape
     assert np.all(np.isfinite(r.storage)) and np.all(np.isfinite(r.loss))
     assert np.all(np.diff(r.omega) > 0)
-    assert r.params["chunks_per_period"][0] >= 40
+    assert r.params["samples_per_period"][0] >= 40
     assert r.linear is not None and len(r.linear["rows"]) == 1
     d = json.loads(json.dumps(r.to_dict(), allow_nan=False))
     assert len(d["storage"]) == 1 and len(d["storage"][0]) == 2
@@ -287,3 +311,18 @@ def test_oscillatory_shear_clamped_geometry_runs():
     assert r.geometry == "clamped"
     assert r.storage[0, 0] > 0 and abs(r.loss[0, 0]) < r.storage[0, 0]
     assert math.isnan(r.storage_filtered[0, 0])
+
+
+def test_fig2_trend_asks_for_a_resolved_slope():
+    """fig2's "falls with" test: a log–log slope below zero by > 2 errors, no significant rise."""
+    from activevertex.figures.fig2 import trend
+
+    m = np.array([0.005, 0.0075, 0.01])
+    t = trend(m, 2.0 / m, 0.05 * 2.0 / m)                  # τ ∝ 1/M with 5 % errors
+    assert t["falls"] and t["slope"] == pytest.approx(-1.0, abs=1e-9) and t["strictly_decreasing"]
+    t = trend(m, [69.0, 24.0, 47.0], [18.0, 15.0, 12.0])    # noisy, not resolved
+    assert not t["falls"] and abs(t["slope"]) < 2 * t["slope_err"]
+    t = trend(m, [30.0, 20.0, 28.0], [1.0, 1.0, 1.0])       # overall down, but a significant rise
+    assert t["significant_rise"] and not t["falls"]
+    t = trend(m, [2e-3, 1e-4, -5e-4], [4e-4, 6e-4, 7e-4], log_y=False)   # y may be <= 0
+    assert t["n"] == 3 and t["slope"] < 0

@@ -11,11 +11,19 @@ Writes ``out/fig2.png`` (panels a–f) and ``out/fig2.json``:
 
 Motilities. With the default mechanics (p0 = 3.7, β = 0.1) the tissue is a solid at
 M ≲ 0.002 (stress plateaus, T1 rate < 0.01 per cell per unit time) and a fluid with
-τ ≈ 10–20 at M = 0.01 (0.24 T1 per cell per unit time); at M ≥ 0.02 the engine diverges at
-dt = 2.5e-3 (edge fold-overs whose T1 is refused). The relaxation uses M = 0.001–0.01, which
-spans solid to fluid; the oscillatory sweep uses M = 0.005–0.01, for which the G′ = G″
-crossover lies inside an affordable window (ω ≥ 0.01: one period is ≤ 630 time units);
-at M = 0.003 it is below ω ≈ 0.01 (τ_V ≳ 100), which only the paper-scale run reaches.
+τ_s ≈ 7 at M = 0.01 (0.23 T1 per cell per unit time). The relaxation uses M = 0.001–0.01,
+which spans solid to fluid; the oscillatory sweep uses M = 0.005–0.013, for which the
+G′ = G″ crossover (τ_V ≈ 20–50) lies inside an affordable sweep (ω ≥ 0.01 in quick mode:
+one period ≤ 630 time units); at M = 0.003 it is below ω ≈ 0.01 (τ_V ≳ 100), which only
+the paper-scale run reaches.
+
+Quick-mode budget (about 2 minutes of one core). The ± pairs (antisymmetric) are kept: at
+low frequency they remove the tissue's slowly ageing own stress, which otherwise dominates
+the noise. Members grow with motility (the stress noise grows with M), as in the study. The
+strain is imposed by the engine every step (``Simulation.set_shear``). Every verdict asks for
+a result resolved at two standard errors (see :func:`findings`); where quick mode cannot
+resolve a claim, the finding says NO with the numbers and the paper-scale ``FULL`` run
+(about 40 minutes) is the place to settle it.
 """
 
 from __future__ import annotations
@@ -35,16 +43,16 @@ from activevertex.protocols import rheology as rh
 log = logging.getLogger("activevertex.figures.fig2")
 
 QUICK = {
-    "relax": {"motility": [0.001, 0.003, 0.01], "strain": 0.1, "duration": 450.0, "members": 3, "n_cells": 100,
-               "age_time": 50.0, "n_samples": 100},
-    "osc": {"motility": [0.005, 0.008, 0.013], "omega": [0.01, 0.025, 0.06, 0.15, 0.4], "strain_amplitude": 0.1,
-             "members": 1, "n_cells": 100, "window": 300.0, "transient": 75.0, "age_time": 50.0,
-             "linear_motility": [0.008], "linear_factor": 0.5},
+    "relax": {"motility": [0.001, 0.003, 0.01], "strain": 0.1, "duration": 300.0, "members": [3, 3, 4],
+               "n_cells": 100, "age_time": 50.0, "n_samples": 100},
+    "osc": {"motility": [0.005, 0.008, 0.013], "omega": [0.01, 0.025, 0.06, 0.15], "strain_amplitude": 0.1,
+             "members": [1, 2, 3], "n_cells": 100, "window": 200.0, "transient": 75.0, "age_time": 50.0,
+             "linear_motility": [0.005], "linear_factor": 0.5},
 }
 FULL = {
     "relax": {"motility": [0.001, 0.002, 0.003, 0.005, 0.0075, 0.01], "strain": 0.1, "duration": 600.0, "members": 8,
                "n_cells": 100, "age_time": 200.0, "n_samples": 160},
-    "osc": {"motility": [0.003, 0.005, 0.0075, 0.01], "omega": [0.003, 0.01, 0.02, 0.05, 0.1, 0.3, 1.0],
+    "osc": {"motility": [0.003, 0.005, 0.008, 0.013], "omega": [0.003, 0.01, 0.02, 0.05, 0.1, 0.3, 1.0],
              "strain_amplitude": 0.05, "members": [4, 4, 6, 8], "n_cells": 100, "window": 600.0, "transient": 150.0,
              "age_time": 200.0, "linear_motility": None, "linear_factor": 2.0},
 }
@@ -63,6 +71,8 @@ def trend(x: Any, y: Any, err: Any = None, *, log_y: bool = True) -> dict[str, A
     :math:`\sqrt{\chi^2/\mathrm{dof}}` when the points scatter more than their error bars (never
     down). Points whose ``y`` is not finite (or not > 0 with ``log_y``) are left out.
 
+    ``last_minus_first_z`` (information only): the last point minus the first, in combined errors.
+
     ``falls``: the slope is negative by more than two of its errors, and no step between
     neighbouring points rises by more than two combined error bars (``significant_rise``).
     This is the test of "falls with x" on noisy data: it asks for a resolved trend, not for
@@ -78,6 +88,11 @@ def trend(x: Any, y: Any, err: Any = None, *, log_y: bool = True) -> dict[str, A
                                                    e[i + 1] if math.isfinite(e[i + 1]) else 0.0))
              for i in range(y.size - 1) if math.isfinite(y[i]) and math.isfinite(y[i + 1])]
     out["significant_rise"] = any(rises)
+    fin = np.flatnonzero(ok)
+    if fin.size >= 2:      # first against last point used, in combined errors (for information)
+        i, j = fin[0], fin[-1]
+        de = math.hypot(*(v if math.isfinite(v) else math.nan for v in (e[i], e[j])))
+        out["last_minus_first_z"] = float((y[j] - y[i]) / de) if de > 0 else math.nan
     if ok.sum() < 2:
         out["falls"] = False
         return out
@@ -107,14 +122,19 @@ def trend(x: Any, y: Any, err: Any = None, *, log_y: bool = True) -> dict[str, A
 def findings(sr: rh.StressRelaxation, osc: rh.OscillatoryShear) -> dict[str, Any]:
     """The study's Fig. 2 claims, each with the numbers behind the verdict.
 
-    A claim that something "falls with" motility or frequency holds when :func:`trend` finds
-    a log–log (residual stress: linear in y against log M, since it may be ≤ 0) slope below
-    zero by more than two standard errors, with no neighbouring pair rising significantly;
-    strict pairwise order is reported beside it (``strictly_decreasing``), but noisy
-    ensemble numbers are not required to have it.
+    Every verdict asks for a result resolved at two standard errors. A claim that something
+    "falls with" motility or frequency holds when :func:`trend` finds a log–log slope (residual
+    stress: linear in y against log M, since it may be ≤ 0) below zero by more than two of its
+    standard errors, with no neighbouring pair rising significantly; strict pairwise order is
+    reported beside it (``strictly_decreasing``), but noisy ensemble numbers are not required
+    to have it. "G'' > G' at low ω" (and "G' > G'' at high ω") holds when the difference
+    exceeds two combined standard errors at every motility (``z``; the point estimates alone:
+    ``point_estimates_hold``). The residual-stress verdict uses the late-time stress (see its
+    ``measure``). Biphasic: :attr:`StressRelaxation.biphasic` at every motility.
     """
-    low = osc.loss[:, 0] > osc.storage[:, 0]
-    high = osc.storage[:, -1] > osc.loss[:, -1]
+    # G'' − G' at the lowest and G' − G'' at the highest frequency, in standard errors.
+    z_low = (osc.loss[:, 0] - osc.storage[:, 0]) / np.hypot(osc.storage_err[:, 0], osc.loss_err[:, 0])
+    z_high = (osc.storage[:, -1] - osc.loss[:, -1]) / np.hypot(osc.storage_err[:, -1], osc.loss_err[:, -1])
     td = osc.tan_delta
     with np.errstate(divide="ignore", invalid="ignore"):
         td_err = np.abs(td) * np.hypot(osc.storage_err / osc.storage, osc.loss_err / osc.loss)
@@ -134,18 +154,23 @@ def findings(sr: rh.StressRelaxation, osc: rh.OscillatoryShear) -> dict[str, Any
             motility=sr.motility, tau_s=sr.tau_s, tau_s_err=sr.tau_s_err, tau_slow=sr.tau_slow,
             tau_s_times_motility=sr.tau_s * sr.motility, trend_log_tau_s_vs_log_M=tau_s),
         "residual_stress_falls_with_motility": finding(
-            residual["falls"], "the residual (long-lived) stress falls with motility", "2c",
-            motility=sr.motility, residual_stress=sr.residual_stress, residual_stress_err=sr.residual_stress_err,
-            late_stress=sr.late_stress, late_stress_err=sr.late_stress_err,
-            trend_residual_vs_log_M=residual, trend_late_stress_vs_log_M=late),
+            late["falls"], "the residual (long-lived) stress falls with motility", "2c",
+            measure="late_stress: the stress retained at the end of the record (mean over its last "
+                    f"{sr.params['late_window']:.0%}, the study's inset); the fitted plateau residual_stress "
+                    "extrapolates beyond the record and its trend is reported beside it",
+            motility=sr.motility, late_stress=sr.late_stress, late_stress_err=sr.late_stress_err,
+            residual_stress=sr.residual_stress, residual_stress_err=sr.residual_stress_err,
+            trend_late_stress_vs_log_M=late, trend_residual_vs_log_M=residual),
         "loss_exceeds_storage_at_low_omega": finding(
-            np.all(low), "G'' > G' at low frequency (fluid-like)", "2d", omega=float(osc.omega[0]),
+            bool(np.all(z_low > 2)), "G'' > G' at low frequency (fluid-like)", "2d", omega=float(osc.omega[0]),
             motility=osc.motility, storage=osc.storage[:, 0], loss=osc.loss[:, 0],
-            storage_err=osc.storage_err[:, 0], loss_err=osc.loss_err[:, 0]),
+            storage_err=osc.storage_err[:, 0], loss_err=osc.loss_err[:, 0], z=z_low,
+            point_estimates_hold=bool(np.all(z_low > 0)), test="G'' - G' > 2 standard errors at every motility"),
         "storage_exceeds_loss_at_high_omega": finding(
-            np.all(high), "G' > G'' at high frequency (solid-like)", "2d", omega=float(osc.omega[-1]),
+            bool(np.all(z_high > 2)), "G' > G'' at high frequency (solid-like)", "2d", omega=float(osc.omega[-1]),
             motility=osc.motility, storage=osc.storage[:, -1], loss=osc.loss[:, -1],
-            storage_err=osc.storage_err[:, -1], loss_err=osc.loss_err[:, -1]),
+            storage_err=osc.storage_err[:, -1], loss_err=osc.loss_err[:, -1], z=z_high,
+            point_estimates_hold=bool(np.all(z_high > 0)), test="G' - G'' > 2 standard errors at every motility"),
         "tan_delta_falls_with_omega": finding(
             all(t["falls"] for t in tan), "the loss tangent tan δ falls with frequency", "2e",
             motility=osc.motility, omega=osc.omega, tan_delta=td, tan_delta_err=td_err,

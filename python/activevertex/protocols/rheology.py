@@ -39,10 +39,11 @@ applied so far, and is tested against :math:`\varepsilon(t)`).
   study did, so the bulk starts at the imposed strain. For the oscillatory shear the bulk is
   driven from the clamped layers only: with vertex friction η against a substrate a
   deformation imposed at the boundary penetrates only
-  :math:`\ell \sim \sqrt{G / (\eta n_v \omega)}` (:math:`n_v \approx 2` vertices per unit area),
-  well under a cell at ω ≳ 0.01 for these moduli, so the bulk strain is far below ε0 and the
-  clamped oscillatory moduli are *not* the material's (use ``"lees_edwards"``; moduli are
-  still computed with the imposed ε0). Streaming the free vertices in clamped mode would
+  :math:`\ell \sim \sqrt{G / (\eta n_v \omega)}` (:math:`n_v \approx 2` vertices per unit area;
+  with the disordered tissue's :math:`G \approx 0.05`, ℓ ≈ 1.6 at ω = 0.01 and 0.5 at ω = 0.1,
+  in units of a cell's size), so in a tissue several cells tall the bulk strain is well below
+  ε0 and the clamped oscillatory moduli are *not* the material's (use ``"lees_edwards"``; the
+  moduli are still computed with the imposed ε0). Streaming the free vertices in clamped mode would
   need an option of the Rust ``set_shear``.
 
 *Step strain: a jump, not a ramp.* ``set_shear(base=ε)`` applies the whole of ``base`` in the
@@ -139,11 +140,11 @@ from typing import Any
 import numpy as np
 
 from activevertex import analysis
+from activevertex._json import jsonable
 from activevertex.exceptions import SimulationDivergedError
 from activevertex.model import Model
 from activevertex.simulation import Simulation
 from activevertex.tissue import Tissue
-from activevertex._json import jsonable
 
 __all__ = [
     "GEOMETRIES",
@@ -1024,11 +1025,15 @@ class OscillatoryShear:
     storage, loss : ndarray, shape (n_m, n_w)
         :math:`G'`, :math:`G''` by the study's 3×3 projection of the ensemble-mean stress.
     storage_err, loss_err : ndarray, shape (n_m, n_w)
-        Standard errors: over members when there are at least two, else ``noise``.
+        Standard errors: over members when there are at least three; with two, the larger of
+        that and ``noise`` (two members give one degree of freedom); with one, ``noise``.
     noise : ndarray, shape (n_m, n_w)
         Noise estimate from the symmetric halves of the ± pairs (their projection at ω is
         pure noise, and at least as large as that of the antisymmetric halves), as a standard
-        error of the ensemble-mean moduli; NaN if not antisymmetric.
+        error of the ensemble-mean moduli; NaN if not antisymmetric. It is conservative: the
+        symmetric half also carries the tissue's slowly ageing own stress, which the ± pair
+        removes from the response, so at the lowest frequencies it can exceed the spread of
+        the members several times.
     storage_lockin, loss_lockin : ndarray, shape (n_m, n_w)
         Lock-in (Hann-window) cross-check on the same data.
     storage_filtered, loss_filtered : ndarray, shape (n_m, n_w)
@@ -1185,7 +1190,9 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
         few τ_V.
     geometry, n_cells, aspect, model, dt, t1_length, relax_time, age_time, clamp_depth, bulk_fraction, seed,
     threads, retries, tissues
-        As in :func:`stress_relaxation`.
+        As in :func:`stress_relaxation`. With ``geometry="clamped"`` only the clamped layers
+        follow ε(t) and the bulk is driven through the tissue (module docstring: its strain is
+        below ε0 except at the lowest frequencies).
     members : int or sequence of int
         Members per motility (raise it with motility, as the study did).
     sample_every : float
@@ -1315,6 +1322,10 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
             if nmem[i] >= 2:
                 E1[i, j] = _stderr(mem1[i, j, : nmem[i]][:, None])[0]
                 E2[i, j] = _stderr(mem2[i, j, : nmem[i]][:, None])[0]
+                if nmem[i] == 2 and math.isfinite(NZ[i, j]):
+                    # The spread of two members is one degree of freedom: it can be far too
+                    # small by chance. Never report less than the (conservative) noise estimate.
+                    E1[i, j], E2[i, j] = max(E1[i, j], NZ[i, j]), max(E2[i, j], NZ[i, j])
             else:
                 E1[i, j] = E2[i, j] = NZ[i, j]
             T1[i, j] = float(np.mean(rates))
