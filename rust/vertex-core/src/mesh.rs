@@ -271,6 +271,37 @@ impl Mesh {
         out
     }
 
+    /// Whether cell `c`'s ring closes: unwrapped by minimum images it returns to its start.
+    /// Always true without a box; false when the cell spans more than half the box, so
+    /// that an edge's minimum image jumps to the other side (its area is then wrong).
+    #[must_use]
+    pub fn ring_closes(&self, c: usize) -> bool {
+        let ring = &self.cells[c];
+        let r = self.ring_positions(c);
+        let n = ring.len();
+        self.space.is_none() || (r[n - 1] + self.delta(ring[n - 1] as usize, ring[0] as usize) - r[0]).norm() < 1e-9
+    }
+
+    /// The cell to name when the cells' areas do not add up to the box area (overlapping
+    /// cells): the first whose ring does not close, else the one with the largest area.
+    #[must_use]
+    pub fn overlap_culprit(&self) -> usize {
+        (0..self.cells.len())
+            .find(|&c| !self.ring_closes(c))
+            .unwrap_or_else(|| (0..self.cells.len()).max_by(|&a, &b| self.signed_area(a).total_cmp(&self.signed_area(b))).unwrap_or(0))
+    }
+
+    /// What to say about cell slot `c` when the cells overlap.
+    #[must_use]
+    pub fn overlap_message(&self, c: usize) -> String {
+        let id = self.cell_ids[c];
+        if self.ring_closes(c) {
+            format!("cell {id} (area {:.4}) is the largest", self.signed_area(c))
+        } else {
+            format!("cell {id} spans more than half the box (its ring does not close under the minimum image); use a larger box")
+        }
+    }
+
     /// Signed area of cell `c` (positive when counter-clockwise).
     #[must_use]
     pub fn signed_area(&self, c: usize) -> f64 {
@@ -415,7 +446,8 @@ impl Mesh {
                     return Err(mesh_err(format!("Euler characteristic V − E + F = {chi}, expected 0 on the torus")));
                 }
                 if (total_area - b.area()).abs() > 1e-8 * b.area() {
-                    return Err(mesh_err(format!("cell areas sum to {total_area}, box area is {}: cells overlap", b.area())));
+                    let culprit = self.overlap_message(self.overlap_culprit());
+                    return Err(mesh_err(format!("cell areas sum to {total_area}, box area is {}: cells overlap ({culprit})", b.area())));
                 }
             }
             None => self.validate_free_boundary(&boundary, chi, total_area)?,
@@ -451,7 +483,8 @@ impl Mesh {
             return Err(mesh_err(format!("Euler characteristic V − E + F = {chi} with {loops} boundary loops: the tissue has a hole")));
         }
         if (total_area - enclosed).abs() > 1e-8 * enclosed.abs().max(1.0) {
-            return Err(mesh_err(format!("cell areas sum to {total_area}, the boundary encloses {enclosed}: cells overlap")));
+            let culprit = self.overlap_message(self.overlap_culprit());
+            return Err(mesh_err(format!("cell areas sum to {total_area}, the boundary encloses {enclosed}: cells overlap ({culprit})")));
         }
         if let Some((p, q)) = crossing_edges(&self.pos, boundary) {
             let id = |v: u32| self.vertex_ids[v as usize];
@@ -531,6 +564,15 @@ impl Mesh {
 /// the cost stays near-linear in the number of segments.
 #[must_use]
 pub fn crossing_edges(pos: &[Vec2], segments: &[(u32, u32)]) -> Option<((u32, u32), (u32, u32))> {
+    crossing_edges_where(pos, segments, |_, _| true)
+}
+
+/// [`crossing_edges`] among the pairs of segments (by index) that `counts` accepts.
+pub fn crossing_edges_where(
+    pos: &[Vec2],
+    segments: &[(u32, u32)],
+    counts: impl Fn(usize, usize) -> bool,
+) -> Option<((u32, u32), (u32, u32))> {
     let h = segments.iter().map(|&(a, b)| (pos[b as usize] - pos[a as usize]).norm()).fold(0.0, f64::max).max(1e-9) * 2.0;
     let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
     for (k, &(a, b)) in segments.iter().enumerate() {
@@ -552,7 +594,7 @@ pub fn crossing_edges(pos: &[Vec2], segments: &[(u32, u32)]) -> Option<((u32, u3
                 if p.0 == q.0 || p.0 == q.1 || p.1 == q.0 || p.1 == q.1 {
                     continue;
                 }
-                if segments_intersect(pos[p.0 as usize], pos[p.1 as usize], pos[q.0 as usize], pos[q.1 as usize]) {
+                if segments_intersect(pos[p.0 as usize], pos[p.1 as usize], pos[q.0 as usize], pos[q.1 as usize]) && counts(i, j) {
                     return Some((p, q));
                 }
             }

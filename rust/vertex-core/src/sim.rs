@@ -344,6 +344,61 @@ struct CellScan {
     /// each with the vertices of the crossing it resolves (for the fold guard).
     folded: Vec<(u32, u32)>,
     fold_spans: Vec<Vec<u32>>,
+    /// A cell (slot) whose ring crosses itself beyond the local folds, with the ring
+    /// indices of two crossing edges: the move that made it fails.
+    crossed: Option<(usize, usize, usize)>,
+    /// Sum of the cells' signed areas (whole passes only; the overlap guard of a box).
+    area_sum: f64,
+}
+
+/// Whether ring `r` can fail to be a simple polygon: it has a corner that does not turn left
+/// (`e_{i−1} × e_i ≤ 0`), or its edge directions wind around more than once. A closed ring
+/// whose every corner turns left and whose edge direction turns once in total is a convex
+/// polygon, hence simple; so only rings flagged here need [`ring_crossing`]. O(n), no roots:
+/// the winding is the number of times the edge direction passes angle 0 from below
+/// (`e_{i−1}.y < 0 ≤ e_i.y`), exact when every turn is a left turn of less than π.
+#[inline]
+fn may_self_intersect(r: &[Vec2]) -> bool {
+    let n = r.len();
+    let mut prev = r[0] - r[n - 1];
+    let mut winds = 0u32;
+    for i in 0..n {
+        let next = if i + 1 == n { r[0] - r[i] } else { r[i + 1] - r[i] };
+        if prev.perp(&next) <= 0.0 {
+            return true;
+        }
+        winds += u32::from(prev.y < 0.0 && next.y >= 0.0);
+        prev = next;
+    }
+    winds > 1
+}
+
+/// Two non-adjacent edges `(i, j)` (edge `i` is `r[i] → r[i+1]`) of ring `r` that meet, if any.
+fn ring_crossing(r: &[Vec2]) -> Option<(usize, usize)> {
+    let n = r.len();
+    for i in 0..n.saturating_sub(2) {
+        let (p, q) = (r[i], r[i + 1]);
+        for j in i + 2..n {
+            if i == 0 && j == n - 1 {
+                continue;
+            }
+            if segments_intersect(p, q, r[j], r[(j + 1) % n]) {
+                return Some((i, j));
+            }
+        }
+    }
+    None
+}
+
+/// The simple-polygon guard of one cell's ring (skipped when the local fold tests found a
+/// fold in it: the fold is resolved first and the cell scanned again).
+#[inline]
+fn check_simple(r: &[Vec2], c: usize, scan: &mut CellScan) {
+    if scan.crossed.is_none() && may_self_intersect(r) {
+        if let Some((i, j)) = ring_crossing(r) {
+            scan.crossed = Some((c, i, j));
+        }
+    }
 }
 
 /// Local folds of a ring, reported as `(edge to flip, first vertex of the crossing, number of
@@ -689,7 +744,7 @@ impl Simulation {
                 k.vtx_corner[start + j] = (k.cell_off[c as usize] + i) as u32;
             }
             k.vtx_len[v] = cs.len() as u32;
-            if !k.amp.is_empty() {
+            if !k.amp.is_empty() && self.cfg.frame == Frame::Material {
                 k.amp[v] = (scale * cs.iter().map(|&c| k.cell_m[c as usize]).sum::<f64>() / cs.len() as f64).sqrt();
             }
             if !k.on_boundary.is_empty() {
@@ -776,6 +831,9 @@ impl Simulation {
                     (scale * mean).sqrt()
                 })
                 .collect()
+        } else if let (true, Field::Uniform(m)) = (noise, &self.cfg.motility) {
+            // Lab frame, uniform field: the same amplitude everywhere (as the look-up gives).
+            vec![(2.0 * m * self.cfg.dt / self.cfg.eta).sqrt(); nv]
         } else {
             Vec::new()
         };
@@ -852,6 +910,8 @@ impl Simulation {
             all.t2.extend(s.t2);
             all.folded.extend(s.folded);
             all.fold_spans.extend(s.fold_spans);
+            all.crossed = all.crossed.or(s.crossed);
+            all.area_sum += s.area_sum;
         }
         all
     }
@@ -872,20 +932,32 @@ impl Simulation {
                 self.mesh.cell_ids()[c]
             )));
         }
+        if let Some((c, i, j)) = scan.crossed {
+            self.kernel.fresh = false;
+            let ring = &self.mesh.cells()[c];
+            let (n, ids) = (ring.len(), self.mesh.vertex_ids());
+            let edge = |k: usize| (ids[ring[k] as usize], ids[ring[(k + 1) % n] as usize]);
+            let ((a, b), (p, q)) = (edge(i), edge(j));
+            return Err(self.diverged(format!(
+                "cell {} crosses itself: its edges ({a}, {b}) and ({p}, {q}) cross; reduce dt or the motility",
+                self.mesh.cell_ids()[c]
+            )));
+        }
         // The free boundary must not cross itself anywhere (contacts beyond the fold window
         // make the move fail, so it is retaken in halves or rejected).
         if !self.kernel.boundary_loops.is_empty() {
             let edges: Vec<(u32, u32)> =
                 self.kernel.boundary_loops.iter().flat_map(|lp| (0..lp.len()).map(move |i| (lp[i], lp[(i + 1) % lp.len()]))).collect();
-            if let Some((p, q)) = crate::mesh::crossing_edges(&self.mesh.pos, &edges) {
+            // Look past near crossings (folds) so that they cannot hide a far one.
+            let (loops, seg) = (&self.kernel.boundary_loops, &edges);
+            let far = |i: usize, j: usize| !edges_near_on_loop(loops, seg[i], seg[j], BOUNDARY_FOLD_WINDOW + 1);
+            if let Some((p, q)) = crate::mesh::crossing_edges_where(&self.mesh.pos, &edges, far) {
                 let ids = self.mesh.vertex_ids();
-                if !edges_near_on_loop(&self.kernel.boundary_loops, p, q, BOUNDARY_FOLD_WINDOW + 1) {
-                    self.kernel.fresh = false;
-                    return Err(self.diverged(format!(
-                        "the free boundary touches itself: edges ({}, {}) and ({}, {}) cross",
-                        ids[p.0 as usize], ids[p.1 as usize], ids[q.0 as usize], ids[q.1 as usize]
-                    )));
-                }
+                self.kernel.fresh = false;
+                return Err(self.diverged(format!(
+                    "the free boundary touches itself: edges ({}, {}) and ({}, {}) cross",
+                    ids[p.0 as usize], ids[p.1 as usize], ids[q.0 as usize], ids[q.1 as usize]
+                )));
             }
         }
         let mut ring = Vec::new();
@@ -899,6 +971,19 @@ impl Simulation {
             });
         }
         Ok(scan)
+    }
+
+    /// The overlap guard of a periodic box, after a whole cell pass: the cells tile the
+    /// torus, so their signed areas sum to the box area (to [`TILING_TOLERANCE`]); they do
+    /// not when a cell outgrows half the box (its ring no longer closes) or cells overlap.
+    fn check_tiling(&mut self, scan: CellScan) -> Result<CellScan> {
+        let Some(b) = self.mesh.space else { return Ok(scan) };
+        if (scan.area_sum - b.area()).abs() <= TILING_TOLERANCE * b.area() {
+            return Ok(scan);
+        }
+        self.kernel.fresh = false;
+        let culprit = self.mesh.overlap_message(self.mesh.overlap_culprit());
+        Err(self.diverged(format!("cell areas sum to {}, box area is {}: cells overlap ({culprit})", scan.area_sum, b.area())))
     }
 
     /// Topology changes for a scan, then a fresh cell pass if the mesh changed; repeated
@@ -939,12 +1024,45 @@ impl Simulation {
             let scan = self.scan(space)?;
             self.settle(space, scan)?;
         }
-        self.advance_interval(space, Interval::WHOLE)?;
-        self.step += 1;
-        if self.cfg.validate_every_step {
-            self.mesh.validate().map_err(|e| self.diverged(e.to_string()))?;
+        if !self.cfg.validate_every_step {
+            self.advance_interval(space, Interval::WHOLE)?;
+            self.step += 1;
+            return Ok(());
         }
+        // Debug mode: the step is committed (and counted) only if the mesh it leaves is valid;
+        // otherwise the state stays that of the last valid step.
+        let snapshot = self.snapshot();
+        let moved = self.advance_interval(space, Interval::WHOLE);
+        let checked = moved.and_then(|()| self.mesh.validate().map_err(|e| self.diverged(e.to_string())));
+        if let Err(e) = checked {
+            self.roll_back(snapshot);
+            return Err(e);
+        }
+        self.step += 1;
         Ok(())
+    }
+
+    /// What [`Self::roll_back`] needs to return to the state before a step.
+    fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            mesh: self.mesh.clone(),
+            counters: self.counters,
+            n_events: self.events.len(),
+            shear: self.shear.clone(),
+            rejected_in_a_row: self.rejected_in_a_row,
+        }
+    }
+
+    fn roll_back(&mut self, s: Snapshot) {
+        self.mesh = s.mesh;
+        self.counters = s.counters;
+        self.events.truncate(s.n_events);
+        self.shear = s.shear;
+        self.rejected_in_a_row = s.rejected_in_a_row;
+        self.touched.clear();
+        self.slots_shifted = false;
+        self.pre_move = None;
+        self.compile();
     }
 
     /// Move through one interval of the step; if that fails (a fold that cannot be resolved,
@@ -985,7 +1103,9 @@ impl Simulation {
         }
         let t = self.time() + iv.start * self.cfg.dt;
         let body = self.body.filter(|b| b.is_on(t));
-        let lab = (self.cfg.frame == Frame::Lab && !self.cfg.motility.is_zero()).then_some(&self.cfg.motility);
+        // A uniform field needs no look-up: its amplitude is precomputed per vertex.
+        let lab = (self.cfg.frame == Frame::Lab && !self.cfg.motility.is_zero() && !matches!(self.cfg.motility, Field::Uniform(_)))
+            .then_some(&self.cfg.motility);
         let strain_end = self.shear.as_ref().map(|s| s.protocol.strain(t + iv.length() * self.cfg.dt));
         let (stream, clamp_shift) = match (&self.shear, strain_end) {
             (Some(s), Some(e)) => match s.protocol.mode {
@@ -1075,7 +1195,7 @@ impl Simulation {
         std::mem::swap(&mut self.mesh.pos, &mut self.kernel.trial);
         self.mesh.space = box_after;
         let space = wrap_space;
-        let scan = match self.scan(space) {
+        let scan = match self.scan(space).and_then(|scan| self.check_tiling(scan)) {
             Ok(scan) => scan,
             Err(e) => {
                 std::mem::swap(&mut self.mesh.pos, &mut self.kernel.trial);
@@ -1375,6 +1495,19 @@ impl Simulation {
     }
 }
 
+/// Relative tolerance of the overlap guard (tighter than `Mesh::validate`'s 1e-8; rounding
+/// of the area sum is far below it).
+const TILING_TOLERANCE: f64 = 1e-9;
+
+/// The state before a step (the validation mode's roll-back).
+struct Snapshot {
+    mesh: Mesh,
+    counters: Counters,
+    n_events: usize,
+    shear: Option<ShearState>,
+    rejected_in_a_row: u64,
+}
+
 /// A triangle with a folded edge is extruded if its area is below this many T2 thresholds.
 const FOLDED_TRIANGLE_AREA: f64 = 4.0;
 
@@ -1512,10 +1645,15 @@ fn scan_cell<S: Space>(
         scan.t2.push(c as u32);
     }
     let n = vs.len();
+    let folds = scan.folded.len();
     folded_edges(ring, g.sharp, |i, first, count| {
         scan.folded.push((vs[i], vs[(i + 1) % n]));
         scan.fold_spans.push((0..count).map(|d| vs[(first + d) % n]).collect());
     });
+    scan.area_sum += g.area;
+    if scan.folded.len() == folds {
+        check_simple(ring, c, scan);
+    }
 }
 
 /// Free-boundary edges of cell slot `c` as a bit mask (bit `i`: edge `i → i+1`; none in a box).

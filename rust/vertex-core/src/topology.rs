@@ -136,6 +136,50 @@ fn boundary_crosses(mesh: &Mesh) -> bool {
     crate::mesh::crossing_edges(&mesh.pos, &edges).is_some()
 }
 
+/// The free-boundary guard of a T1: if any of the `cells` it changed has an edge on the
+/// free boundary, whether the whole boundary now crosses itself ([`boundary_crosses`], the
+/// test the step runs after every move), since a boundary edge it moved can reach across
+/// the tissue's neck to a part of the boundary the local check does not see.
+fn boundary_t1_crosses(mesh: &Mesh, cells: &[u32]) -> bool {
+    if mesh.periodic_box().is_some() {
+        return false;
+    }
+    let on_boundary = cells.iter().any(|&c| {
+        let ring = &mesh.cells[c as usize];
+        let n = ring.len();
+        (0..n).any(|i| mesh.cell_with_directed_edge(ring[(i + 1) % n], ring[i]).is_none())
+    });
+    on_boundary && boundary_crosses_far(mesh, BOUNDARY_NEAR)
+}
+
+/// Boundary edges within this many places of each other on their loop are left to the
+/// fold guard (the step's boundary fold test spans 4 edges; its global test ignores 5).
+pub(crate) const BOUNDARY_NEAR: usize = 5;
+
+/// Whether two free-boundary edges more than `near` places apart on their loop (or on
+/// different loops) cross. O(N).
+pub(crate) fn boundary_crosses_far(mesh: &Mesh, near: usize) -> bool {
+    if mesh.periodic_box().is_some() {
+        return false;
+    }
+    let loops = mesh.boundary_loops();
+    let mut edges = Vec::new();
+    let mut place = Vec::new(); // (loop, position, loop length) of each edge
+    for (l, lp) in loops.iter().enumerate() {
+        let n = lp.len();
+        for i in 0..n {
+            edges.push((lp[i], lp[(i + 1) % n]));
+            place.push((l, i, n));
+        }
+    }
+    crate::mesh::crossing_edges_where(&mesh.pos, &edges, |i, j| {
+        let ((li, pi, n), (lj, pj, _)) = (place[i], place[j]);
+        let d = pi.abs_diff(pj);
+        li != lj || d.min(n - d) > near
+    })
+    .is_some()
+}
+
 pub(crate) fn locally_valid(mesh: &Mesh, cells: &[u32], verts: &[u32]) -> bool {
     cells.iter().all(|&c| {
         let r = mesh.ring_positions(c as usize);
@@ -225,7 +269,7 @@ pub fn apply_t1_at(mesh: &mut Mesh, a: u32, b: u32, new_length: f64, centre_on_n
     mesh.pos[a as usize] = mesh.wrap(mid + half);
     mesh.pos[b as usize] = mesh.wrap(mid - half);
 
-    if locally_valid(mesh, &touched, &[a, b]) && !star_edges_cross(mesh, &[a, b]) {
+    if locally_valid(mesh, &touched, &[a, b]) && !star_edges_cross(mesh, &[a, b]) && !boundary_t1_crosses(mesh, &touched) {
         return Ok(());
     }
     for (&c, ring) in touched.iter().zip(saved_rings) {
@@ -254,7 +298,7 @@ pub fn merge_corner(mesh: &mut Mesh, a: u32, b: u32) -> Result<(), Rejected> {
     remove_vertex_slots(mesh, &[a]);
     let b = if b > a { b - 1 } else { b };
     let cells: Vec<u32> = mesh.vcells[b as usize].clone();
-    if locally_valid(mesh, &cells, &[b]) && !star_edges_cross(mesh, &[b]) {
+    if locally_valid(mesh, &cells, &[b]) && !star_edges_cross(mesh, &[b]) && !boundary_crosses_far(mesh, BOUNDARY_NEAR) {
         Ok(())
     } else {
         *mesh = backup;
