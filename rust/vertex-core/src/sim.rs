@@ -1725,3 +1725,78 @@ fn par_vertices(out: &mut [Vec2], update: impl Fn(usize) -> Vec2 + Sync) -> Opti
             },
         )
 }
+
+#[cfg(test)]
+mod guard_tests {
+    use super::*;
+
+    fn ring(pts: &[(f64, f64)]) -> Vec<Vec2> {
+        pts.iter().map(|&(x, y)| Vec2::new(x, y)).collect()
+    }
+
+    #[test]
+    fn convex_rings_skip_the_simple_polygon_test() {
+        let hex: Vec<Vec2> = (0..6).map(|i| Vec2::new((i as f64 * 1.047).cos(), (i as f64 * 1.047).sin())).collect();
+        assert!(!may_self_intersect(&hex));
+        assert!(ring_crossing(&hex).is_none());
+        let tri = ring(&[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]);
+        assert!(!may_self_intersect(&tri));
+    }
+
+    #[test]
+    fn a_pentagram_turns_left_everywhere_but_winds_twice() {
+        let star: Vec<Vec2> = (0..5).map(|i| Vec2::new((i as f64 * 4.0 * std::f64::consts::PI / 5.0).cos(), (i as f64 * 4.0 * std::f64::consts::PI / 5.0).sin())).collect();
+        assert!(star.windows(3).all(|w| (w[1] - w[0]).perp(&(w[2] - w[1])) > 0.0));
+        assert!(may_self_intersect(&star));
+        assert!(ring_crossing(&star).is_some());
+    }
+
+    #[test]
+    fn reflex_rings_are_tested_and_only_crossings_count() {
+        // A simple L-shaped hexagon (one reflex corner): tested, no crossing.
+        let l = ring(&[(0.0, 0.0), (2.0, 0.0), (2.0, 1.0), (1.0, 1.0), (1.0, 2.0), (0.0, 2.0)]);
+        assert!(may_self_intersect(&l));
+        assert!(ring_crossing(&l).is_none());
+        // The notch pushed through the far side: edges 2 and 5 (non-adjacent, three apart) cross.
+        let bad = ring(&[(0.0, 0.0), (2.0, 0.0), (2.0, 1.0), (-0.5, 1.2), (1.0, 2.0), (0.0, 2.0)]);
+        assert!(may_self_intersect(&bad));
+        let (i, j) = ring_crossing(&bad).expect("crossing");
+        assert!(j >= i + 2 && !(i == 0 && j == 5));
+        let mut scan = CellScan::default();
+        check_simple(&bad, 7, &mut scan);
+        assert_eq!(scan.crossed.map(|(c, _, _)| c), Some(7));
+    }
+
+    #[test]
+    fn the_tiling_guard_fails_a_cell_wider_than_half_the_box() {
+        let mesh = Mesh::hexagonal(3, 4, true).expect("mesh");
+        let cfg = SimConfig { threads: Some(1), ..SimConfig::default() };
+        let mut sim = Simulation::new(mesh, Model::new(1.0, 1.0, 0.1, -0.74).expect("model"), cfg).expect("sim");
+        let b = sim.mesh.periodic_box().expect("box");
+        let scan = sim.scan(b).expect("scan");
+        assert!((scan.area_sum - b.area()).abs() < 1e-12 * b.area());
+        assert!(sim.check_tiling(scan).is_ok());
+        // A fake scan whose areas do not add up is a failed move naming a cell.
+        let bad = CellScan { area_sum: b.area() * (1.0 + 1e-6), ..CellScan::default() };
+        let e = sim.check_tiling(bad).expect_err("overlap").to_string();
+        assert!(e.contains("cells overlap (cell "), "{e}");
+    }
+
+    #[test]
+    fn validate_mode_rolls_back_to_the_step_before() {
+        let mesh = Mesh::hexagonal(4, 4, false).expect("mesh");
+        let cfg = SimConfig { threads: Some(1), validate_every_step: true, motility: Field::Uniform(0.01), seed: 3, ..SimConfig::default() };
+        let mut sim = Simulation::new(mesh, Model::new(1.0, 1.0, 0.1, -0.74).expect("model"), cfg).expect("sim");
+        sim.run_steps(3).expect("steps");
+        let (pos, counters) = (sim.mesh.pos.clone(), sim.counters());
+        let snap = sim.snapshot();
+        sim.run_steps(1).expect("step");
+        let after = sim.mesh.pos.clone();
+        sim.step -= 1;
+        sim.roll_back(snap);
+        assert_eq!((sim.step(), &sim.mesh.pos, sim.counters()), (3, &pos, counters));
+        // The kernel is rebuilt: the same step again gives the same result.
+        sim.run_steps(1).expect("step");
+        assert_eq!(sim.mesh.pos, after);
+    }
+}
