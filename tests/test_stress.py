@@ -100,9 +100,6 @@ def test_checker_finds_nan_and_inverted_cells():
     assert "time" in st.mesh_problem(bad_time)
 
 
-@pytest.mark.xfail(reason="engine: with T1 disabled a free tissue at high motility silently gets a "
-                          "self-crossing cell (non-adjacent edges of one cell cross); reported to the lead",
-                   raises=AssertionError)
 def test_t1_disabled_free_tissue_stays_valid_or_diverges():
     sim = av.Simulation(av.Tissue.voronoi(50, seed=3), av.Model(), dt=0.005, motility=0.07, seed=3,
                         threads=1, t1_length=0.0, t2_area=0.0)
@@ -120,10 +117,6 @@ def _free_high_motility(validate: bool) -> av.Simulation:
                          t1_length=0.08, validate=validate)
 
 
-@pytest.mark.xfail(reason="engine: a non-convex interior cell of a free tissue at high motility silently "
-                          "crosses itself (non-adjacent edges cross; after step 204 here); the per-step "
-                          "guards only test adjacent-edge folds and spikes; reported to the lead",
-                   raises=AssertionError)
 def test_free_tissue_at_high_motility_never_has_a_self_crossing_cell():
     sim = _free_high_motility(validate=False)
     for _ in range(300):
@@ -132,9 +125,6 @@ def test_free_tissue_at_high_motility_never_has_a_self_crossing_cell():
         assert problem is None, f"after step {sim.step}: {problem}"
 
 
-@pytest.mark.xfail(reason="engine: validate=True raises at the invalid step but keeps that invalid state "
-                          "(and counts the step) instead of the last valid one; reported to the lead",
-                   raises=AssertionError)
 def test_validate_mode_keeps_the_last_valid_state():
     sim = _free_high_motility(validate=True)
     try:
@@ -144,11 +134,6 @@ def test_validate_mode_keeps_the_last_valid_state():
         assert st.divergence_problems(str(e), sim, validate=False) == []
 
 
-@pytest.mark.xfail(reason="engine: a boundary T1 commits a free boundary that crosses itself beyond the local "
-                          "check (scene 47: step 8347); the next step diverges but keeps that invalid state; "
-                          "periodic: in small boxes cells overlap (areas sum above the box area) unnoticed "
-                          "(scene 231, step 3340) and validate's message names no cell; reported to the lead",
-                   raises=AssertionError)
 @pytest.mark.parametrize("index, steps", [(47, 8400), (231, 3400 * 4)])
 def test_found_scenes_of_the_full_stress_run(index, steps):
     rec = st.run_scene(st.make_scene(0, index), steps, 100)
