@@ -1799,4 +1799,50 @@ mod guard_tests {
         sim.run_steps(1).expect("step");
         assert_eq!(sim.mesh.pos, after);
     }
+
+    /// Cost of the simple-polygon guard beside the corner forces, on the bench's fluid tissue
+    /// (run with `cargo test --release -p vertex-core guard_cost -- --ignored --nocapture`).
+    #[test]
+    #[ignore]
+    fn guard_cost() {
+        let mesh = Mesh::hexagonal(64, 64, true).expect("mesh");
+        let model = Model::new(1.0, 1.0, 0.1, -2.0 * 0.1 * 3.7).expect("model");
+        let cfg = SimConfig { motility: Field::Uniform(0.01), t1_length: 0.04, threads: Some(1), seed: 1, ..SimConfig::default() };
+        let mut sim = Simulation::new(mesh, model, cfg).expect("sim");
+        sim.run_steps(3000).expect("warm-up");
+        let rings: Vec<Vec<Vec2>> = (0..sim.mesh.n_cells()).map(|c| sim.mesh.ring_positions(c)).collect();
+        let flagged = rings.iter().filter(|r| may_self_intersect(r)).count();
+        let mut out = vec![Vec2::zeros(); 64];
+        let (mut t_forces, mut t_guard, mut sink) = (0.0, 0.0, 0.0);
+        for _ in 0..50 {
+            let t = std::time::Instant::now();
+            for r in &rings {
+                sink += cell_corner_forces(&sim.model, r, &mut out).area;
+            }
+            t_forces += t.elapsed().as_secs_f64();
+            let t = std::time::Instant::now();
+            for (c, r) in rings.iter().enumerate() {
+                let mut scan = CellScan::default();
+                check_simple(r, c, &mut scan);
+                sink += scan.crossed.map_or(0.0, |x| x.1 as f64);
+            }
+            t_guard += t.elapsed().as_secs_f64();
+        }
+        let t = std::time::Instant::now();
+        for _ in 0..20 {
+            sim.run_steps(1).expect("step");
+        }
+        let t_step = t.elapsed().as_secs_f64() / 20.0;
+        eprintln!(
+            "cells {}, flagged {} ({:.1} %), corner forces {:.3} ms/pass, guard {:.3} ms/pass ({:.1} % of the forces, {:.2} % of a step of {:.3} ms) [{sink:.1}]",
+            rings.len(),
+            flagged,
+            100.0 * flagged as f64 / rings.len() as f64,
+            t_forces * 20.0,
+            t_guard * 20.0,
+            100.0 * t_guard / t_forces,
+            100.0 * t_guard / 50.0 / t_step,
+            t_step * 1e3
+        );
+    }
 }
