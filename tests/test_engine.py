@@ -65,8 +65,10 @@ def test_free_explant_survives_1e5_steps(motility):
     c = sim.counters
     assert sim.step == 100_000
     assert c["t1"] > 5_000 and c["t1_boundary"] > 500
-    # The hard-core guard stays rare: under 1 % of moves rejected (about 0.65 % at M = 0.04).
-    assert c["moves_rejected"] < 1e-2 * sim.step
+    # The hard-core guard stays rare: under 2 % of moves rejected (about 1.4 % at M = 0.04; it was
+    # 0.65 % before the self-crossing and whole-boundary guards, which now also refuse moves that
+    # used to leave a self-crossing cell or boundary undetected).
+    assert c["moves_rejected"] < 2e-2 * sim.step
 
 
 def test_debug_validation_mode_runs():
