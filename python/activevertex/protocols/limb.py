@@ -57,6 +57,73 @@ deviation of its final smoothed profile about a quadratic fit, which removes the
 clamped ends), :math:`k_p` = ``prominence_factor`` (3) and :math:`p_{\min}` =
 ``min_prominence`` (0.3 cell lengths). The same threshold is applied to the control.
 
+What this model shows (measured, seed 0)
+----------------------------------------
+No buds. Quick (24 × 8, 400 time units, 2 members): mean hotspot amplitude 0.15 ± 0.08
+against 0.06 ± 0.06 for the control, 0 peaks in either. Paper (40 × 12, 1500, 3 members):
+the hotspot edge stands 0.1–0.2 cell lengths above the control for the first ~600 time units,
+then sinks to the control's level (final −0.015 ± 0.090 against 0.022 ± 0.024); 1.3 ± 0.3
+peaks with hotspots (0.7 at a hotspot) against 0.3 ± 0.3 without. The reason is in
+``cell_shapes``: motility raises the shape index of the hotspot cells (3.75 → 3.98, above
+:math:`p_0 = 3.6`), so their perimeter tension :math:`2\beta P + \gamma` grows and they
+shrink (area 0.95 → 0.92) instead of pushing the edge out; the compression is relieved
+elastically within the ``relax`` period, so nothing keeps pushing material into the fluidised
+spots. Variants tried (isotropic or x-only compression to 0.8, lateral convergence of the
+clamped frame by 20 % over the run, lab frame, :math:`\Lambda_b` = 0.2 / 0.05 / 0, the
+default p0 = 3.7 model, hotspot peaks 0.02–0.04, Voronoi sheets) gave no protrusions either;
+lab-frame hotspots at 0.04 on a 16 × 5 sheet raise the edge by about 0.05 over the control
+(the physics test), a roughening, not a bud.
+
+Lateral-compression hypothesis (tested, not confirmed)
+------------------------------------------------------
+Idea: a free edge carries no normal stress, so isotropic compression relaxes elastically, but
+a compression :math:`\sigma_{xx}` along the clamped axis persists in a solid; a fluidised spot
+cannot hold it and should flow out through the free edge, fed by the compressed solid around
+it. Tested with an ad-hoc harness (not part of this module): the honeycomb scaled by
+:math:`s_x` along x only (:math:`s_y = 1`, so :math:`A \approx s_x A_0`), the clamps of
+:func:`limb_sheet`, 20 of noise-free relaxation, four material-frame hotspots, 24 × 8, the
+same amplitude definition, control with the same noise seeds. Numbers are final amplitudes
+per member (hotspots | control) and detected peaks.
+
+* Stored stress: after the relaxation the cell-mean virial stress (clamped cells included) is
+  nearly isotropic, :math:`\sigma_{xx} \approx \sigma_{yy}` = −0.13 / −0.15 at
+  :math:`s_x = 0.85` and −0.25 / −0.26 at 0.8 (p0 = 3.6, :math:`\Lambda_b` = 0): the
+  deviatoric part that should drive a lateral outflow is ≲ 0.03, because the vertex solid's
+  shear modulus is small next to its area modulus.
+* p0 = 3.6, :math:`s_x` = 0.8, :math:`\Lambda_b` = 0, M_b = 0.002, M_h = 0.02, 200 time units,
+  2 members: −0.34, −0.18 | 0.08, −0.07. The hot-run profile has its bumps *between* the
+  hotspots and dips at them.
+* p0 = 3.7 (β = 0.1), same otherwise: 0.23, 0.30 | 0.33, 0.70; the control itself forms 2–3
+  peaks (about 3000 T1 in 200: at M_b = 0.002 the compressed p0 = 3.7 sheet is not solid).
+* p0 = 3.7, :math:`\Lambda_b` = 0.02, M_b = 0.0005 (control solid and flat: 260–440 T1 in
+  300–400), s = 1.8, depth 2, M_h = 0.03: seeds 0, 1 gave 0.87, 0.41 | 0.05, 0.10 (300 time
+  units), but seeds 2–4 (400) gave 0.19, −0.11, −0.40 | 0.05, 0.15, 0.03 (lab frame:
+  −0.15, 0.05, −0.34): the first pair was noise. 1–3 peaks with hotspots, not at them.
+* p0 = 3.78 (β = 0.1, γ = −0.756), M_b = 0.0005, s = 1.8: M_h = 0.01, :math:`\Lambda_b` =
+  0.02: 0.18, −0.05, 0.04 | 0.02, 0.03, −0.01; M_h = 0.02, :math:`\Lambda_b` = 0: 0.24, 0.40,
+  −0.55 | 0.13, 0.06, 0.07, again with dips at hotspots 2 and 3.
+* p0 = 3.4 (γ = −1.36, stiffer solid), :math:`\Lambda_b` = 0.02, M_h = 0.04, 200 time units:
+  0.31, −0.62 | 0.15, 0.03.
+* Lateral convergence of the clamped frame (``convergence=0.2`` over 300, this module's
+  option): p0 = 3.6, :math:`\Lambda_b` = 0.2: −0.21 | −0.09; :math:`\Lambda_b` = 0.02: 0.11 |
+  0.04; p0 = 3.7, :math:`\Lambda_b` = 0.02: 0.45 | 0.14, but the control then bulges into
+  its own bumps of 0.5–0.7 (it yields: 1400–4200 T1), so no threshold separates them; lab
+  frame at M_h = 0.03 the moved clamped frame made a cell cross itself; such a run now stops
+  there and keeps its record (``runs[i]["message"]`` says why).
+
+Why: in every variant the hotspot cells' shape index rises (3.75 → 4.0–4.2) and their mean
+area ends below its start (0.95–0.97 → 0.86–0.96; least at p0 = 3.78, M_h = 0.01) while the
+background's stays at 3.72 (static compression). Vertex noise raises the mean perimeter and so the effective
+edge tension :math:`2\beta P + \gamma`: a hot region is *contractile*, an area sink (of the
+order of :math:`\Delta\sigma / 2\lambda`, with :math:`\Delta\sigma \approx 2\beta\,\Delta P\,
+P / 2A` ≈ 0.1–0.2), and the edge of the sheet with hotspots rises less overall than the
+control's (mean rise over the run 0.28–0.56 against 0.56–0.64 in the p0 = 3.7–3.78 runs).
+A lateral stress of −0.25, about what a "mild" compression gives, does not overcome it;
+larger compressions make the control yield (T1) and roughen by itself.
+In this model (motility as vertex noise, one mechanics for all cells) localized motility
+does not produce buds; it would need a mechanism the study does not specify, such as hot
+cells that also grow (larger A0) or a lower line tension where M is high.
+
 Units: lengths :math:`\sqrt{A_0}`, time :math:`\eta/(\lambda A_0)`, motility
 :math:`\lambda A_0^2`. Ensembles over ``seeds``: ``*_err`` is the standard error over members.
 """
@@ -94,7 +161,7 @@ _SCALES: dict[str, dict[str, Any]] = {
 def _check_positive(name: str, value: Any, *, integer: bool = False, minimum: float = 0.0,
                     strict: bool = True) -> Any:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name} must be a number, got {value!r}")
+        raise TypeError(f"{name} must be a number, got {value!r}")
     if integer and int(value) != value:
         raise ValueError(f"{name} must be an integer, got {value!r}")
     v = float(value)
@@ -199,7 +266,7 @@ class _ClampedRun(RecordedRun):
 
     def _restore(self, seed: int) -> None:
         super()._restore(seed)
-        present = set(int(i) for i in self.sim.tissue.vertex_ids)
+        present = {int(i) for i in self.sim.tissue.vertex_ids}
         self.sim.clamp([i for i in self.clamped if i in present])
 
 
@@ -284,6 +351,10 @@ class LimbBudResult:
         First member with hotspots at start, middle and end; then the control at the end.
     motility_max : float
         Largest motility (for the colour scale: motility / motility_max).
+    cell_shapes : dict
+        First member, hotspot run: mean area and shape index P/√A of the motile
+        cells (motility > motility_max / 2) and of the background cells (< motility_max / 5)
+        at start and end (``{"hot": {"area": [start, end], "shape_index": [...]}, "background": ...}``).
     params, runs : dict, list of dict
     """
 
@@ -316,6 +387,7 @@ class LimbBudResult:
     peaks_first_control: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     snapshots: list[Snapshot] = field(default_factory=list, repr=False)
     motility_max: float = math.nan
+    cell_shapes: dict[str, Any] = field(default_factory=dict, repr=False)
     params: dict[str, Any] = field(default_factory=dict, repr=False)
     runs: list[dict[str, Any]] = field(default_factory=list, repr=False)
 
@@ -432,7 +504,7 @@ def limb_bud(
         raise ValueError(f"average = {average} exceeds the number of recorded frames ({n_frames})")
     model = Model(**EXPLANT_MODEL) if model is None else model
     if not isinstance(model, Model):
-        raise ValueError(f"model must be an activevertex.Model, got {type(model).__name__}")
+        raise TypeError(f"model must be an activevertex.Model, got {type(model).__name__}")
 
     # the sheet, relaxed (noise-free) with its clamps on
     sheet, clamped = limb_sheet(s["nx"], s["ny"], compression)
@@ -451,7 +523,7 @@ def limb_bud(
         raise ValueError(f"the free edge ({width:.1f} wide) is too short for {n_hotspots} hotspots; increase nx")
     centres_x = xa + width * (np.arange(n_hotspots) + 0.5) / n_hotspots
     centres = [(float(x), y_edge - depth) for x in centres_x]
-    n_bins = max(3, int(round(width / bin_width)))
+    n_bins = max(3, round(width / bin_width))
     edges = np.linspace(xa, xb, n_bins + 1)
     xm = 0.5 * (edges[1:] + edges[:-1])
     near_w, away_w = _windows(xm, centres_x, sigma)
@@ -500,7 +572,12 @@ def limb_bud(
                         r = ref.get(int(i))
                         if r is not None and int(i) in clamped_set:
                             pos[j, 0] = xc + (r[0] - xc) * (1 - eps)
-                    run.sim.set_positions(pos)
+                    try:
+                        run.sim.set_positions(pos)
+                    except ValueError as err:  # the moved frame made a cell cross itself: stop, keep the record
+                        run.log.stopped_at, run.log.message = run.time, f"convergence step: {err}"
+                        ok = False
+                        break
                 if run.advance(n) is None:
                     ok = False
                     break
@@ -565,6 +642,16 @@ def limb_bud(
     nh, nhe = _mean_err(np.array(n_hot, dtype=float))
     nc, nce = _mean_err(np.array(n_ctl, dtype=float))
     mmax = amplitude + background  # the field's peak (a hotspot centre)
+    shapes: dict[str, Any] = {}
+    if len(snaps) >= 2:
+        for name, sel in (("hot", lambda m: m > 0.5 * mmax), ("background", lambda m: m < 0.2 * mmax)):
+            area, shape = [], []
+            for sn in (snaps[0], snaps[-2]):
+                t = Tissue.from_arrays(sn.vertices, sn.cells)
+                mask = sel(sn.motility)
+                area.append(float(t.areas()[mask].mean()) if mask.any() else math.nan)
+                shape.append(float(t.shape_index()[mask].mean()) if mask.any() else math.nan)
+            shapes[name] = {"area": area, "shape_index": shape}
     params = {
         **s,
         "seeds": seeds_,
@@ -606,7 +693,7 @@ def limb_bud(
         n_protrusions_control=float(nc), n_protrusions_control_err=float(nce),
         n_at_hotspots=float(np.mean(n_at)), prominence=proms, roughness_control=roughs,
         final_profile=first_prof, final_profile_control=first_prof_c, peaks_first=peaks0, peaks_first_control=peaks0c,
-        snapshots=snaps, motility_max=float(mmax), params=params, runs=runs,
+        snapshots=snaps, motility_max=float(mmax), cell_shapes=shapes, params=params, runs=runs,
     )
 
 

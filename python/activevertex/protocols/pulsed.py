@@ -54,7 +54,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from activevertex import analysis, theory
+from activevertex import _progress, analysis, theory
 from activevertex._json import jsonable
 from activevertex.exceptions import SimulationDivergedError
 from activevertex.model import Model
@@ -173,13 +173,20 @@ def _run_one(tissue: Tissue, model: Model, motility: float, seed: int, k0: float
     return out
 
 
-def _map(fn, tasks: list[dict[str, Any]], workers: int | None) -> list[dict[str, Any]]:
+def _map(fn, tasks: list[dict[str, Any]], workers: int | None, desc: str) -> list[dict[str, Any]]:
     """Run ``fn(**task)`` for every task, in order; in worker processes if ``workers > 1``."""
-    if workers is None or workers <= 1:
-        return [fn(**t) for t in tasks]
-    with cf.ProcessPoolExecutor(max_workers=int(workers)) as pool:
-        futures = [pool.submit(fn, **t) for t in tasks]
-        return [f.result() for f in futures]
+    with _progress.bar(len(tasks), desc, unit="run") as bar:
+        if workers is None or workers <= 1:
+            out = []
+            for t in tasks:
+                out.append(fn(**t))
+                bar.update()
+            return out
+        with cf.ProcessPoolExecutor(max_workers=int(workers)) as pool:
+            futures = [pool.submit(fn, **t) for t in tasks]
+            for _ in cf.as_completed(futures):
+                bar.update()
+            return [f.result() for f in futures]
 
 
 # ------------------------------------------------------------------------------------------
@@ -188,12 +195,14 @@ def _map(fn, tasks: list[dict[str, Any]], workers: int | None) -> list[dict[str,
 
 
 def _mean_err(x: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Mean over ``axis`` ignoring NaN, and its standard error (NaN with fewer than two values)."""
     x = np.asarray(x, dtype=float)
-    n = np.sum(np.isfinite(x), axis=axis)
+    ok = np.isfinite(x)
+    n = ok.sum(axis=axis)
     with np.errstate(invalid="ignore", divide="ignore"):
-        mean = np.nanmean(x, axis=axis) if x.shape[axis] else np.full(x.shape[1:], np.nan)
-        err = np.where(n > 1, np.nanstd(x, axis=axis, ddof=1) / np.sqrt(np.maximum(n, 1)), np.nan) \
-            if x.shape[axis] > 1 else np.full(mean.shape, np.nan)
+        mean = np.where(n > 0, np.where(ok, x, 0.0).sum(axis=axis) / n, np.nan)
+        dev = np.where(ok, x - np.expand_dims(mean, axis), 0.0)
+        err = np.where(n > 1, np.sqrt((dev**2).sum(axis=axis) / np.maximum(n - 1, 1) / np.maximum(n, 1)), np.nan)
     return mean, err
 
 
@@ -494,7 +503,7 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
                 tasks.append(dict(common, tissue=tissues[b], motility=float(m), seed=s,
                                   k0=None if k is None else float(k)))
                 index.append((j, b, i - 1))
-    runs = _map(_run_one, tasks, workers)
+    runs = _map(_run_one, tasks, workers, "pulsed forcing")
 
     n_rec = n_cyc + int(round(relax_time / period)) + 1
     nm, nk = mot.size, k0.size
@@ -523,7 +532,7 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
     amp, amp_err = amp_cyc[..., -1], amp_cyc_err[..., -1]
     amp_end, amp_end_err = amp_cyc[..., n_cyc], amp_cyc_err[..., n_cyc]
     control, control_err = _mean_err(ctrl, axis=1)
-    tau_a = np.nanmean(q_tau, axis=1) if n_members > 1 else q_tau[:, 0]
+    tau_a = _mean_err(q_tau, axis=1)[0]
     zeta = model.eta * vdens  # friction per area; force density vdens·f0; η1 = 2 η_s
 
     def drift(eta_s: float) -> np.ndarray:
@@ -567,13 +576,20 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
 
 @dataclass(frozen=True, eq=False)
 class BulkRotation:
-    """Rigid rotation angle [rad] of a free tissue at each cycle end, forced and unforced."""
+    r"""Rigid rotation angle [rad] of a free tissue at each cycle end, forced and unforced.
+
+    ``rigid_angle`` is what a rigid body with the same vertices would turn by per cycle under
+    the force's torque against the vertex friction,
+    :math:`\Delta\theta = \tau_{on}\,\sum_v (\mathbf r_v - \mathbf r_c)\times\mathbf f_v
+    / (\eta \sum_v |\mathbf r_v - \mathbf r_c|^2)`: the scale of any rotation in this model.
+    """
 
     motility: np.ndarray
     time: np.ndarray
     angle: np.ndarray          # (m, n) forced
     angle_control: np.ndarray  # (m, n) same seed, no force
     n_forced: int
+    rigid_angle_per_cycle: float
     params: dict[str, Any]
 
     @property
@@ -628,10 +644,14 @@ def bulk_rotation(motility: Sequence[float] = (0.001, 0.01), *, n_cells: int = 2
                               cycles=_check_positive("cycles", cycles, integer=True), relax_time=0.0,
                               age_time=float(age_time), record_every=tau_on + tau_off,
                               dt=dt, t1_length=t1_length, threads=threads, free=True))
-    runs = _map(_run_one, tasks, workers)
+    runs = _map(_run_one, tasks, workers, "bulk rotation")
     angle = np.array([r["rotation"] for r in runs[0::2]])
     angle_c = np.array([r["rotation"] for r in runs[1::2]])
+    v = tissue.vertices
+    d = v - v.mean(axis=0)
+    fx = float(f0) * np.sin(k0 * (v[:, 1] - v[:, 1].min()))
+    rigid = float(tau_on) * float(np.sum(-d[:, 1] * fx)) / (model.eta * float(np.sum(d**2)))
     return BulkRotation(motility=mot, time=np.arange(angle.shape[1]) * (tau_on + tau_off), angle=angle,
-                        angle_control=angle_c, n_forced=int(cycles),
+                        angle_control=angle_c, n_forced=int(cycles), rigid_angle_per_cycle=rigid,
                         params={"n_cells": n_cells, "aspect": aspect, "mode": mode, "f0": f0, "tau_on": tau_on,
                                 "tau_off": tau_off, "boundary_tension": boundary_tension, "seed": seed})

@@ -373,6 +373,61 @@ struct CellScan {
     /// each with the vertices of the crossing it resolves (for the fold guard).
     folded: Vec<(u32, u32)>,
     fold_spans: Vec<Vec<u32>>,
+    /// A cell (slot) whose ring crosses itself beyond the local folds, with the ring
+    /// indices of two crossing edges: the move that made it fails.
+    crossed: Option<(usize, usize, usize)>,
+    /// Sum of the cells' signed areas (whole passes only; the overlap guard of a box).
+    area_sum: f64,
+}
+
+/// Whether ring `r` can fail to be a simple polygon: it has a corner that does not turn left
+/// (`e_{i−1} × e_i ≤ 0`), or its edge directions wind around more than once. A closed ring
+/// whose every corner turns left and whose edge direction turns once in total is a convex
+/// polygon, hence simple; so only rings flagged here need [`ring_crossing`]. O(n), no roots:
+/// the winding is the number of times the edge direction passes angle 0 from below
+/// (`e_{i−1}.y < 0 ≤ e_i.y`), exact when every turn is a left turn of less than π.
+#[inline]
+fn may_self_intersect(r: &[Vec2]) -> bool {
+    let n = r.len();
+    let mut prev = r[0] - r[n - 1];
+    let mut winds = 0u32;
+    for i in 0..n {
+        let next = if i + 1 == n { r[0] - r[i] } else { r[i + 1] - r[i] };
+        if prev.perp(&next) <= 0.0 {
+            return true;
+        }
+        winds += u32::from(prev.y < 0.0 && next.y >= 0.0);
+        prev = next;
+    }
+    winds > 1
+}
+
+/// Two non-adjacent edges `(i, j)` (edge `i` is `r[i] → r[i+1]`) of ring `r` that meet, if any.
+fn ring_crossing(r: &[Vec2]) -> Option<(usize, usize)> {
+    let n = r.len();
+    for i in 0..n.saturating_sub(2) {
+        let (p, q) = (r[i], r[i + 1]);
+        for j in i + 2..n {
+            if i == 0 && j == n - 1 {
+                continue;
+            }
+            if segments_intersect(p, q, r[j], r[(j + 1) % n]) {
+                return Some((i, j));
+            }
+        }
+    }
+    None
+}
+
+/// The simple-polygon guard of one cell's ring (skipped when the local fold tests found a
+/// fold in it: the fold is resolved first and the cell scanned again).
+#[inline]
+fn check_simple(r: &[Vec2], c: usize, scan: &mut CellScan) {
+    if scan.crossed.is_none() && may_self_intersect(r) {
+        if let Some((i, j)) = ring_crossing(r) {
+            scan.crossed = Some((c, i, j));
+        }
+    }
 }
 
 /// Local folds of a ring, reported as `(edge to flip, first vertex of the crossing, number of
@@ -718,7 +773,7 @@ impl Simulation {
                 k.vtx_corner[start + j] = (k.cell_off[c as usize] + i) as u32;
             }
             k.vtx_len[v] = cs.len() as u32;
-            if !k.amp.is_empty() {
+            if !k.amp.is_empty() && self.cfg.frame == Frame::Material {
                 k.amp[v] = (scale * cs.iter().map(|&c| k.cell_m[c as usize]).sum::<f64>() / cs.len() as f64).sqrt();
             }
             if !k.on_boundary.is_empty() {
@@ -810,6 +865,9 @@ impl Simulation {
                     (scale * mean).sqrt()
                 })
                 .collect()
+        } else if let (true, Field::Uniform(m)) = (noise, &self.cfg.motility) {
+            // Lab frame, uniform field: the same amplitude everywhere (as the look-up gives).
+            vec![(2.0 * m * self.cfg.dt / self.cfg.eta).sqrt(); nv]
         } else {
             Vec::new()
         };
@@ -951,11 +1009,16 @@ impl Simulation {
                 let v = h as usize;
                 ctx.advance(space, pos[v], seam_f[seam_idx[v] as usize], v, amp, clamped)
             }));
-            let mut scan = CellScan::default();
+            // One scan per chunk of CELL_CHUNK cells, merged in order: the same grouping of
+            // the area sum as `cell_pass` (so the tiling guard does not depend on the threads).
+            let (mut scans, mut scan) = (Vec::new(), CellScan::default());
             if bad.is_none() {
                 let mut ring = Vec::with_capacity(16);
                 let n_own = own.len();
                 for c in part.cells.0..part.cells.1 {
+                    if c % CELL_CHUNK == 0 && c != part.cells.0 {
+                        scans.push(std::mem::take(&mut scan));
+                    }
                     let (s, n) = (cell_off[c], cell_len[c] as usize);
                     let o = s - base;
                     let at = |i: u32| if (i as usize) < n_own { own[i as usize] } else { halo_pos[i as usize - n_own] };
@@ -976,16 +1039,17 @@ impl Simulation {
                 }
             }
             part.halo_pos = halo_pos;
-            (bad, scan)
+            scans.push(scan);
+            (bad, scans)
         };
-        let results: Vec<(Option<usize>, CellScan)> = if parts.len() == 1 {
+        let results: Vec<(Option<usize>, Vec<CellScan>)> = if parts.len() == 1 {
             let (own, out) = (trial_parts.pop().unwrap_or_default(), corner_parts.pop().unwrap_or_default());
             vec![work(&mut parts[0], own, out)]
         } else {
             parts.par_iter_mut().zip(trial_parts).zip(corner_parts).map(|((part, own), out)| work(part, own, out)).collect()
         };
         let bad = results.iter().filter_map(|r| r.0).min();
-        let scan = merge_scans(results.into_iter().map(|r| r.1));
+        let scan = merge_scans(results.into_iter().flat_map(|r| r.1));
         k.trial = trial;
         k.parts = parts;
         k.seam_force = seam_force;
@@ -1008,20 +1072,32 @@ impl Simulation {
                 self.mesh.cell_ids()[c]
             )));
         }
+        if let Some((c, i, j)) = scan.crossed {
+            self.kernel.fresh = false;
+            let ring = &self.mesh.cells()[c];
+            let (n, ids) = (ring.len(), self.mesh.vertex_ids());
+            let edge = |k: usize| (ids[ring[k] as usize], ids[ring[(k + 1) % n] as usize]);
+            let ((a, b), (p, q)) = (edge(i), edge(j));
+            return Err(self.diverged(format!(
+                "cell {} crosses itself: its edges ({a}, {b}) and ({p}, {q}) cross; reduce dt or the motility",
+                self.mesh.cell_ids()[c]
+            )));
+        }
         // The free boundary must not cross itself anywhere (contacts beyond the fold window
         // make the move fail, so it is retaken in halves or rejected).
         if !self.kernel.boundary_loops.is_empty() {
             let edges: Vec<(u32, u32)> =
                 self.kernel.boundary_loops.iter().flat_map(|lp| (0..lp.len()).map(move |i| (lp[i], lp[(i + 1) % lp.len()]))).collect();
-            if let Some((p, q)) = crate::mesh::crossing_edges(&self.mesh.pos, &edges) {
+            // Look past near crossings (folds) so that they cannot hide a far one.
+            let (loops, seg) = (&self.kernel.boundary_loops, &edges);
+            let far = |i: usize, j: usize| !edges_near_on_loop(loops, seg[i], seg[j], BOUNDARY_FOLD_WINDOW + 1);
+            if let Some((p, q)) = crate::mesh::crossing_edges_where(&self.mesh.pos, &edges, far) {
                 let ids = self.mesh.vertex_ids();
-                if !edges_near_on_loop(&self.kernel.boundary_loops, p, q, BOUNDARY_FOLD_WINDOW + 1) {
-                    self.kernel.fresh = false;
-                    return Err(self.diverged(format!(
-                        "the free boundary touches itself: edges ({}, {}) and ({}, {}) cross",
-                        ids[p.0 as usize], ids[p.1 as usize], ids[q.0 as usize], ids[q.1 as usize]
-                    )));
-                }
+                self.kernel.fresh = false;
+                return Err(self.diverged(format!(
+                    "the free boundary touches itself: edges ({}, {}) and ({}, {}) cross",
+                    ids[p.0 as usize], ids[p.1 as usize], ids[q.0 as usize], ids[q.1 as usize]
+                )));
             }
         }
         let mut ring = Vec::new();
@@ -1035,6 +1111,19 @@ impl Simulation {
             });
         }
         Ok(scan)
+    }
+
+    /// The overlap guard of a periodic box, after a whole cell pass: the cells tile the
+    /// torus, so their signed areas sum to the box area (to [`TILING_TOLERANCE`]); they do
+    /// not when a cell outgrows half the box (its ring no longer closes) or cells overlap.
+    fn check_tiling(&mut self, scan: CellScan) -> Result<CellScan> {
+        let Some(b) = self.mesh.space else { return Ok(scan) };
+        if (scan.area_sum - b.area()).abs() <= TILING_TOLERANCE * b.area() {
+            return Ok(scan);
+        }
+        self.kernel.fresh = false;
+        let culprit = self.mesh.overlap_message(self.mesh.overlap_culprit());
+        Err(self.diverged(format!("cell areas sum to {}, box area is {}: cells overlap ({culprit})", scan.area_sum, b.area())))
     }
 
     /// Topology changes for a scan, then a fresh cell pass if the mesh changed; repeated
@@ -1075,12 +1164,45 @@ impl Simulation {
             let scan = self.scan(space)?;
             self.settle(space, scan)?;
         }
-        self.advance_interval(space, Interval::WHOLE)?;
-        self.step += 1;
-        if self.cfg.validate_every_step {
-            self.mesh.validate().map_err(|e| self.diverged(e.to_string()))?;
+        if !self.cfg.validate_every_step {
+            self.advance_interval(space, Interval::WHOLE)?;
+            self.step += 1;
+            return Ok(());
         }
+        // Debug mode: the step is committed (and counted) only if the mesh it leaves is valid;
+        // otherwise the state stays that of the last valid step.
+        let snapshot = self.snapshot();
+        let moved = self.advance_interval(space, Interval::WHOLE);
+        let checked = moved.and_then(|()| self.mesh.validate().map_err(|e| self.diverged(e.to_string())));
+        if let Err(e) = checked {
+            self.roll_back(snapshot);
+            return Err(e);
+        }
+        self.step += 1;
         Ok(())
+    }
+
+    /// What [`Self::roll_back`] needs to return to the state before a step.
+    fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            mesh: self.mesh.clone(),
+            counters: self.counters,
+            n_events: self.events.len(),
+            shear: self.shear.clone(),
+            rejected_in_a_row: self.rejected_in_a_row,
+        }
+    }
+
+    fn roll_back(&mut self, s: Snapshot) {
+        self.mesh = s.mesh;
+        self.counters = s.counters;
+        self.events.truncate(s.n_events);
+        self.shear = s.shear;
+        self.rejected_in_a_row = s.rejected_in_a_row;
+        self.touched.clear();
+        self.slots_shifted = false;
+        self.pre_move = None;
+        self.compile();
     }
 
     /// Move through one interval of the step; if that fails (a fold that cannot be resolved,
@@ -1121,7 +1243,9 @@ impl Simulation {
         }
         let t = self.time() + iv.start * self.cfg.dt;
         let body = self.body.filter(|b| b.is_on(t));
-        let lab = (self.cfg.frame == Frame::Lab && !self.cfg.motility.is_zero()).then_some(&self.cfg.motility);
+        // A uniform field needs no look-up: its amplitude is precomputed per vertex.
+        let lab = (self.cfg.frame == Frame::Lab && !self.cfg.motility.is_zero() && !matches!(self.cfg.motility, Field::Uniform(_)))
+            .then_some(&self.cfg.motility);
         let strain_end = self.shear.as_ref().map(|s| s.protocol.strain(t + iv.length() * self.cfg.dt));
         let (stream, clamp_shift) = match (&self.shear, strain_end) {
             (Some(s), Some(e)) => match s.protocol.mode {
@@ -1215,7 +1339,7 @@ impl Simulation {
             Some(scan) => self.finish_scan(scan),
             None => self.scan(space),
         };
-        let scan = match scanned {
+        let scan = match scanned.and_then(|scan| self.check_tiling(scan)) {
             Ok(scan) => scan,
             Err(e) => {
                 std::mem::swap(&mut self.mesh.pos, &mut self.kernel.trial);
@@ -1515,6 +1639,19 @@ impl Simulation {
     }
 }
 
+/// Relative tolerance of the overlap guard (tighter than `Mesh::validate`'s 1e-8; rounding
+/// of the area sum is far below it).
+const TILING_TOLERANCE: f64 = 1e-9;
+
+/// The state before a step (the validation mode's roll-back).
+struct Snapshot {
+    mesh: Mesh,
+    counters: Counters,
+    n_events: usize,
+    shear: Option<ShearState>,
+    rejected_in_a_row: u64,
+}
+
 /// A triangle with a folded edge is extruded if its area is below this many T2 thresholds.
 const FOLDED_TRIANGLE_AREA: f64 = 4.0;
 
@@ -1675,10 +1812,15 @@ fn scan_cell_at<S: Space>(
         scan.t2.push(c as u32);
     }
     let n = vs.len();
+    let folds = scan.folded.len();
     folded_edges(ring, &g, |i, first, count| {
         scan.folded.push((vs[i], vs[(i + 1) % n]));
         scan.fold_spans.push((0..count).map(|d| vs[(first + d) % n]).collect());
     });
+    scan.area_sum += g.area;
+    if scan.folded.len() == folds {
+        check_simple(ring, c, scan);
+    }
 }
 
 /// The scans of consecutive cell ranges as one (in cell order).
@@ -1690,6 +1832,8 @@ fn merge_scans(scans: impl IntoIterator<Item = CellScan>) -> CellScan {
         all.t2.extend(s.t2);
         all.folded.extend(s.folded);
         all.fold_spans.extend(s.fold_spans);
+        all.crossed = all.crossed.or(s.crossed);
+        all.area_sum += s.area_sum;
     }
     all
 }
@@ -1699,7 +1843,8 @@ fn merge_scans(scans: impl IntoIterator<Item = CellScan>) -> CellScan {
 fn build_parts(k: &mut Kernel, nc: usize, nv: usize, n: usize) {
     k.parts = (0..n)
         .map(|p| Part {
-            cells: (p * nc / n, (p + 1) * nc / n),
+            // Whole chunks of CELL_CHUNK cells, so the scans (area sums) group as in `cell_pass`.
+            cells: (chunk_start(p * nc / n, nc), chunk_start((p + 1) * nc / n, nc)),
             verts: (p * nv / n, (p + 1) * nv / n),
             halo: Vec::new(),
             halo_pos: Vec::new(),
@@ -1715,6 +1860,11 @@ fn build_parts(k: &mut Kernel, nc: usize, nv: usize, n: usize) {
     for part in &mut k.parts {
         part.halo_built = part.halo.len();
     }
+}
+
+/// The start of the chunk of CELL_CHUNK cells nearest to cell `c` (at most `nc`).
+fn chunk_start(c: usize, nc: usize) -> usize {
+    if c >= nc { nc } else { ((c + CELL_CHUNK / 2) / CELL_CHUNK * CELL_CHUNK).min(nc) }
 }
 
 /// Local indices of cell `c`'s ring corners in its part's positions; vertices new to the part
@@ -1830,6 +1980,130 @@ fn par_vertices(out: &mut [Vec2], update: impl Fn(usize) -> Vec2 + Sync) -> Opti
                 (None, y) => y,
             },
         )
+}
+
+#[cfg(test)]
+mod guard_tests {
+    use super::*;
+
+    fn ring(pts: &[(f64, f64)]) -> Vec<Vec2> {
+        pts.iter().map(|&(x, y)| Vec2::new(x, y)).collect()
+    }
+
+    #[test]
+    fn convex_rings_skip_the_simple_polygon_test() {
+        let hex: Vec<Vec2> = (0..6).map(|i| Vec2::new((i as f64 * 1.047).cos(), (i as f64 * 1.047).sin())).collect();
+        assert!(!may_self_intersect(&hex));
+        assert!(ring_crossing(&hex).is_none());
+        let tri = ring(&[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]);
+        assert!(!may_self_intersect(&tri));
+    }
+
+    #[test]
+    fn a_pentagram_turns_left_everywhere_but_winds_twice() {
+        let star: Vec<Vec2> = (0..5)
+            .map(|i| Vec2::new((i as f64 * 4.0 * std::f64::consts::PI / 5.0).cos(), (i as f64 * 4.0 * std::f64::consts::PI / 5.0).sin()))
+            .collect();
+        assert!(star.windows(3).all(|w| (w[1] - w[0]).perp(&(w[2] - w[1])) > 0.0));
+        assert!(may_self_intersect(&star));
+        assert!(ring_crossing(&star).is_some());
+    }
+
+    #[test]
+    fn reflex_rings_are_tested_and_only_crossings_count() {
+        // A simple L-shaped hexagon (one reflex corner): tested, no crossing.
+        let l = ring(&[(0.0, 0.0), (2.0, 0.0), (2.0, 1.0), (1.0, 1.0), (1.0, 2.0), (0.0, 2.0)]);
+        assert!(may_self_intersect(&l));
+        assert!(ring_crossing(&l).is_none());
+        // The notch pushed through the far side: edges 2 and 5 (non-adjacent, three apart) cross.
+        let bad = ring(&[(0.0, 0.0), (2.0, 0.0), (2.0, 1.0), (-0.5, 1.2), (1.0, 2.0), (0.0, 2.0)]);
+        assert!(may_self_intersect(&bad));
+        let (i, j) = ring_crossing(&bad).expect("crossing");
+        assert!(j >= i + 2 && !(i == 0 && j == 5));
+        let mut scan = CellScan::default();
+        check_simple(&bad, 7, &mut scan);
+        assert_eq!(scan.crossed.map(|(c, _, _)| c), Some(7));
+    }
+
+    #[test]
+    fn the_tiling_guard_fails_a_cell_wider_than_half_the_box() {
+        let mesh = Mesh::hexagonal(3, 4, true).expect("mesh");
+        let cfg = SimConfig { threads: Some(1), ..SimConfig::default() };
+        let mut sim = Simulation::new(mesh, Model::new(1.0, 1.0, 0.1, -0.74).expect("model"), cfg).expect("sim");
+        let b = sim.mesh.periodic_box().expect("box");
+        let scan = sim.scan(b).expect("scan");
+        assert!((scan.area_sum - b.area()).abs() < 1e-12 * b.area());
+        assert!(sim.check_tiling(scan).is_ok());
+        // A fake scan whose areas do not add up is a failed move naming a cell.
+        let bad = CellScan { area_sum: b.area() * (1.0 + 1e-6), ..CellScan::default() };
+        let e = sim.check_tiling(bad).expect_err("overlap").to_string();
+        assert!(e.contains("cells overlap (cell "), "{e}");
+    }
+
+    #[test]
+    fn validate_mode_rolls_back_to_the_step_before() {
+        let mesh = Mesh::hexagonal(4, 4, false).expect("mesh");
+        let cfg =
+            SimConfig { threads: Some(1), validate_every_step: true, motility: Field::Uniform(0.01), seed: 3, ..SimConfig::default() };
+        let mut sim = Simulation::new(mesh, Model::new(1.0, 1.0, 0.1, -0.74).expect("model"), cfg).expect("sim");
+        sim.run_steps(3).expect("steps");
+        let (pos, counters) = (sim.mesh.pos.clone(), sim.counters());
+        let snap = sim.snapshot();
+        sim.run_steps(1).expect("step");
+        let after = sim.mesh.pos.clone();
+        sim.step -= 1;
+        sim.roll_back(snap);
+        assert_eq!((sim.step(), &sim.mesh.pos, sim.counters()), (3, &pos, counters));
+        // The kernel is rebuilt: the same step again gives the same result.
+        sim.run_steps(1).expect("step");
+        assert_eq!(sim.mesh.pos, after);
+    }
+
+    /// Cost of the simple-polygon guard beside the corner forces, on the bench's fluid tissue
+    /// (run with `cargo test --release -p vertex-core guard_cost -- --ignored --nocapture`).
+    #[test]
+    #[ignore]
+    fn guard_cost() {
+        let mesh = Mesh::hexagonal(64, 64, true).expect("mesh");
+        let model = Model::new(1.0, 1.0, 0.1, -2.0 * 0.1 * 3.7).expect("model");
+        let cfg = SimConfig { motility: Field::Uniform(0.01), t1_length: 0.04, threads: Some(1), seed: 1, ..SimConfig::default() };
+        let mut sim = Simulation::new(mesh, model, cfg).expect("sim");
+        sim.run_steps(3000).expect("warm-up");
+        let rings: Vec<Vec<Vec2>> = (0..sim.mesh.n_cells()).map(|c| sim.mesh.ring_positions(c)).collect();
+        let flagged = rings.iter().filter(|r| may_self_intersect(r)).count();
+        let mut out = vec![Vec2::zeros(); 64];
+        let (mut t_forces, mut t_guard, mut sink) = (0.0, 0.0, 0.0);
+        for _ in 0..50 {
+            let t = std::time::Instant::now();
+            for r in &rings {
+                sink += cell_corner_forces(&sim.model, r, &mut out).area;
+            }
+            t_forces += t.elapsed().as_secs_f64();
+            let t = std::time::Instant::now();
+            for (c, r) in rings.iter().enumerate() {
+                let mut scan = CellScan::default();
+                check_simple(r, c, &mut scan);
+                sink += scan.crossed.map_or(0.0, |x| x.1 as f64);
+            }
+            t_guard += t.elapsed().as_secs_f64();
+        }
+        let t = std::time::Instant::now();
+        for _ in 0..20 {
+            sim.run_steps(1).expect("step");
+        }
+        let t_step = t.elapsed().as_secs_f64() / 20.0;
+        eprintln!(
+            "cells {}, flagged {} ({:.1} %), corner forces {:.3} ms/pass, guard {:.3} ms/pass ({:.1} % of the forces, {:.2} % of a step of {:.3} ms) [{sink:.1}]",
+            rings.len(),
+            flagged,
+            100.0 * flagged as f64 / rings.len() as f64,
+            t_forces * 20.0,
+            t_guard * 20.0,
+            100.0 * t_guard / t_forces,
+            100.0 * t_guard / 50.0 / t_step,
+            t_step * 1e3
+        );
+    }
 }
 
 #[cfg(test)]
