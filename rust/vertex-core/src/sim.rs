@@ -2114,8 +2114,8 @@ mod tests {
     use rand_core::RngCore;
 
     /// The fused Euler pass (one part per thread, halos recomputed) gives the bitwise-same
-    /// trajectory for 1, 2 and 3 threads: a periodic fluid with T1s and a free explant with
-    /// boundary T1s, fold reverts and sub-steps.
+    /// trajectory for 1, 2 and 3 threads: a periodic fluid with T1s (4096 cells: 16 chunks, parts
+    /// of 8 / 5–6 chunks) and a free explant with boundary T1s, fold reverts and sub-steps.
     #[test]
     fn fused_parts_are_thread_independent() {
         use crate::mesh::Mesh;
@@ -2123,7 +2123,7 @@ mod tests {
         let model = Model::new(1.0, 1.0, 0.1, -0.74).unwrap();
         let run = |periodic: bool, threads: usize| {
             let (mesh, m, t1, steps) = if periodic {
-                (Mesh::hexagonal(16, 16, true).unwrap(), 0.01, 0.04, 1500)
+                (Mesh::hexagonal(64, 64, true).unwrap(), 0.01, 0.04, 1500)
             } else {
                 (Mesh::hexagonal(10, 10, false).unwrap(), 0.04, 0.08, 3000)
             };
