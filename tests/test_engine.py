@@ -234,3 +234,19 @@ def test_clamped_shear_moves_clamped_layers_affinely():
     np.testing.assert_allclose(now[layer, 1], v[layer, 1], atol=1e-12)
     with pytest.raises(ValueError, match="periodic"):
         sim.set_shear("box", base=0.1)
+
+
+def test_divergence_leaves_the_last_valid_step():
+    # A free tissue without T1 folds an edge over within 30 steps at dt = 0.01 (no noise).
+    t = av.Tissue.voronoi(97, aspect=1.5, seed=517288607)
+    kw = dict(dt=0.01, motility=0.0, seed=351946634, t1_length=0.0, threads=1)
+    model = av.Model(beta=0.07599546972299694, gamma=-0.6220750298069957)
+    sim = av.Simulation(t, model, **kw)
+    with pytest.raises(av.SimulationDivergedError, match=r"step \d+ \(time .*\): edge .* folded over"):
+        sim.run_steps(100)
+    assert 0 < sim.step < 100
+    sim.tissue.validate()
+    fresh = av.Simulation(t, model, **kw)
+    fresh.run_steps(sim.step)
+    np.testing.assert_array_equal(sim.tissue.vertices, fresh.tissue.vertices)
+    assert sim.counters == fresh.counters

@@ -895,18 +895,33 @@ impl Simulation {
         build_parts(k, m.n_cells(), nv, n_parts);
     }
 
-    /// Advance `n` steps. On a divergence the state is that of the last valid step.
+    /// Advance `n` steps. On a divergence the state is that of the last valid step: the run
+    /// goes back to the state at the start of this call and replays the steps that succeeded
+    /// (they are deterministic), so a step that failed half-way leaves nothing behind.
     pub fn run_steps(&mut self, n: u64) -> Result<()> {
         let pool = Arc::clone(&self.pool);
         pool.install(|| {
+            let start = (self.snapshot(), self.step);
             for _ in 0..n {
-                match self.mesh.periodic_box() {
-                    None => self.step_once(Plane)?,
-                    Some(b) => self.step_once(b)?,
+                if let Err(e) = self.step_any() {
+                    let done = self.step - start.1;
+                    self.roll_back(start.0);
+                    self.step = start.1;
+                    for _ in 0..done {
+                        self.step_any()?;
+                    }
+                    return Err(e);
                 }
             }
             Ok(())
         })
+    }
+
+    fn step_any(&mut self) -> Result<()> {
+        match self.mesh.periodic_box() {
+            None => self.step_once(Plane),
+            Some(b) => self.step_once(b),
+        }
     }
 
     fn diverged(&self, what: String) -> Error {
