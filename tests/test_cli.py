@@ -181,3 +181,12 @@ def test_report_formats_numbers(tmp_path):
     res = {"fig1": {"findings": {"a": figures.finding(True, "A", "1b", x=0.123456, y=[1, None], z=float("nan"))}}}
     text = write_report(tmp_path, res, {"quick": False, "wall_seconds": 12.0})
     assert "x = 0.123; y = [1, –]; z = –" in text and "**1 of 1 findings reproduced**" in text
+
+
+def test_trend_rule_of_fig1_treats_unreached_times_as_longest():
+    from activevertex.figures.fig1 import _decreasing
+
+    assert _decreasing([None, 303.0, 154.0, 26.0], unreached_is_longest=True)
+    assert not _decreasing([None, 303.0, 154.0, 26.0])
+    assert not _decreasing([674.0, 537.0, 600.0], unreached_is_longest=True)
+    assert not _decreasing([3.0, None], unreached_is_longest=True)

@@ -23,8 +23,14 @@ from activevertex.protocols import explant
 log = logging.getLogger("activevertex.figures.fig1")
 
 
-def _decreasing(y: Any) -> bool:
-    y = np.asarray(y, dtype=float)
+def _decreasing(y: Any, unreached_is_longest: bool = False) -> bool:
+    """Strictly decreasing; with ``unreached_is_longest`` a missing value (a time not reached
+    within the record) counts as longer than any measured one."""
+    y = np.array([np.nan if v is None else v for v in np.atleast_1d(y)], dtype=float)
+    if unreached_is_longest:
+        y = np.where(np.isfinite(y), y, np.inf)
+        return bool(y.size > 1 and np.isfinite(y[-1])
+                    and all(b < a or (a == b == np.inf) for a, b in zip(y[:-1], y[1:])))
     return bool(y.size > 1 and np.all(np.isfinite(y)) and np.all(np.diff(y) < 0))
 
 
@@ -32,8 +38,7 @@ def findings(bulge, rnd, ov, gk, t1) -> dict[str, Any]:
     """The study's Fig. 1 claims, each with the numbers behind the verdict."""
     t09 = np.array([np.nan if v is None else v for v in rnd.time_to_0_9], dtype=float)
     final = np.asarray(rnd.circularity)[:, -1]
-    t = np.where(np.isfinite(t09), t09, np.inf)  # not reached: slower than any that did
-    faster = bool(np.isfinite(t[-1]) and all(b < a or (a == b == np.inf) for a, b in zip(t[:-1], t[1:])))
+    faster = _decreasing(t09, unreached_is_longest=True)  # not reached: slower than any that did
     return {
         "explant_shortens": finding(bulge.length_ratio < 1, "the explant shortens (tissue length decreases)", "1a,b",
                                     length_ratio=bulge.length_ratio, length_ratio_err=bulge.length_ratio_err),
@@ -45,9 +50,10 @@ def findings(bulge, rnd, ov, gk, t1) -> dict[str, Any]:
                                                  motility=rnd.motility, time_to_0_9=rnd.time_to_0_9),
         "most_motile_becomes_round": finding(final[-1] >= 0.9, "the most motile (posterior) explant becomes round",
                                              "1c-e", final_circularity=final),
-        "tau_alpha_falls_with_motility": finding(_decreasing(ov.tau_alpha), "τ_α decreases from anterior to "
-                                                 "posterior (with motility)", "1f,g", motility=ov.motility,
-                                                 tau_alpha=ov.tau_alpha),
+        "tau_alpha_falls_with_motility": finding(_decreasing(ov.tau_alpha, unreached_is_longest=True),
+                                                 "τ_α decreases from anterior to posterior (with motility)", "1f,g",
+                                                 motility=ov.motility, tau_alpha=ov.tau_alpha,
+                                                 note="a missing τ_α is longer than the record"),
         "viscosity_falls_with_motility": finding(_decreasing(gk.viscosity), "the Green-Kubo viscosity decreases "
                                                  "with motility", "1g", motility=gk.motility, viscosity=gk.viscosity),
         "t1_rise_with_motility": finding(bool(np.all(np.diff(np.asarray(t1.count_final, dtype=float)) > 0)),
