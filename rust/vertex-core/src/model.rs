@@ -165,18 +165,25 @@ pub fn boundary_edges(mesh: &Mesh) -> Vec<(u32, u32, u32)> {
     out
 }
 
+/// Indices of the set bits of `mask`, ascending (corner and edge masks of a ring).
+#[inline]
+pub(crate) fn set_bits(mask: u64) -> impl Iterator<Item = usize> {
+    let mut bits = mask;
+    std::iter::from_fn(move || {
+        (bits != 0).then(|| {
+            let i = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            i
+        })
+    })
+}
+
 /// Add the free-boundary tension to a cell's corner forces: for each boundary edge `i`
 /// (bit `i` of `boundary`), `F_i += Λ_b û_i`, `F_{i+1} −= Λ_b û_i`.
 #[inline]
 pub fn add_boundary_tension(tension: f64, boundary: u64, r: &[Vec2], out: &mut [Vec2]) {
     let n = r.len();
-    let mut bits = boundary;
-    while bits != 0 {
-        let i = bits.trailing_zeros() as usize;
-        bits &= bits - 1;
-        if i >= n {
-            break;
-        }
+    for i in set_bits(boundary).take_while(|&i| i < n) {
         let j = if i + 1 == n { 0 } else { i + 1 };
         let e = r[j] - r[i];
         let u = e * (tension / e.norm().max(f64::MIN_POSITIVE));
@@ -257,10 +264,7 @@ fn fold_masks(n: usize, sharp: u64, cos: &[f64; FOLD_RING], nonzero_edges: bool)
         return ((sharp | sharp >> 1 | (sharp & 1) << (n - 1).min(63)) & all, sharp);
     }
     let (mut fe, mut ft) = (0u64, 0u64);
-    let mut bits = sharp;
-    while bits != 0 {
-        let j = bits.trailing_zeros() as usize;
-        bits &= bits - 1;
+    for j in set_bits(sharp) {
         let (jm, jp) = (if j == 0 { n - 1 } else { j - 1 }, if j + 1 == n { 0 } else { j + 1 });
         let (cm, cj, cp) = (cos[jm], cos[j], cos[jp]);
         // Edges j−1 and j (either side of the sharp corner j).
@@ -324,13 +328,7 @@ pub fn cell_corner_force_jvp(model: &Model, boundary: u64, r: &[Vec2], w: &[Vec2
         out[i] = g * dka + dg * ka + (u[p] - u[i]) * dkp + (du[p] - du[i]) * kp;
     }
     if boundary != 0 && model.boundary_tension > 0.0 {
-        let mut bits = boundary;
-        while bits != 0 {
-            let i = bits.trailing_zeros() as usize;
-            bits &= bits - 1;
-            if i >= n {
-                break;
-            }
+        for i in set_bits(boundary).take_while(|&i| i < n) {
             let j = if i + 1 == n { 0 } else { i + 1 };
             out[i] += du[i] * model.boundary_tension;
             out[j] -= du[i] * model.boundary_tension;

@@ -447,10 +447,7 @@ fn folded_edges(r: &[Vec2], g: &CellGeometry, mut found: impl FnMut(usize, usize
         return;
     }
     let (edges, tips) = (g.fold_edges, g.fold_tips);
-    let mut bits = edges | tips;
-    while bits != 0 {
-        let j = bits.trailing_zeros() as usize;
-        bits &= bits - 1;
+    for j in crate::model::set_bits(edges | tips) {
         fold_tests(r, j, edges >> j & 1 == 1, tips >> j & 1 == 1, &mut found);
     }
 }
@@ -2181,10 +2178,7 @@ mod tests {
             let mut all = Vec::new();
             if g.sharp != 0 {
                 let edges = (g.sharp | g.sharp >> 1 | (g.sharp & 1) << (n - 1)) & ((1 << n) - 1);
-                let mut bits = edges | g.sharp;
-                while bits != 0 {
-                    let j = bits.trailing_zeros() as usize;
-                    bits &= bits - 1;
+                for j in crate::model::set_bits(edges | g.sharp) {
                     fold_tests(&r, j, edges >> j & 1 == 1, g.sharp >> j & 1 == 1, &mut |i, first, count| all.push((i, first, count)));
                 }
             }
