@@ -1,4 +1,7 @@
-"""Work–precision of the integrators ("euler", "heun", "implicit"): error against wall time.
+"""Work–precision of the integrators ("euler", "heun", "leimkuhler_matthews", "implicit").
+
+Error against wall time. Without noise Leimkuhler–Matthews is Euler (bitwise; tested), so it
+appears in the stochastic parts (b) and (b') only.
 
 (a) Strong error of a deterministic relaxation: a disordered periodic Voronoi tissue
     (``Tissue.voronoi(64, periodic=True, seed=1)``, default model, no noise, no T1/T2) run to
@@ -9,6 +12,10 @@
     against a dt → 0 Richardson extrapolation (one weighted least-squares fit of all
     integrators' values with a shared intercept: a + b·dt for Euler and implicit, a + b·dt²
     for Heun).
+(b') Weak error in the harmonic regime, where the time-step bias is resolved: the mean excess
+    energy ⟨U − U_min⟩/M of a solid 8×8 periodic honeycomb at M = 1e-3 (equipartition: about
+    half the number of stiff modes), every 0.5 time units after a warm-up of 20, against the
+    same Richardson extrapolation, from dt = 2.5e-3 up to each integrator's stability limit.
 (c) Error of a dynamic curve: the relaxation curve E(t)/N of (a), sampled every 0.5 time
     units; error = largest deviation from the reference curve.
 (a') The same strong error on the stiff tissue of (d) (λ = 50), to t = 5.
@@ -39,7 +46,12 @@ import numpy as np
 import activevertex as av
 from activevertex.exceptions import SimulationDivergedError
 
-INTEGRATORS = ("euler", "heun", "implicit")
+INTEGRATORS = ("euler", "heun", "leimkuhler_matthews", "implicit")
+#: The deterministic parts (a), (a'), (c), (d): Leimkuhler–Matthews without noise is Euler.
+DETERMINISTIC = ("euler", "heun", "implicit")
+#: Order of the stationary (weak) time-step bias, for the extrapolation.
+WEAK_ORDER = {"euler": 1, "heun": 2, "leimkuhler_matthews": 2, "implicit": 1}
+COLORS = {"euler": "C0", "heun": "C1", "leimkuhler_matthews": "C3", "implicit": "C2"}
 DT0 = 2.5e-3
 #: Step multiples that divide the sampling interval 0.5 (so every run samples at the same times).
 MULTIPLES = (1, 2, 4, 8, 20, 40, 100, 200)
@@ -82,7 +94,7 @@ def strong(tissue, model, dts, threads, repeats, label="(a)"):
     ref_err = periodic_diff(ref, ref2, tissue.box)
     print(f"{label} reference: heun dt = {ref_dt:.3g}; its error (vs dt/2) ≈ {ref_err:.1e}", flush=True)
     rows = []
-    for integ in INTEGRATORS:
+    for integ in DETERMINISTIC:
         for dt in dts[integ]:
             times = []
             try:
@@ -130,7 +142,7 @@ def stationary(tissue, model, integ, dt, t_eq, t_measure, blocks, threads, seed)
 
 def richardson(rows, key):
     """Shared-intercept weighted fit: value = a + b_i dt^p_i; returns (a, σ_a)."""
-    order = {"euler": 1, "heun": 2, "implicit": 1}
+    order = WEAK_ORDER
     ints = [i for i in INTEGRATORS if any(r["integrator"] == i for r in rows)]
     X = np.zeros((len(rows), 1 + len(ints)))
     y = np.array([r[key] for r in rows])
@@ -159,7 +171,7 @@ def weak(tissue, model, dts, threads, t_warm, t_eq, t_measure, blocks):
                 print(f"    {integ:8s} dt = {dt:.4g}: diverged ({e})", flush=True)
                 continue
             rows.append(r)
-            print(f"    {integ:8s} dt = {dt:.4g}: E/N = {r['energy']:.5f} ± {r['energy_se']:.5f}, "
+            print(f"    {integ:19s} dt = {dt:.4g}: E/N = {r['energy']:.5f} ± {r['energy_se']:.5f}, "
                   f"P/√A = {r['shape']:.5f} ± {r['shape_se']:.5f}, {r['wall_s']:.2f} s", flush=True)
     out = {"rows": rows}
     for key in ("energy", "shape"):
@@ -173,6 +185,47 @@ def weak(tissue, model, dts, threads, t_warm, t_eq, t_measure, blocks):
         print(f"    {key}: bias > 2 error bars only for: {', '.join(sig) or 'none'}", flush=True)
         print(f"(b) dt → 0 extrapolation of {key}: {a:.5f} ± {sa:.5f}", flush=True)
     return out
+
+
+def excess_energy(tissue, model, integ, dt, motility, samples, threads, seed):
+    """⟨U − U_min⟩/M sampled every 0.5 after a warm-up of 20; (mean, block error, wall s)."""
+    u_min = av.Simulation(tissue, model, motility=0.0, t1_length=0.0).energy()
+    sim = av.Simulation(tissue, model, dt=dt, motility=motility, integrator=integ, t1_length=0.0,
+                        seed=seed, threads=threads)
+    every = dt * max(1, round(SAMPLE / dt))
+    t0 = time.perf_counter()
+    sim.run(round(20.0 / dt) * dt)
+    e = np.empty(samples)
+    for k in range(samples):
+        sim.run(every)
+        e[k] = (sim.energy() - u_min) / motility
+    seconds = time.perf_counter() - t0
+    blocks = e[: samples // 20 * 20].reshape(20, -1).mean(axis=1)
+    return float(e.mean()), float(blocks.std(ddof=1) / math.sqrt(20)), seconds
+
+
+def harmonic(dts, samples, threads, motility=1e-3):
+    tissue, model = av.Tissue.hexagonal(8, 8, periodic=True), av.Model()
+    rows = []
+    for integ in INTEGRATORS:
+        for k, dt in enumerate(dts[integ]):
+            try:
+                v, se, s = excess_energy(tissue, model, integ, dt, motility, samples, threads, seed=2000 + k)
+            except SimulationDivergedError as e:
+                print(f"    {integ:19s} dt = {dt:.4g}: diverged ({e})", flush=True)
+                continue
+            rows.append({"integrator": integ, "dt": dt, "wall_s": s, "excess": v, "excess_se": se})
+            print(f"    {integ:19s} dt = {dt:.4g}: ⟨U − U_min⟩/M = {v:.3f} ± {se:.3f}, {s:.2f} s", flush=True)
+    a, sa = richardson(rows, "excess")
+    for r in rows:
+        r["excess_error"] = abs(r["excess"] - a)
+        r["excess_error_bar"] = math.hypot(r["excess_se"], sa)
+        r["excess_significant"] = r["excess_error"] > 2 * r["excess_error_bar"]
+    print(f"(b') dt → 0 extrapolation: {a:.3f} ± {sa:.3f}; bias > 2 error bars for: "
+          + (", ".join(f"{r['integrator']} dt={r['dt']:.3g}" for r in rows if r["excess_significant"]) or "none"),
+          flush=True)
+    return {"rows": rows, "excess_extrapolated": [a, sa], "cells": tissue.n_cells, "motility": motility,
+            "samples": samples}
 
 
 def is_stable(tissue, model, integ, dt, duration, threads):
@@ -236,11 +289,12 @@ def plot(result, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 5, figsize=(22, 4.2))
-    colors = {"euler": "C0", "heun": "C1", "implicit": "C2"}
+    fig, axes = plt.subplots(1, 6, figsize=(26, 4.2))
     panels = [(result["strong"]["rows"], "strong_error", None, "(a) strong error, relaxation to t = 5"),
               (result["weak"]["rows"], "energy_error", "energy_error_bar", "(b) weak error, ⟨E⟩/N at M = 0.01"),
               (result["weak"]["rows"], "shape_error", "shape_error_bar", "(b) weak error, ⟨P/√A⟩ at M = 0.01"),
+              (result["harmonic"]["rows"], "excess_error", "excess_error_bar",
+               "(b') weak error, ⟨U − U_min⟩/M, solid at M = 1e-3"),
               (result["strong"]["rows"], "curve_error", None, "(c) relaxation curve E(t)/N"),
               (result["strong_stiff"]["rows"], "strong_error", None, "(a') strong error, stiff tissue λ = 50")]
     for ax, (rows, key, bar, title) in zip(axes, panels):
@@ -251,9 +305,9 @@ def plot(result, path):
             x = [r["wall_s"] for r in rs]
             y = [max(r[key], 1e-16) for r in rs]
             if bar:
-                ax.errorbar(x, y, yerr=[r[bar] for r in rs], marker="o", color=colors[integ], label=integ, capsize=2)
+                ax.errorbar(x, y, yerr=[r[bar] for r in rs], marker="o", color=COLORS[integ], label=integ, capsize=2)
             else:
-                ax.plot(x, y, marker="o", color=colors[integ], label=integ)
+                ax.plot(x, y, marker="o", color=COLORS[integ], label=integ)
             for r, xi, yi in zip(rs, x, y):
                 ax.annotate(f"{r['dt'] / DT0:g}", (xi, yi), fontsize=6, xytext=(2, 2), textcoords="offset points")
         ax.set_xscale("log")
@@ -283,11 +337,12 @@ def main() -> None:
     print("(d) largest stable dt (relaxation of (a); stiff tissue λ = 50)", flush=True)
     stab = {}
     stiff = stiff_tissue()
-    for integ in INTEGRATORS:
+    for integ in DETERMINISTIC:
         stab[integ] = {"voronoi64": largest_stable(tissue, model, integ, T_RELAX, a.threads),
                        "stiff_lambda50": largest_stable(stiff, av.Model(lam=50.0), integ, 20.0, a.threads)}
         print(f"    {integ:8s}: {stab[integ]['voronoi64']['dt']:.4g} (Voronoi, default model), "
               f"{stab[integ]['stiff_lambda50']['dt']:.4g} (stiff)", flush=True)
+    stab["leimkuhler_matthews"] = stab["euler"]  # the same deterministic step
 
     dts = {i: [DT0 * m for m in MULTIPLES if DT0 * m <= stab[i]["voronoi64"]["dt"]] for i in INTEGRATORS}
     print("(a, c) deterministic relaxation", flush=True)
@@ -306,14 +361,20 @@ def main() -> None:
     weak_res = weak(wtissue, model, weak_dts, a.threads, t_warm, t_eq, t_measure, blocks)
     weak_res.update({"cells": wtissue.n_cells, "t_warm": t_warm, "t_equilibrate": t_eq, "t_measure": t_measure,
                      "blocks": blocks, "motility": 0.01})
+    print("(b') harmonic regime: solid 8×8 honeycomb at M = 1e-3", flush=True)
+    harm_dts = {i: [DT0 * m for m in (1, 4, 8, 20, 40, 60, 80) if DT0 * m <= stab[i]["voronoi64"]["dt"]]
+                for i in INTEGRATORS}
+    harm_res = harmonic(harm_dts, 400 if a.quick else 2000, a.threads)
 
     result = {"version": av.__version__, "quick": a.quick, "threads": a.threads, "repeats": repeats,
-              "largest_stable_dt": stab, "strong": strong_res, "strong_stiff": stiff_res, "weak": weak_res}
+              "largest_stable_dt": stab, "strong": strong_res, "strong_stiff": stiff_res, "weak": weak_res,
+              "harmonic": harm_res}
     fronts = {}
     for name, rows, key in (("strong", strong_res["rows"], "strong_error"), ("curve", strong_res["rows"], "curve_error"),
                             ("strong_stiff", stiff_res["rows"], "strong_error"),
                             ("weak_energy", weak_res["rows"], "energy_error"),
-                            ("weak_shape", weak_res["rows"], "shape_error")):
+                            ("weak_shape", weak_res["rows"], "shape_error"),
+                            ("weak_harmonic", harm_res["rows"], "excess_error")):
         pts = [(r["wall_s"], r[key], r["integrator"], r["dt"]) for r in rows]
         front = pareto(pts)
         fronts[name] = [{"wall_s": w, "error": e, "integrator": i, "dt": d} for w, e, i, d in front]

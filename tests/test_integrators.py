@@ -1,4 +1,4 @@
-"""Integrators: the implicit (backward Euler) step against Euler and Heun."""
+"""Integrators: the implicit (backward Euler) step against Euler and Heun; Leimkuhler–Matthews."""
 
 import numpy as np
 import pytest
@@ -112,3 +112,59 @@ def test_implicit_settings_survive_a_checkpoint():
     s.run_steps(5)
     r.run_steps(5)
     assert s.tissue.vertices.tobytes() == r.tissue.vertices.tobytes()
+
+
+def stationary_excess_energy(integrator, dt, motility=1e-3, samples=1500, seed=1):
+    """⟨U − U_min⟩ / M of a 16-cell periodic honeycomb (a solid: harmonic at small M), sampled
+    every 0.5 time units after 20 of warm-up; returns (mean, standard error of 15 block means)."""
+    t0 = av.Tissue.hexagonal(4, 4, periodic=True)
+    model = av.Model()
+    u_min = av.Simulation(t0, model, motility=0.0, t1_length=0.0).energy()
+    s = av.Simulation(t0, model, dt=dt, motility=motility, integrator=integrator, t1_length=0.0, seed=seed)
+    s.run(round(20 / dt) * dt)
+    every = dt * max(1, round(0.5 / dt))
+    e = np.empty(samples)
+    for k in range(samples):
+        s.run(every)
+        e[k] = (s.energy() - u_min) / motility
+    blocks = e.reshape(15, -1).mean(axis=1)
+    return e.mean(), blocks.std(ddof=1) / np.sqrt(15)
+
+
+def test_leimkuhler_matthews_samples_the_stationary_energy_without_euler_bias():
+    """In a harmonic well Euler's stationary variance is M/k / (1 − h/2) (h = dt k/η): first order
+    in dt; Leimkuhler–Matthews' is exactly M/k. At dt = 0.2 (80× the default, near Euler's
+    stability limit) Euler's mean excess energy of a solid honeycomb is far above the small-dt
+    value, Leimkuhler–Matthews' agrees with it."""
+    ref, ref_se = stationary_excess_energy("euler", 0.01)
+    lm, lm_se = stationary_excess_energy("leimkuhler_matthews", 0.2)
+    eu, eu_se = stationary_excess_energy("euler", 0.2)
+    assert abs(lm - ref) < 4 * np.hypot(lm_se, ref_se) + 0.01 * ref, (lm, ref)
+    assert eu - ref > 10 * np.hypot(eu_se, ref_se), (eu, ref)
+
+
+def test_leimkuhler_matthews_msd_is_4_m_over_eta_t_minus_half_a_step():
+    """The noise (ξ_n + ξ_{n+1})/2 sums over n steps to ξ_0/2 + ξ_1 + … + ξ_{n−1} + ξ_n/2, so a
+    free vertex has MSD = 4 (M/η)(t − dt/2): after 2 steps 3/4 of Euler's 4 (M/η) t."""
+    t0 = av.Tissue.hexagonal(32, 32, periodic=True)
+    model = av.Model(lam=1e-9, beta=0.0, gamma=0.0)
+    m, dt = 2e-4, 2.5e-3
+    box = np.array(t0.box[:2])
+    for steps in (1, 2, 8):
+        msd = {}
+        for integ in ("euler", "leimkuhler_matthews"):
+            sim = av.Simulation(t0, model, dt=dt, motility=m, integrator=integ, t1_length=0.0, t2_area=0.0, seed=11)
+            sim.run(steps * dt)
+            d = sim.tissue.vertices - t0.vertices
+            d -= np.round(d / box) * box
+            msd[integ] = np.mean(np.sum(d**2, axis=1))
+        # 2048 vertices: relative standard error of the mean ≈ 2.2 %.
+        assert msd["euler"] == pytest.approx(4 * m * steps * dt, rel=0.08)
+        assert msd["leimkuhler_matthews"] == pytest.approx(4 * m * (steps - 0.5) * dt, rel=0.08)
+
+
+def test_leimkuhler_matthews_without_noise_is_euler(disordered_free):
+    model = av.Model()
+    eu = final_vertices(disordered_free, model, 0.01, "euler", 1.0)
+    lm = final_vertices(disordered_free, model, 0.01, "leimkuhler_matthews", 1.0)
+    assert np.array_equal(eu, lm)

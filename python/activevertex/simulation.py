@@ -20,7 +20,7 @@ from activevertex.model import Model
 from activevertex.motility import Field, as_field
 from activevertex.tissue import Tissue
 
-INTEGRATORS = ("euler", "heun", "implicit")
+INTEGRATORS = ("euler", "heun", "leimkuhler_matthews", "implicit")
 FRAMES = ("material", "lab")
 
 
@@ -49,14 +49,21 @@ class Simulation:
         Time step (default 2.5e-3, the study's).
     motility : float or motility field
         ``M`` (energy units; an effective temperature). A number means uniform.
-    integrator : {"euler", "heun", "implicit"}
-        How the deterministic part is integrated; all three add the same noise
-        ``sqrt(2 M dt / η) ξ`` (same seed, same realisation).
+    integrator : {"euler", "heun", "leimkuhler_matthews", "implicit"}
+        How the deterministic part is integrated; all but ``"leimkuhler_matthews"`` add the
+        same noise ``sqrt(2 M dt / η) ξ`` (same seed, same realisation).
 
         - ``"euler"`` (default): Euler–Maruyama, one force evaluation per step; order 1 without
           noise (strong order 1/2 with it).
         - ``"heun"``: stochastic Heun (predictor–corrector), two force evaluations per step;
           order 2 without noise.
+        - ``"leimkuhler_matthews"``: Euler's move with the noise ``(ξ_n + ξ_{n+1})/2``, the
+          mean of this step's draw and the next one's (the overdamped limit of BAOAB). Same cost
+          as Euler plus one more draw per vertex; stationary averages (mean energy, shape
+          index) are second order in dt and exact in a harmonic well, where Euler's are first
+          order. Successive increments are correlated: the free-vertex MSD is
+          ``4 (M/η)(t − dt/2)``, so use it for stationary sampling, not for dynamics resolved
+          at the scale of a few steps. Without noise it is Euler.
         - ``"implicit"``: backward Euler on the deterministic part (the study's scheme),
           ``r' = r + dt F(r')/η + ξ``, solved by Newton–Krylov (GMRES with the analytic force
           derivative); order 1, stable at steps far beyond Euler's limit for stiff tissues.

@@ -17,6 +17,9 @@
 //! Heun (stochastic predictor–corrector, same noise in both stages):
 //! `r* = r + dt F(r)/η + ξ`, `r' = r + dt (F(r) + F(r*)) / (2η) + ξ`.
 //!
+//! Leimkuhler–Matthews (Euler's move with the mean of this step's and the next step's draws):
+//! `r' = r + dt F(r)/η + sqrt(2 M dt / η) (ξ_n + ξ_{n+1}) / 2`.
+//!
 //! Implicit (backward Euler on the deterministic part, the study's scheme, same noise):
 //! `r' = r + dt F(r')/η + ξ`, solved by Newton–Krylov (see `implicit.rs`).
 
@@ -43,6 +46,15 @@ pub enum Integrator {
     Euler,
     /// Stochastic Heun: two force evaluations per step, deterministic order 2.
     Heun,
+    /// Leimkuhler–Matthews (the overdamped limit of BAOAB): Euler's move with the noise
+    /// `(ξ_n + ξ_{n+1})/2`, the mean of this step's draw and the next step's (the counter-based
+    /// generator gives the next draw without state). One force evaluation and two draws per
+    /// step. Stationary (configurational) averages are second order in dt, and exact for a
+    /// harmonic well, where Euler's are first order; trajectories are order 1/2 like Euler's,
+    /// and successive increments are correlated, so short-time dynamics (MSD over a few steps)
+    /// are not those of Euler: over `n` steps the noise sums to `ξ_0/2 + ξ_1 + … + ξ_{n−1} +
+    /// ξ_n/2`, i.e. the free-vertex MSD is `4 (M/η)(t − dt/2)`. Without noise it is Euler.
+    LeimkuhlerMatthews,
     /// Backward Euler on the deterministic part (Euler's noise), solved by Newton–Krylov:
     /// order 1 like Euler, stable at much larger steps; each step costs a few Newton
     /// iterations, each one force evaluation plus one force-derivative pass per GMRES
@@ -51,13 +63,17 @@ pub enum Integrator {
 }
 
 impl Integrator {
-    /// Parse a name (`"euler"`, `"heun"`, `"implicit"`).
+    /// Parse a name (`"euler"`, `"heun"`, `"leimkuhler_matthews"`, `"implicit"`).
     pub fn from_name(name: &str) -> Result<Self> {
         match name {
             "euler" => Ok(Self::Euler),
             "heun" => Ok(Self::Heun),
+            "leimkuhler_matthews" => Ok(Self::LeimkuhlerMatthews),
             "implicit" => Ok(Self::Implicit),
-            other => Err(invalid("integrator", format!("unknown integrator {other:?}; choose \"euler\", \"heun\" or \"implicit\""))),
+            other => Err(invalid(
+                "integrator",
+                format!("unknown integrator {other:?}; choose \"euler\", \"heun\", \"leimkuhler_matthews\" or \"implicit\""),
+            )),
         }
     }
 }
@@ -1282,6 +1298,8 @@ impl Simulation {
         let ctx = VertexCtx {
             key: StepKey::new(self.cfg.seed, self.step, Stream::VertexNoise),
             bridge: StepKey::new(self.cfg.seed, self.step, Stream::Bridge),
+            next_key: (self.cfg.integrator == Integrator::LeimkuhlerMatthews)
+                .then(|| StepKey::new(self.cfg.seed, self.step + 1, Stream::VertexNoise)),
             iv,
             stream,
             clamp_shift,
@@ -1297,7 +1315,7 @@ impl Simulation {
         // The Euler move also runs the cell pass at the new positions.
         let mut fused = None;
         let bad = match self.cfg.integrator {
-            Integrator::Euler => {
+            Integrator::Euler | Integrator::LeimkuhlerMatthews => {
                 let (bad, scan) = Self::fused_euler(wrap_space, &self.model, k, pos, &ctx, self.cfg.t1_length, self.cfg.t2_area);
                 fused = Some(scan);
                 bad
@@ -1702,6 +1720,8 @@ impl Interval {
 struct VertexCtx<'a> {
     key: StepKey,
     bridge: StepKey,
+    /// The next step's noise key (Leimkuhler–Matthews), else None.
+    next_key: Option<StepKey>,
     iv: Interval,
     /// Affine streaming `Δx = stream · y` of free vertices (box shear), 0 if none.
     stream: f64,
@@ -1719,11 +1739,16 @@ impl VertexCtx<'_> {
     /// Noise displacement of vertex `id` over the interval, in units of the whole step's
     /// amplitude `sqrt(2 M dt / η)`: the step's draw `ξ`, split along the interval's path of
     /// halvings by a Brownian bridge — a half of an interval of length `h` with increment
-    /// `W` gets `W/2 ± sqrt(h/4) ζ`, `ζ` keyed by (step, level, node, id).
+    /// `W` gets `W/2 ± sqrt(h/4) ζ`, `ζ` keyed by (step, level, node, id). Leimkuhler–Matthews
+    /// replaces the step's draw by `(ξ_n + ξ_{n+1})/2` before the split.
     #[inline(always)] // called once per vertex and step: no call overhead
     fn noise(&self, id: u64) -> Vec2 {
         let mut rng = self.key.rng(id);
         let mut w = Vec2::new(rng.normal(), rng.normal());
+        if let Some(next) = &self.next_key {
+            let mut rng = next.rng(id);
+            w = (w + Vec2::new(rng.normal(), rng.normal())) * 0.5;
+        }
         let mut h = 1.0;
         for level in 0..self.iv.level {
             let node = self.iv.index >> (self.iv.level - level);
@@ -2152,6 +2177,49 @@ mod tests {
                 assert!(run(periodic, threads) == one, "periodic {periodic}: {threads} threads differ from 1");
             }
         }
+    }
+
+    /// Leimkuhler–Matthews is Euler's move with the noise `(ξ_n + ξ_{n+1})/2`: one step from
+    /// the same state differs from Euler's by exactly `a ((ξ_n + ξ_{n+1})/2 − ξ_n)` per vertex
+    /// (`a = sqrt(2 M dt / η)`), and without noise the two trajectories are bitwise the same.
+    #[test]
+    fn leimkuhler_matthews_is_euler_with_averaged_noise() {
+        use crate::mesh::Mesh;
+        use crate::motility::Field;
+        use crate::rng::StepKey;
+        let model = Model::new(1.0, 1.0, 0.1, -0.74).unwrap();
+        let cfg =
+            |integrator, m: f64| SimConfig { motility: Field::Uniform(m), integrator, seed: 3, t1_length: 0.0, ..SimConfig::default() };
+        let mesh = Mesh::hexagonal(6, 6, true).unwrap();
+        let step = |integrator, m, steps| {
+            let mut sim = Simulation::new(mesh.clone(), model, cfg(integrator, m)).unwrap();
+            sim.run_steps(steps).unwrap();
+            sim
+        };
+        let (e, l) = (step(Integrator::Euler, 0.0, 200), step(Integrator::LeimkuhlerMatthews, 0.0, 200));
+        assert_eq!(e.mesh().positions(), l.mesh().positions());
+        let (m, n) = (0.01, 7);
+        let (e, l) = (step(Integrator::Euler, m, n), step(Integrator::LeimkuhlerMatthews, m, n));
+        // The accumulated difference after n steps is the drift's response to a different
+        // noise, so compare single steps from one state instead.
+        let (mut e1, mut l1) = (
+            Simulation::new(e.mesh().clone(), model, cfg(Integrator::Euler, m)).unwrap(),
+            Simulation::new(e.mesh().clone(), model, cfg(Integrator::LeimkuhlerMatthews, m)).unwrap(),
+        );
+        assert!(l.mesh().positions() != e.mesh().positions());
+        e1.run_steps(1).unwrap();
+        l1.run_steps(1).unwrap();
+        let a = (2.0 * m * SimConfig::default().dt / SimConfig::default().eta).sqrt();
+        let (k0, k1) = (StepKey::new(3, 0, Stream::VertexNoise), StepKey::new(3, 1, Stream::VertexNoise));
+        let pbox = e.mesh().space.unwrap();
+        for (v, &id) in e1.mesh().vertex_ids().iter().enumerate() {
+            let (mut r0, mut r1) = (k0.rng(id), k1.rng(id));
+            let (x0, x1) = (Vec2::new(r0.normal(), r0.normal()), Vec2::new(r1.normal(), r1.normal()));
+            let expected = ((x0 + x1) * 0.5 - x0) * a;
+            let got = pbox.minimum_image(l1.mesh().positions()[v] - e1.mesh().positions()[v]);
+            assert!((got - expected).norm() < 1e-12, "vertex {id}: {got:?} vs {expected:?}");
+        }
+        assert_eq!(Integrator::from_name("leimkuhler_matthews").unwrap(), Integrator::LeimkuhlerMatthews);
     }
 
     /// The fold masks only skip tests that cannot succeed: on random rings (convex, bent,
