@@ -8,7 +8,8 @@ Hundreds of seeded random scenes, each run long with the mesh invariants checked
 - free and periodic Voronoi tissues of 30–300 cells;
 - with or without a pulsed body force ``f0 sin(k0 y + φ) x̂`` (``Simulation.set_body_force``);
 - some with clamped vertices, a few with T1 disabled;
-- integrators "euler" and "heun", and "implicit" on a few (shorter runs: it costs more per step);
+- integrators "euler", "leimkuhler_matthews" and "heun", and "implicit" on a few (shorter runs:
+  it costs more per step);
 - ``tissue.validate()`` (and NaN / inverted-cell checks) every ``--check-every`` (100) steps and at
   the end; a subset also runs with
   ``validate=True`` (every invariant after every step), and that run must be bitwise equal to
@@ -81,7 +82,7 @@ def make_scene(seed: int, index: int) -> dict[str, Any]:
                 "phase": float(rng.uniform(0, 2 * np.pi)), "tau_on": float(rng.uniform(0.5, 10.0)),
                 "tau_off": float(rng.uniform(0.5, 10.0)), "t_start": float(rng.uniform(0.0, 5.0))}
     u = rng.random()
-    integrator = "euler" if u < 0.55 else "heun" if u < 0.92 else "implicit"
+    integrator = "euler" if u < 0.45 else "leimkuhler_matthews" if u < 0.55 else "heun" if u < 0.92 else "implicit"
     return {
         "seed": seed, "index": index, "p0": p0, "beta": beta, "gamma": -2 * beta * p0,
         "periodic": periodic, "n_cells": n_cells, "aspect": aspect, "tissue_seed": int(rng.integers(2**31)),
@@ -282,7 +283,7 @@ def summarise(records: list[dict[str, Any]]) -> dict[str, Any]:
             "steps": int(sum(r.get("steps_done", 0) for r in records)),
             "validated_every_step": sum(r["scene"]["validate_every_step"] for r in records),
             "by_integrator": {i: sum(r["scene"]["integrator"] == i for r in records)
-                              for i in ("euler", "heun", "implicit")},
+                              for i in ("euler", "leimkuhler_matthews", "heun", "implicit")},
             "events": tot, "seconds": float(sum(r["seconds"] for r in records))}
 
 

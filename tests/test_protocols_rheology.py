@@ -250,6 +250,18 @@ def test_oscillatory_shear_tiny(tiny_periodic):
         r.plot(kind=kind)
 
 
+def test_oscillatory_shear_is_the_same_on_worker_processes(tiny_periodic):
+    """The motilities run as tasks seeded by their index: two worker processes give the
+    bitwise-same sweep (and linear check) as one."""
+    kw = dict(strain_amplitude=0.05, members=[1, 2], transient=2.0, periods=1, age_time=2.0,
+              tissues=tiny_periodic, linear_motility=[0.01])
+    one = rh.oscillatory_shear([0.005, 0.01], [0.5, 2.0], workers=1, **kw)
+    two = rh.oscillatory_shear([0.005, 0.01], [0.5, 2.0], workers=2, **kw)
+    assert json.dumps(one.to_dict()) == json.dumps(two.to_dict())
+    assert np.array_equal(one.member_storage, two.member_storage, equal_nan=True)
+    assert [row["motility"] for row in two.linear["rows"]] == [0.01]
+
+
 def test_bad_input_is_rejected(tiny_periodic):
     with pytest.raises(ValueError, match="geometry"):
         rh.stress_relaxation(0.0, geometry="box")

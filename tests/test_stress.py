@@ -49,7 +49,7 @@ def test_scene_generator_is_reproducible_and_spans_the_ranges():
     assert all(np.isclose(s["gamma"], -2 * s["beta"] * s["p0"]) for s in scenes)
     assert max(s["motility"]["m"] for s in scenes) > 0.08
     assert max(s["dt"] for s in scenes) == pytest.approx(4 * 2.5e-3)
-    assert {s["integrator"] for s in scenes} == {"euler", "heun", "implicit"}
+    assert {s["integrator"] for s in scenes} == {"euler", "heun", "leimkuhler_matthews", "implicit"}
     assert {s["motility"]["kind"] for s in scenes} == {"uniform", "exponential", "hotspots"}
     assert {s["periodic"] for s in scenes} == {True, False}
     assert any(s["body_force"] for s in scenes) and any(s["validate_every_step"] for s in scenes)

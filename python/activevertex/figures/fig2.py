@@ -28,8 +28,12 @@ resolve a claim, the finding says NO with the numbers and the paper-scale ``FULL
 
 from __future__ import annotations
 
+import concurrent.futures as cf
+import contextlib
 import logging
 import math
+import multiprocessing
+import os
 import pathlib
 import time
 from typing import Any
@@ -221,31 +225,44 @@ def plot(sr: rh.StressRelaxation, osc: rh.OscillatoryShear, path: pathlib.Path) 
 
 
 
+def _timed(fn, **kw) -> tuple[Any, float]:
+    """``(fn(**kw), wall seconds)`` (module level: it runs in a worker process)."""
+    t0 = time.perf_counter()
+    return fn(**kw), time.perf_counter() - t0
+
+
 def run(out: pathlib.Path, quick: bool = True, *, seed: int = 0, workers: int | None = None,
         relax_geometry: str = "lees_edwards") -> dict[str, Any]:
     """Run the Fig. 2 protocols, write ``fig2.png`` and ``fig2.json``, return the JSON.
 
     ``relax_geometry``: the stress relaxation in a sheared periodic box (default) or, as in the
-    study, a free rectangle with clamped outer layers (``"clamped"``). ``workers`` is unused.
+    study, a free rectangle with clamped outer layers (``"clamped"``). ``workers`` (default: one
+    per core): with more than one, the relaxation runs in a process of its own beside the
+    oscillatory sweep, whose motilities run on ``workers`` processes. The result does not
+    depend on it.
     """
     cfg = QUICK if quick else FULL
     out = pathlib.Path(out)
-    t0 = time.perf_counter()
-    relax = dict(cfg["relax"])
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    relax = dict(cfg["relax"], geometry=relax_geometry, seed=seed)
     if relax_geometry == "clamped":
         relax.update(n_cells=2 * relax["n_cells"])      # the bulk is about a quarter of the cells
-    sr = rh.stress_relaxation(geometry=relax_geometry, seed=seed, **relax)
-    t1 = time.perf_counter()
-    log.info("fig2 stress relaxation %6.1f s", t1 - t0)
-    osc = rh.oscillatory_shear(seed=seed, **cfg["osc"])
-    t2 = time.perf_counter()
-    log.info("fig2 oscillatory       %6.1f s", t2 - t1)
+    beside = workers > 1 and not multiprocessing.current_process().daemon
+    t0 = time.perf_counter()
+    with cf.ProcessPoolExecutor(max_workers=1) if beside else contextlib.nullcontext() as pool:
+        relaxation = pool.submit(_timed, rh.stress_relaxation, **relax) if pool else None
+        osc, t_osc = _timed(rh.oscillatory_shear, seed=seed, workers=workers, **cfg["osc"])
+        sr, t_relax = relaxation.result() if relaxation else _timed(rh.stress_relaxation, **relax)
+    log.info("fig2 stress relaxation %6.1f s, oscillatory %6.1f s (%s), %6.1f s in all", t_relax, t_osc,
+             "side by side" if beside else "in sequence", time.perf_counter() - t0)
     result = jsonable({
         "stress_relaxation": sr.to_dict(),
         "oscillatory": osc.to_dict(),
         "findings": findings(sr, osc),
         "settings": {"quick": quick, "relax_geometry": relax_geometry, "seed": seed,
-                     "wall_seconds": {"stress_relaxation": round(t1 - t0, 1), "oscillatory": round(t2 - t1, 1)}},
+                     "workers": workers,
+                     "wall_seconds": {"stress_relaxation": round(t_relax, 1), "oscillatory": round(t_osc, 1),
+                                      "fig2": round(time.perf_counter() - t0, 1)}},
     })
     write_json(out / "fig2.json", result)
     plot(sr, osc, out / "fig2.png")

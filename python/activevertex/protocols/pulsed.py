@@ -45,7 +45,6 @@ with no fitted parameter.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -54,8 +53,9 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from activevertex import _progress, analysis, theory
+from activevertex import analysis, theory
 from activevertex._json import jsonable
+from activevertex._tasks import map_tasks
 from activevertex.exceptions import SimulationDivergedError
 from activevertex.model import Model
 from activevertex.simulation import Simulation
@@ -171,22 +171,6 @@ def _run_one(tissue: Tissue, model: Model, motility: float, seed: int, k0: float
         out["tracks"] = np.array(tracks)
         out["record_interval"] = sub
     return out
-
-
-def _map(fn, tasks: list[dict[str, Any]], workers: int | None, desc: str) -> list[dict[str, Any]]:
-    """Run ``fn(**task)`` for every task, in order; in worker processes if ``workers > 1``."""
-    with _progress.bar(len(tasks), desc, unit="run") as bar:
-        if workers is None or workers <= 1:
-            out = []
-            for t in tasks:
-                out.append(fn(**t))
-                bar.update()
-            return out
-        with cf.ProcessPoolExecutor(max_workers=int(workers)) as pool:
-            futures = [pool.submit(fn, **t) for t in tasks]
-            for _ in cf.as_completed(futures):
-                bar.update()
-            return [f.result() for f in futures]
 
 
 # ------------------------------------------------------------------------------------------
@@ -503,7 +487,7 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
                 tasks.append(dict(common, tissue=tissues[b], motility=float(m), seed=s,
                                   k0=None if k is None else float(k)))
                 index.append((j, b, i - 1))
-    runs = _map(_run_one, tasks, workers, "pulsed forcing")
+    runs = map_tasks(_run_one, tasks, workers, "pulsed forcing")
 
     n_rec = n_cyc + int(round(relax_time / period)) + 1
     nm, nk = mot.size, k0.size
@@ -644,7 +628,7 @@ def bulk_rotation(motility: Sequence[float] = (0.001, 0.01), *, n_cells: int = 2
                               cycles=_check_positive("cycles", cycles, integer=True), relax_time=0.0,
                               age_time=float(age_time), record_every=tau_on + tau_off,
                               dt=dt, t1_length=t1_length, threads=threads, free=True))
-    runs = _map(_run_one, tasks, workers, "bulk rotation")
+    runs = map_tasks(_run_one, tasks, workers, "bulk rotation")
     angle = np.array([r["rotation"] for r in runs[0::2]])
     angle_c = np.array([r["rotation"] for r in runs[1::2]])
     v = tissue.vertices

@@ -141,6 +141,7 @@ import numpy as np
 
 from activevertex import analysis
 from activevertex._json import jsonable
+from activevertex._tasks import map_tasks
 from activevertex.exceptions import SimulationDivergedError
 from activevertex.model import Model
 from activevertex.simulation import Simulation
@@ -1139,6 +1140,53 @@ class OscillatoryShear:
         })
 
 
+def _sweep_member(*, i: int, k: int, m: float, scheds: list[_Schedule], tissue: Tissue, geometry: str,
+                  model: Model, clamp_depth: float, bulk_fraction: float, dt: float, t1_length: float,
+                  threads: int | None, age_time: float, antisymmetric: bool, eps0: float, seed: int,
+                  retries: int, linear: tuple[int, float] | None) -> dict[str, Any]:
+    """Member ``k`` of motility ``i`` of :func:`oscillatory_shear` (a task: module level,
+    picklable arguments): the stress at every frequency, ``(t, antisymmetric half, symmetric
+    half or None, T1 rate)`` each, and at the linear-regime check ``(j, ε)`` if given. The
+    tissue is aged once per noise seed; the seeds depend on ``(i, k)``, not on where it runs."""
+    signs = (1.0, -1.0) if antisymmetric else (1.0,)
+    aged_cache: dict[int, tuple[_Cell, Tissue]] = {}
+
+    def aged_tissue(noise_seed: int) -> tuple[_Cell, Tissue]:
+        if noise_seed not in aged_cache:
+            cell = _Cell(tissue, geometry, model, clamp_depth, bulk_fraction)
+            aged = tissue
+            if age_time > 0 and m > 0:
+                pre = cell.simulation(tissue, m, _seed(noise_seed, 2), dt, t1_length, threads)
+                pre.run(_steps(age_time, dt) * dt)
+                aged = pre.tissue
+            aged_cache[noise_seed] = (cell, aged)
+        return aged_cache[noise_seed]
+
+    def one(sch: _Schedule, amp: float, noise_seed: int):
+        cell, aged = aged_tissue(noise_seed)
+        out, t1c, tt = [], 0, None
+        for sgn in signs:
+            sim = cell.simulation(aged, m, _seed(noise_seed, 3), dt, t1_length, threads)
+            n0 = sim.t1_count
+            tt, ss = _oscillate(cell, sim, sgn * amp, sch)
+            out.append(ss)
+            t1c += sim.t1_count - n0
+        anti = 0.5 * (out[0] - out[1]) if antisymmetric else out[0]
+        sym = 0.5 * (out[0] + out[1]) if antisymmetric else None
+        return tt, anti, sym, t1c / len(signs) / tissue.n_cells / tt[-1]
+
+    base, failures, series = _seed(seed, 17, i, k), 0, []
+    for sch in scheds:
+        r, f = _run_with_retries(lambda s, sch=sch: one(sch, eps0, s), base, retries)
+        series.append(r)
+        failures += f
+    at_linear = None
+    if linear is not None:
+        at_linear, f = _run_with_retries(lambda s: one(scheds[linear[0]], linear[1], s), base, retries)
+        failures += f
+    return {"series": series, "linear": at_linear, "failures": failures}
+
+
 def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01, 0.03, 0.1, 0.3), *,
                       strain_amplitude: float = 0.05, periods: int = 1, window: float | None = None,
                       transient: float | None = 150.0,
@@ -1151,7 +1199,7 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
                       linear_motility: Any = None,
                       crossing: str = "last", clamp_depth: float = 1.0, bulk_fraction: float = 0.5,
                       seed: int = 0, threads: int | None = 1, retries: int = 2,
-                      tissues: Sequence[Tissue] | None = None) -> OscillatoryShear:
+                      tissues: Sequence[Tissue] | None = None, workers: int | None = None) -> OscillatoryShear:
     r"""Small-amplitude oscillatory shear sweep (the study's Fig. 2d–f).
 
     For each motility, member and frequency, a prepared tissue (shared by all motilities and
@@ -1210,6 +1258,9 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
         Which G' = G'' crossing defines ω_c when noise makes several: the highest upward
         crossing (default; the onset of the elastic regime, bracketed by the best-measured
         points) or the lowest one.
+    workers : int, optional
+        Worker processes for the members (one task per motility and member); the result does
+        not depend on it.
 
     Returns
     -------
@@ -1254,57 +1305,39 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
                    for k in range(max(nmem))]
     elif len(tissues) < max(nmem):
         raise ValueError(f"tissues: need at least max(members) = {max(nmem)} prepared tissues, got {len(tissues)}")
-    signs = (1.0, -1.0) if antisymmetric else (1.0,)
-    failures = 0
-
-    aged_cache: dict[tuple[float, int, int], tuple[_Cell, Tissue]] = {}
-
-    def aged_tissue(m: float, k: int, noise_seed: int) -> tuple[_Cell, Tissue]:
-        # The same (motility, member, seed) always ages to the same tissue: age it once and
-        # reuse it for every frequency and amplitude.
-        key = (m, k, noise_seed)
-        if key not in aged_cache:
-            cell = _Cell(tissues[k], geometry, model, clamp_depth, bulk_fraction)
-            aged = tissues[k]
-            if age_time > 0 and m > 0:
-                pre = cell.simulation(tissues[k], m, _seed(noise_seed, 2), dt, t1_length, threads)
-                pre.run(_steps(age_time, dt) * dt)
-                aged = pre.tissue
-            aged_cache[key] = (cell, aged)
-        return aged_cache[key]
-
-    def run_member(m: float, k: int, sch: _Schedule, amp: float, base_seed: int):
-        def one(noise_seed: int):
-            cell, aged = aged_tissue(m, k, noise_seed)
-            out, t1c, tt = [], 0, None
-            for sgn in signs:
-                sim = cell.simulation(aged, m, _seed(noise_seed, 3), dt, t1_length, threads)
-                n0 = sim.t1_count
-                tt, ss = _oscillate(cell, sim, sgn * amp, sch)
-                out.append(ss)
-                t1c += sim.t1_count - n0
-            dur = tt[-1]
-            anti = 0.5 * (out[0] - out[1]) if antisymmetric else out[0]
-            sym = 0.5 * (out[0] + out[1]) if antisymmetric else None
-            return tt, anti, sym, t1c / len(signs) / tissues[k].n_cells / dur
-        return _run_with_retries(one, base_seed, retries)
+    nm, nw = mot.size, len(scheds)
+    linear_at = None
+    if linear_check:
+        if omega_linear is None:
+            target = math.exp(0.5 * (math.log(w_req[0]) + math.log(w_req[-1])))
+            jl = int(np.argmin(np.abs(np.log(w_req) - math.log(target))))
+        else:
+            jl = int(np.argmin(np.abs(np.log(w_req) - math.log(_positive("omega_linear", omega_linear)))))
+        check = mot if linear_motility is None else _motilities(linear_motility)
+        linear_at = (jl, eps0 * _positive("linear_factor", linear_factor), check)
+    common = {"scheds": scheds, "geometry": geometry, "model": model, "clamp_depth": clamp_depth,
+              "bulk_fraction": bulk_fraction, "dt": dt, "t1_length": t1_length, "threads": threads,
+              "age_time": age_time, "antisymmetric": antisymmetric, "eps0": eps0, "seed": seed, "retries": retries}
+    checked = [linear_at is not None and bool(np.any(np.isclose(linear_at[2], m, rtol=1e-12, atol=0))) for m in mot]
+    index = [(i, k) for i in range(nm) for k in range(nmem[i])]
+    tasks = [dict(common, i=i, k=k, m=float(mot[i]), tissue=tissues[k], linear=linear_at[:2] if checked[i] else None)
+             for i, k in index]
+    done = dict(zip(index, map_tasks(_sweep_member, tasks, workers, "oscillatory shear")))
+    failures = sum(r["failures"] for r in done.values())
 
     def moduli(tt: np.ndarray, ss: np.ndarray, sch: _Schedule, amp: float):
-        e = amp
-        return (analysis.storage_loss_moduli(tt, ss, e, sch.omega, periods=sch.periods),
-                analysis.lockin_moduli(tt, ss, e, sch.omega, periods=sch.periods))
+        return (analysis.storage_loss_moduli(tt, ss, amp, sch.omega, periods=sch.periods),
+                analysis.lockin_moduli(tt, ss, amp, sch.omega, periods=sch.periods))
 
-    nm, nw = mot.size, len(scheds)
     shape = (nm, nw)
     G1, G2, E1, E2, L1, L2, F1, F2, T1, NZ = (np.full(shape, np.nan) for _ in range(10))
     mem1 = np.full((nm, nw, max(nmem)), np.nan)
     mem2 = np.full((nm, nw, max(nmem)), np.nan)
-    for i, m in enumerate(mot):
+    for i in range(nm):
         for j, sch in enumerate(scheds):
             series, rates, noise2 = [], [], []
             for k in range(nmem[i]):
-                (tt, ss, sym, rate), f = run_member(float(m), k, sch, eps0, _seed(seed, 17, i, k))
-                failures += f
+                tt, ss, sym, rate = done[i, k]["series"][j]
                 series.append(ss)
                 rates.append(rate)
                 g, _ = moduli(tt, ss, sch, eps0)
@@ -1338,30 +1371,17 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
     tau_err, cross_frac = _crossover_bootstrap(w, G1, G2, E1, E2, _seed(seed, 23), crossing=crossing)
 
     linear = None
-    if linear_check:
-        if omega_linear is None:
-            target = math.exp(0.5 * (math.log(w_req[0]) + math.log(w_req[-1])))
-            jl = int(np.argmin(np.abs(np.log(w_req) - math.log(target))))
-        else:
-            jl = int(np.argmin(np.abs(np.log(w_req) - math.log(_positive("omega_linear", omega_linear)))))
-        sch = scheds[jl]
-        amp2 = eps0 * _positive("linear_factor", linear_factor)
+    if linear_at is not None:
+        jl, amp2 = linear_at[:2]
         rows = []
-        check = mot if linear_motility is None else _motilities(linear_motility)
-        for i, m in enumerate(mot):
-            if not np.any(np.isclose(check, m, rtol=1e-12, atol=0)):
-                continue
-            series = []
-            for k in range(nmem[i]):
-                (tt, ss, _, _), f = run_member(float(m), k, sch, amp2, _seed(seed, 17, i, k))
-                failures += f
-                series.append(ss)
-            g, _ = moduli(tt, np.mean(series, axis=0), sch, amp2)
+        for i in (i for i in range(nm) if checked[i]):
+            tt = done[i, 0]["linear"][0]
+            g, _ = moduli(tt, np.mean([done[i, k]["linear"][1] for k in range(nmem[i])], axis=0), scheds[jl], amp2)
             z1, z2 = complex(G1[i, jl], G2[i, jl]), complex(g.storage, g.loss)
             err = math.hypot(E1[i, jl], E2[i, jl]) / abs(z1) if math.isfinite(E1[i, jl]) else math.nan
-            rows.append({"motility": float(m), "storage": [G1[i, jl], g.storage], "loss": [G2[i, jl], g.loss],
-                             "rel_change": abs(z2 - z1) / abs(z1), "rel_error_at_eps0": err})
-        linear = {"omega": float(sch.omega), "amplitudes": [eps0, amp2], "rows": rows}
+            rows.append({"motility": float(mot[i]), "storage": [G1[i, jl], g.storage], "loss": [G2[i, jl], g.loss],
+                         "rel_change": abs(z2 - z1) / abs(z1), "rel_error_at_eps0": err})
+        linear = {"omega": float(scheds[jl].omega), "amplitudes": [eps0, amp2], "rows": rows}
 
     params = {"n_cells": n_cells, "aspect": aspect, "periods": int(periods), "transient": transient, "dt": dt,
                   "t1_length": t1_length, "relax_time": relax_time, "age_time": age_time, "sample_every": sample_every,

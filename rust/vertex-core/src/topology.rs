@@ -159,10 +159,12 @@ pub(crate) const BOUNDARY_NEAR: usize = 5;
 /// Whether two free-boundary edges more than `near` places apart on their loop (or on
 /// different loops) cross. O(N).
 pub(crate) fn boundary_crosses_far(mesh: &Mesh, near: usize) -> bool {
-    if mesh.periodic_box().is_some() {
-        return false;
-    }
-    let loops = mesh.boundary_loops();
+    mesh.periodic_box().is_none() && boundary_crossing_far(&mesh.pos, &mesh.boundary_loops(), near).is_some()
+}
+
+/// The first pair of free-boundary edges (vertex slots) more than `near` places apart on
+/// their loop (or on different loops) that cross, given the boundary `loops`. O(N).
+pub(crate) fn boundary_crossing_far(pos: &[crate::geometry::Vec2], loops: &[Vec<u32>], near: usize) -> Option<((u32, u32), (u32, u32))> {
     let mut edges = Vec::new();
     let mut place = Vec::new(); // (loop, position, loop length) of each edge
     for (l, lp) in loops.iter().enumerate() {
@@ -172,12 +174,11 @@ pub(crate) fn boundary_crosses_far(mesh: &Mesh, near: usize) -> bool {
             place.push((l, i, n));
         }
     }
-    crate::mesh::crossing_edges_where(&mesh.pos, &edges, |i, j| {
+    crate::mesh::crossing_edges_where(pos, &edges, |i, j| {
         let ((li, pi, n), (lj, pj, _)) = (place[i], place[j]);
         let d = pi.abs_diff(pj);
         li != lj || d.min(n - d) > near
     })
-    .is_some()
 }
 
 pub(crate) fn locally_valid(mesh: &Mesh, cells: &[u32], verts: &[u32]) -> bool {
