@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -32,3 +33,15 @@ def map_tasks(fn: Callable[..., Any], tasks: list[dict[str, Any]], workers: int 
             for _ in cf.as_completed(futures):
                 bar.update()
             return [f.result() for f in futures]
+
+
+def _call(fn: Callable[..., Any], kwargs: dict[str, Any]) -> tuple[Any, float]:
+    t0 = time.perf_counter()
+    return fn(**kwargs), time.perf_counter() - t0
+
+
+def run_calls(calls: list[tuple[Callable[..., Any], dict[str, Any]]], workers: int | None,
+              desc: str) -> list[tuple[Any, float]]:
+    """``[(fn(**kwargs), wall seconds) for fn, kwargs in calls]``: different protocols side by
+    side (see :func:`map_tasks`); a call may start worker processes of its own."""
+    return map_tasks(_call, [{"fn": fn, "kwargs": kw} for fn, kw in calls], workers, desc)

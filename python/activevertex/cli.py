@@ -80,10 +80,10 @@ def reproduce(names: list[str], out: pathlib.Path, quick: bool, *, workers: int 
 
     first = [n for n in names if n != "fig3"]
     alone = workers == 1 and scheduler is None
-    # Fig. 2 is the longest figure: it spreads its own motilities over every worker, so the
-    # cores stay busy once the shorter figures beside it are done (processes on a local
-    # machine; in sequence on a Dask worker, which may not start processes).
-    phases = [[member(n, workers if n == "fig2" else 1, alone or len(first) == 1) for n in first]] if first else []
+    # Figs. 1 and 2 spread their own protocols and members over every worker, so the cores
+    # stay busy once the shorter figures beside them are done (processes on a local machine;
+    # in sequence on a Dask worker, which may not start processes).
+    phases = [[member(n, 1 if n == "fig4" else workers, alone or len(first) == 1) for n in first]] if first else []
     if "fig3" in names:  # after fig2 (its timescales); alone, so it gets every worker
         phases.append([member("fig3", workers, True)])
     results: dict[str, Any] = {}

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import pathlib
 import time
 from typing import Any
@@ -17,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from activevertex._json import jsonable
+from activevertex._tasks import run_calls
 from activevertex.figures import finding, write_json
 from activevertex.protocols import explant
 
@@ -98,10 +100,13 @@ def run(out: pathlib.Path, quick: bool = True, *, seed: int = 0, workers: int | 
     """Run the Fig. 1 protocols (quick or study scale), write the figure and JSON, return the JSON.
 
     ``seed`` is accepted for a uniform interface; the explant protocols use their documented
-    per-member seeds. ``workers`` is unused (the protocols run their members in sequence).
+    per-member seeds. ``workers`` (default: one per core): with more than one, the bulging,
+    rounding and bulk protocols run side by side in worker processes; the result does not
+    depend on it.
     """
     scale = "quick" if quick else "paper"
     out = pathlib.Path(out)
+    workers = (os.cpu_count() or 1) if workers is None else workers
     wall: dict[str, float] = {}
 
     def timed(name, f, *args, **kw):
@@ -111,10 +116,15 @@ def run(out: pathlib.Path, quick: bool = True, *, seed: int = 0, workers: int | 
         log.info("fig1 %-11s %6.1f s", name, wall[name])
         return r
 
-    bulge = timed("bulging", explant.bulging, scale, threads=1)
-    rnd = timed("rounding", explant.rounding, scale, threads=1)
+    names = ("bulging", "rounding", "bulk")
+    done = run_calls([(explant.bulging, {"scale": scale, "threads": 1}),
+                      (explant.rounding, {"scale": scale, "threads": 1}),
+                      (explant.record_bulk, {"scale": scale, "threads": 1})], workers, "fig1")
+    (bulge, _), (rnd, _), (bulk, _) = done
+    for name, (_, seconds) in zip(names, done):
+        wall[name] = round(seconds, 1)
+        log.info("fig1 %-11s %6.1f s", name, seconds)
     t1 = explant.t1_counts(rounding_result=rnd)
-    bulk = timed("bulk", explant.record_bulk, scale, threads=1)
     ov = timed("overlap", explant.overlap, recording=bulk)
     gk = timed("green_kubo", explant.green_kubo, recording=bulk)
 

@@ -28,11 +28,8 @@ resolve a claim, the finding says NO with the numbers and the paper-scale ``FULL
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import contextlib
 import logging
 import math
-import multiprocessing
 import os
 import pathlib
 import time
@@ -41,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from activevertex._json import jsonable
+from activevertex._tasks import run_calls
 from activevertex.figures import finding, write_json
 from activevertex.protocols import rheology as rh
 
@@ -225,12 +223,6 @@ def plot(sr: rh.StressRelaxation, osc: rh.OscillatoryShear, path: pathlib.Path) 
 
 
 
-def _timed(fn, **kw) -> tuple[Any, float]:
-    """``(fn(**kw), wall seconds)`` (module level: it runs in a worker process)."""
-    t0 = time.perf_counter()
-    return fn(**kw), time.perf_counter() - t0
-
-
 def run(out: pathlib.Path, quick: bool = True, *, seed: int = 0, workers: int | None = None,
         relax_geometry: str = "lees_edwards") -> dict[str, Any]:
     """Run the Fig. 2 protocols, write ``fig2.png`` and ``fig2.json``, return the JSON.
@@ -238,8 +230,8 @@ def run(out: pathlib.Path, quick: bool = True, *, seed: int = 0, workers: int | 
     ``relax_geometry``: the stress relaxation in a sheared periodic box (default) or, as in the
     study, a free rectangle with clamped outer layers (``"clamped"``). ``workers`` (default: one
     per core): with more than one, the relaxation runs in a process of its own beside the
-    oscillatory sweep, whose motilities run on ``workers`` processes. The result does not
-    depend on it.
+    oscillatory sweep, whose members run on ``workers`` processes. The result does not depend
+    on it.
     """
     cfg = QUICK if quick else FULL
     out = pathlib.Path(out)
@@ -247,14 +239,12 @@ def run(out: pathlib.Path, quick: bool = True, *, seed: int = 0, workers: int | 
     relax = dict(cfg["relax"], geometry=relax_geometry, seed=seed)
     if relax_geometry == "clamped":
         relax.update(n_cells=2 * relax["n_cells"])      # the bulk is about a quarter of the cells
-    beside = workers > 1 and not multiprocessing.current_process().daemon
     t0 = time.perf_counter()
-    with cf.ProcessPoolExecutor(max_workers=1) if beside else contextlib.nullcontext() as pool:
-        relaxation = pool.submit(_timed, rh.stress_relaxation, **relax) if pool else None
-        osc, t_osc = _timed(rh.oscillatory_shear, seed=seed, workers=workers, **cfg["osc"])
-        sr, t_relax = relaxation.result() if relaxation else _timed(rh.stress_relaxation, **relax)
-    log.info("fig2 stress relaxation %6.1f s, oscillatory %6.1f s (%s), %6.1f s in all", t_relax, t_osc,
-             "side by side" if beside else "in sequence", time.perf_counter() - t0)
+    (sr, t_relax), (osc, t_osc) = run_calls([(rh.stress_relaxation, relax),
+                                             (rh.oscillatory_shear, dict(cfg["osc"], seed=seed, workers=workers))],
+                                            workers, "fig2")
+    log.info("fig2 stress relaxation %6.1f s, oscillatory %6.1f s, %6.1f s in all", t_relax, t_osc,
+             time.perf_counter() - t0)
     result = jsonable({
         "stress_relaxation": sr.to_dict(),
         "oscillatory": osc.to_dict(),
