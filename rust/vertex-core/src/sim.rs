@@ -292,6 +292,9 @@ pub struct Counters {
     pub moves_rejected: u64,
     /// Cells that detached from the free boundary (hanging on one vanished edge).
     pub detached: u64,
+    /// Steps retaken from a replay with a copy of the mesh before every move, because a move
+    /// failed after its topology changes (then only the copy can undo it).
+    pub steps_retaken: u64,
     /// T2 transitions applied.
     pub t2: u64,
     /// T2 attempts refused.
@@ -543,6 +546,12 @@ pub struct Simulation {
     pre_move: Option<(Vec<u64>, Vec<Vec2>)>,
     /// Moves rejected since the last accepted one.
     rejected_in_a_row: u64,
+    /// Keep a copy of the mesh before every move, so that any failed move can be undone (set
+    /// while [`Self::run_steps`] retakes a step whose failure could not be undone in place).
+    undoable: bool,
+    /// The last move failed after it had changed the topology without a copy to undo it: the
+    /// state is no longer that before the move, so it cannot be retaken in halves in place.
+    undo_lost: bool,
 }
 
 impl Simulation {
@@ -606,6 +615,8 @@ impl Simulation {
             slots_shifted: false,
             pre_move: None,
             rejected_in_a_row: 0,
+            undoable: false,
+            undo_lost: false,
         };
         sim.compile();
         Ok(sim)
@@ -910,21 +921,41 @@ impl Simulation {
 
     /// Advance `n` steps. On a divergence the state is that of the last valid step: the run
     /// goes back to the state at the start of this call and replays the steps that succeeded
-    /// (they are deterministic), so a step that failed half-way leaves nothing behind.
+    /// (they are deterministic), so a step that failed half-way leaves nothing behind. A move
+    /// that failed after its topology changes cannot be retaken in halves in place (no copy
+    /// of the mesh is kept in the common case): its step is replayed and retaken with a copy
+    /// before every move ([`Counters::steps_retaken`]).
     pub fn run_steps(&mut self, n: u64) -> Result<()> {
         let pool = Arc::clone(&self.pool);
         pool.install(|| {
-            let start = (self.snapshot(), self.step);
-            for _ in 0..n {
-                if let Err(e) = self.step_any() {
-                    let done = self.step - start.1;
-                    self.roll_back(start.0);
-                    self.step = start.1;
-                    for _ in 0..done {
-                        self.step_any()?;
-                    }
+            let (start, step0) = (self.snapshot(), self.step);
+            // Steps to take with a copy of the mesh before every move: a move of theirs failed
+            // after its topology changes, so it could not be retaken in halves in place.
+            let mut retake: Vec<u64> = Vec::new();
+            let step_at = |sim: &mut Self, retake: &[u64]| -> Result<()> {
+                sim.undoable = retake.contains(&sim.step);
+                let r = sim.step_any();
+                if r.is_ok() && sim.undoable {
+                    sim.counters.steps_retaken += 1;
+                }
+                sim.undoable = false;
+                r
+            };
+            // Back to the start, then the steps that succeeded again (deterministic replay).
+            let replay = |sim: &mut Self, done: u64, retake: &[u64]| -> Result<()> {
+                sim.roll_back(start.clone());
+                sim.step = step0;
+                (0..done).try_for_each(|_| step_at(sim, retake))
+            };
+            while self.step - step0 < n {
+                let Err(e) = step_at(self, &retake) else { continue };
+                let done = self.step - step0;
+                let lost = std::mem::take(&mut self.undo_lost);
+                replay(self, done, &retake)?;
+                if !lost || retake.contains(&self.step) {
                     return Err(e);
                 }
+                retake.push(self.step);
             }
             Ok(())
         })
@@ -1243,6 +1274,7 @@ impl Simulation {
                 self.rejected_in_a_row = 0;
                 Ok(())
             }
+            Err(e) if self.undo_lost => Err(e),
             Err(Error::Diverged { .. }) if iv.level < MAX_SUBSTEP_LEVEL => {
                 self.counters.substeps += 1;
                 self.advance_interval(space, iv.half(0))?;
@@ -1383,13 +1415,18 @@ impl Simulation {
                 s.applied = e;
             }
         };
-        if scan.folded.is_empty() {
-            self.settle(space, scan)?;
+        if scan.folded.is_empty() && !self.undoable {
+            // No copy of the mesh (the common case, kept cheap): if the topology changes
+            // fail, the move cannot be undone here (see `undo_lost`).
+            if let Err(e) = self.settle(space, scan) {
+                self.undo_lost = true;
+                return Err(e);
+            }
             applied(self);
             return Ok(());
         }
-        // Folds can fail to resolve: keep what is needed to undo this move, and the
-        // positions before it by vertex id (for the fold guard).
+        // Folds can fail to resolve (and a retaken step must be undoable): keep what is needed
+        // to undo this move, and the positions before it by vertex id (for the fold guard).
         let (mesh, counters, n_events) = (self.mesh.clone(), self.counters, self.events.len());
         self.pre_move = Some((mesh.vertex_ids().to_vec(), self.kernel.trial.clone()));
         let settled = self.settle(space, scan);
@@ -1674,6 +1711,7 @@ impl Simulation {
 const TILING_TOLERANCE: f64 = 1e-9;
 
 /// The state before a step (the validation mode's roll-back).
+#[derive(Clone)]
 struct Snapshot {
     mesh: Mesh,
     counters: Counters,
