@@ -36,9 +36,8 @@ import statistics
 import time
 from collections.abc import Callable
 
-import numpy as np
-
 import activevertex as av
+import numpy as np
 
 M = 0.01
 

@@ -25,7 +25,6 @@ import os
 import time
 
 import numpy as np
-
 from activevertex.protocols import rheology as rh
 
 

@@ -46,9 +46,8 @@ import time
 import traceback
 from typing import Any
 
-import numpy as np
-
 import activevertex as av
+import numpy as np
 from activevertex.exceptions import SimulationDivergedError
 
 DT0 = 2.5e-3

@@ -34,9 +34,8 @@ import sys
 import time
 import types
 
-import numpy as np
-
 import activevertex as av
+import numpy as np
 
 LAM, BETA, GAMMA, DT = 1.0, 0.1, -0.74, 2.5e-3
 

@@ -41,9 +41,8 @@ import os
 import statistics
 import time
 
-import numpy as np
-
 import activevertex as av
+import numpy as np
 from activevertex.exceptions import SimulationDivergedError
 
 INTEGRATORS = ("euler", "heun", "leimkuhler_matthews", "implicit")

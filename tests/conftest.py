@@ -1,7 +1,6 @@
+import activevertex as av
 import numpy as np
 import pytest
-
-import activevertex as av
 
 
 @pytest.fixture

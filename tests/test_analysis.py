@@ -4,10 +4,8 @@ import math
 
 import numpy as np
 import pytest
-from scipy import integrate, optimize, signal
-
 from activevertex import analysis
-
+from scipy import integrate, optimize, signal
 
 # ----------------------------------------------------------------------------- helpers
 

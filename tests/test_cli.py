@@ -4,7 +4,6 @@ import json
 
 import numpy as np
 import pytest
-
 from activevertex import cli, figures
 from activevertex.report import write_report
 from activevertex.scene import SceneError, load_scene, run_scene

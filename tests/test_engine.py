@@ -2,10 +2,9 @@
 
 import pickle
 
+import activevertex as av
 import numpy as np
 import pytest
-
-import activevertex as av
 
 
 def run(threads, seed=7, steps=400):

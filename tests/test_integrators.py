@@ -1,9 +1,8 @@
 """Integrators: the implicit (backward Euler) step against Euler and Heun; Leimkuhler–Matthews."""
 
+import activevertex as av
 import numpy as np
 import pytest
-
-import activevertex as av
 from activevertex.exceptions import SimulationDivergedError
 
 

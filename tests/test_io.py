@@ -4,12 +4,11 @@ import json
 import pickle
 from datetime import datetime
 
+import activevertex as av
+import activevertex.io as avio
 import h5py
 import numpy as np
 import pytest
-
-import activevertex as av
-import activevertex.io as avio
 
 
 def explant_sim(seed=3):

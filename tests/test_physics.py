@@ -1,9 +1,8 @@
 """Physics of the core: forces, stress, noise, dissipation."""
 
+import activevertex as av
 import numpy as np
 import pytest
-
-import activevertex as av
 from activevertex import testing
 
 
@@ -64,7 +63,7 @@ def test_free_vertex_diffusion_msd_is_4_m_over_eta_t(eta):
     sim = av.Simulation(t0, model, motility=m, t1_length=0.0, t2_area=0.0, seed=11)
     box = np.array(t0.box[:2])
     start = t0.vertices
-    for k, duration in enumerate([0.5, 0.5]):
+    for duration in [0.5, 0.5]:
         sim.run(duration)
         d = sim.tissue.vertices - start
         d -= np.round(d / box) * box

@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-
 from activevertex.protocols import pulsed
 
 TINY = dict(n_cells=64, aspect=0.25, modes=(1, 2, 4), long_mode=1, short_mode=4, cycles=3, relax_time=10.0,

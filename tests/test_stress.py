@@ -14,10 +14,9 @@ import importlib.util
 import sys
 from pathlib import Path
 
+import activevertex as av
 import numpy as np
 import pytest
-
-import activevertex as av
 
 _PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "stress_test.py"
 _spec = importlib.util.spec_from_file_location("_stress_test", _PATH)

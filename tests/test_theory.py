@@ -4,9 +4,8 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-
 from activevertex import theory as th
+from scipy.integrate import solve_ivp
 
 # (E, eta1, eta2, tau_on, tau_off, k0, f0): generic; tau_on << tau_2; tau_on >> tau_2;
 # fast flow (tau_1 < tau_on); no off-phase; negative force.
@@ -46,7 +45,7 @@ def network(t, model, *, k0, tau_on, tau_off, f0, u_spring0=0.0):
     for t0, t1 in zip(edges[:-1], edges[1:]):
         force = c * th.pulse_train(0.5 * (t0 + t1), tau_on, tau_off)
         inside = (t >= t0) & (t <= t1)
-        sol = solve_ivp(lambda _, u: [force / model.eta1, (force - model.E * u[1]) / model.eta2],
+        sol = solve_ivp(lambda _, u, force=force: [force / model.eta1, (force - model.E * u[1]) / model.eta2],
                         (t0, t1), y, method="DOP853", rtol=1e-12, atol=1e-16, dense_output=True)
         if inside.any():
             out[inside] = sol.sol(t[inside]).sum(axis=0)
@@ -269,7 +268,9 @@ def test_friction_exponent_is_the_local_slope_and_below_two():
     m = th.TwoTimescaleModel(E=1.0, eta1=2.0, eta2=1.0)
     k = np.array([0.3, 1.0, 3.0])
     h = 1e-6
-    d = lambda kk: th.drift_with_friction(m, k0=kk, tau_on=1.0, friction=2.0)
+    def d(kk):
+        return th.drift_with_friction(m, k0=kk, tau_on=1.0, friction=2.0)
+
     slope = [-(np.log(d(x * (1 + h))) - np.log(d(x * (1 - h)))) / (np.log(1 + h) - np.log(1 - h)) for x in k]
     np.testing.assert_allclose(th.friction_exponent(k, 2.0, 2.0), slope, rtol=1e-6)
     assert np.all(th.friction_exponent(k, 2.0, 2.0) < 2.0)

@@ -63,7 +63,7 @@ def finite_difference_forces(tissue: Tissue, model: Model, h: float = 1e-6) -> n
     rings = _unwrapped_rings(tissue)
     cells = tissue.cells
     f = np.zeros((tissue.n_vertices, 2))
-    for c, (ring, p) in enumerate(zip(cells, rings)):
+    for ring, p in zip(cells, rings):
         for k, v in enumerate(ring):
             for a in range(2):
                 plus, minus = p.copy(), p.copy()
@@ -73,7 +73,7 @@ def finite_difference_forces(tissue: Tissue, model: Model, h: float = 1e-6) -> n
     v = tissue.vertices
     for a, b in _boundary_edges(tissue):  # free tissues only; d|b − a|/da = −û
         for k in range(2):
-            for s_, idx in ((1.0, a), (-1.0, b)):
+            for idx in (a, b):
                 plus, minus = v.copy(), v.copy()
                 plus[idx, k] += h
                 minus[idx, k] -= h

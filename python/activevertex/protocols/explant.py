@@ -117,9 +117,9 @@ from typing import Any
 import numpy as np
 
 from activevertex import _progress, analysis
+from activevertex._json import jsonable
 from activevertex.model import Model
 from activevertex.motility import ExponentialGradient
-from activevertex._json import jsonable
 from activevertex.protocols._runner import RecordedRun
 from activevertex.tissue import Tissue
 
