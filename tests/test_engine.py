@@ -163,6 +163,13 @@ def test_bad_meshes_get_clear_errors(kwargs, match):
         av.Tissue.from_arrays(**kwargs)
 
 
+@pytest.mark.parametrize("n_cells, aspect, need", [(10, 8.0, 98), (6, 1.0, 13), (40, 0.1, 123)])
+def test_too_narrow_periodic_voronoi_box_says_how_many_cells(n_cells, aspect, need):
+    with pytest.raises(ValueError, match=rf"n_cells: .*3\.5 cells across.*n_cells >= {need}"):
+        av.Tissue.voronoi(n_cells, aspect=aspect, periodic=True)
+    assert av.Tissue.voronoi(need, aspect=aspect, periodic=True).n_cells == need
+
+
 @pytest.mark.parametrize("kwargs, match", [
     (dict(dt=0.0), "dt"), (dict(dt=-1.0), "dt"), (dict(dt=float("inf")), "dt"),
     (dict(motility=-0.1), "motility"), (dict(motility="high"), "motility"),

@@ -98,12 +98,16 @@ class Tissue:
             raise ValueError(f"shape must be 'rectangle' or 'disc', got {shape!r}")
         if isinstance(relax, bool) or not isinstance(relax, (int, np.integer)) or relax < 0:
             raise ValueError(f"relax must be a non-negative integer, got {relax!r}")
-        if periodic and n_cells < 9:
-            raise ValueError("a periodic Voronoi tissue needs n_cells >= 9")
         rng = np.random.default_rng(seed)
         if periodic:
             ly = np.sqrt(n_cells / aspect)
             lx = aspect * ly
+            if min(lx, ly) < 3.5:
+                # The Voronoi cells of a box narrower than about 3.5 cells wrap onto themselves.
+                need = int(np.ceil(12.25 * max(aspect, 1 / aspect)))
+                raise ValueError(f"n_cells: a periodic Voronoi tissue needs at least 3.5 cells across its box's "
+                                 f"shorter side; n_cells={n_cells}, aspect={aspect:g} gives {min(lx, ly):.2f}. "
+                                 f"Use n_cells >= {need} at this aspect")
             pts = rng.uniform((0, 0), (lx, ly), size=(n_cells, 2))
             verts, rings = _periodic_voronoi(pts, lx, ly, relax)
             return cls.from_arrays(verts, rings, box=(lx, ly))
