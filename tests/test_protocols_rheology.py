@@ -262,6 +262,30 @@ def test_oscillatory_shear_is_the_same_on_worker_processes(tiny_periodic):
     assert [row["motility"] for row in two.linear["rows"]] == [0.01]
 
 
+def test_min_omega_skips_low_frequencies_of_one_motility(tiny_periodic):
+    """Frequencies below a motility's min_omega are not run (NaN); the others are bitwise the
+    runs of the full sweep (seeds depend on motility and member only)."""
+    kw = dict(strain_amplitude=0.05, members=1, transient=2.0, periods=1, age_time=2.0, tissues=tiny_periodic,
+              linear_check=False)
+    full = rh.oscillatory_shear([0.005, 0.01], [0.5, 1.0, 2.0], **kw)
+    part = rh.oscillatory_shear([0.005, 0.01], [0.5, 1.0, 2.0], min_omega=[0.5, 1.0], **kw)
+    assert np.all(np.isnan(part.storage[1, :1])) and np.all(np.isfinite(part.storage[1, 1:]))
+    np.testing.assert_array_equal(part.storage[:, 1:], full.storage[:, 1:])
+    np.testing.assert_array_equal(part.loss[0], full.loss[0])
+    with pytest.raises(ValueError, match="min_omega"):
+        rh.oscillatory_shear([0.005, 0.01], [0.5, 1.0], min_omega=[0.5], **kw)
+    with pytest.raises(ValueError, match="min_omega"):
+        rh.oscillatory_shear([0.005], [0.5, 1.0], min_omega=3.0, **kw)
+
+
+def test_crossover_uses_the_swept_frequencies_only():
+    w = np.array([0.1, 0.2, 0.4, 0.8])
+    g1, g2 = np.array([np.nan, 1.0, 2.0, 4.0]), np.array([np.nan, 2.0, 1.5, 1.0])
+    wc = rh._crossover(w, g1, g2)
+    assert 0.2 < wc < 0.4
+    assert np.isnan(rh._crossover(w, np.array([1.0, np.nan, 2.0, 4.0]), np.array([2.0, 1.0, 1.5, 1.0])))
+
+
 def test_bad_input_is_rejected(tiny_periodic):
     with pytest.raises(ValueError, match="geometry"):
         rh.stress_relaxation(0.0, geometry="box")

@@ -80,9 +80,9 @@ def reproduce(names: list[str], out: pathlib.Path, quick: bool, *, workers: int 
 
     first = [n for n in names if n != "fig3"]
     alone = workers == 1 and scheduler is None
-    # Figs. 1 and 2 spread their own protocols and members over every worker, so the cores
-    # stay busy once the shorter figures beside them are done (processes on a local machine;
-    # in sequence on a Dask worker, which may not start processes).
+    # The figures of a phase all start at once; figs. 1 and 2 spread their own protocols and
+    # members over every worker, so the cores stay busy to the end (processes on a local
+    # machine; in sequence on a Dask worker, which may not start processes).
     phases = [[member(n, 1 if n == "fig4" else workers, alone or len(first) == 1) for n in first]] if first else []
     if "fig3" in names:  # after fig2 (its timescales); alone, so it gets every worker
         phases.append([member("fig3", workers, True)])
@@ -91,7 +91,7 @@ def reproduce(names: list[str], out: pathlib.Path, quick: bool, *, workers: int 
     for phase in phases:
         many = len(phase) > 1 and (workers > 1 or scheduler)
         res = run_ensemble(phase, members_dir, executor=None if many else "serial",
-                           workers=min(workers, len(phase)) if many else None, scheduler=scheduler if many else None,
+                           workers=len(phase) if many else None, scheduler=scheduler if many else None,
                            retries=0, progress=progress)
         for m, r in zip(phase, res.results):
             if r is not None:

@@ -15,7 +15,9 @@ M ≲ 0.002 (stress plateaus, T1 rate < 0.01 per cell per unit time) and a fluid
 which spans solid to fluid; the oscillatory sweep uses M = 0.005–0.013, for which the
 G′ = G″ crossover (τ_V ≈ 20–50) lies inside an affordable sweep (ω ≥ 0.01 in quick mode:
 one period ≤ 630 time units); at M = 0.003 it is below ω ≈ 0.01 (τ_V ≳ 100), which only
-the paper-scale run reaches.
+the paper-scale run reaches. The paper-scale sweep runs ω = 0.003 (a period of 2100 time
+units, a third of its cost) only at the two lower motilities: at M ≥ 0.008 the crossover is at
+ω ≈ 0.04 and G'' > G' already at ω = 0.01 (``min_omega``).
 
 Quick-mode budget (about 2 minutes of one core). The ± pairs (antisymmetric) are kept: at
 low frequency they remove the tissue's slowly ageing own stress, which otherwise dominates
@@ -55,6 +57,7 @@ FULL = {
     "relax": {"motility": [0.001, 0.002, 0.003, 0.005, 0.0075, 0.01], "strain": 0.1, "duration": 600.0, "members": 8,
                "n_cells": 100, "age_time": 200.0, "n_samples": 160},
     "osc": {"motility": [0.003, 0.005, 0.008, 0.013], "omega": [0.003, 0.01, 0.02, 0.05, 0.1, 0.3, 1.0],
+             "min_omega": [0.003, 0.003, 0.01, 0.01],
              "strain_amplitude": 0.05, "members": [4, 4, 6, 8], "n_cells": 100, "window": 600.0, "transient": 150.0,
              "age_time": 200.0, "linear_motility": None, "linear_factor": 2.0},
 }
@@ -129,13 +132,19 @@ def findings(sr: rh.StressRelaxation, osc: rh.OscillatoryShear) -> dict[str, Any
     stress: linear in y against log M, since it may be ≤ 0) below zero by more than two of its
     standard errors, with no neighbouring pair rising significantly; strict pairwise order is
     reported beside it (``strictly_decreasing``), but noisy ensemble numbers are not required
-    to have it. "G'' > G' at low ω" (and "G' > G'' at high ω") holds when the difference
+    to have it. "G'' > G' at low ω" (at each motility's lowest swept frequency; "G' > G'' at
+    high ω" at the highest) holds when the difference
     exceeds two combined standard errors at every motility (``z``; the point estimates alone:
     ``point_estimates_hold``). The residual-stress verdict uses the late-time stress (see its
     ``measure``). Biphasic: :attr:`StressRelaxation.biphasic` at every motility.
     """
-    # G'' − G' at the lowest and G' − G'' at the highest frequency, in standard errors.
-    z_low = (osc.loss[:, 0] - osc.storage[:, 0]) / np.hypot(osc.storage_err[:, 0], osc.loss_err[:, 0])
+    # G'' − G' at the lowest frequency swept at each motility and G' − G'' at the highest, in
+    # standard errors.
+    rows = np.arange(osc.motility.size)
+    low = np.argmax(np.isfinite(osc.storage), axis=1)
+    g1_low, g2_low = osc.storage[rows, low], osc.loss[rows, low]
+    e1_low, e2_low = osc.storage_err[rows, low], osc.loss_err[rows, low]
+    z_low = (g2_low - g1_low) / np.hypot(e1_low, e2_low)
     z_high = (osc.storage[:, -1] - osc.loss[:, -1]) / np.hypot(osc.storage_err[:, -1], osc.loss_err[:, -1])
     td = osc.tan_delta
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -164,9 +173,8 @@ def findings(sr: rh.StressRelaxation, osc: rh.OscillatoryShear) -> dict[str, Any
             residual_stress=sr.residual_stress, residual_stress_err=sr.residual_stress_err,
             trend_late_stress_vs_log_M=late, trend_residual_vs_log_M=residual),
         "loss_exceeds_storage_at_low_omega": finding(
-            bool(np.all(z_low > 2)), "G'' > G' at low frequency (fluid-like)", "2d", omega=float(osc.omega[0]),
-            motility=osc.motility, storage=osc.storage[:, 0], loss=osc.loss[:, 0],
-            storage_err=osc.storage_err[:, 0], loss_err=osc.loss_err[:, 0], z=z_low,
+            bool(np.all(z_low > 2)), "G'' > G' at low frequency (fluid-like)", "2d", omega=osc.omega[low],
+            motility=osc.motility, storage=g1_low, loss=g2_low, storage_err=e1_low, loss_err=e2_low, z=z_low,
             point_estimates_hold=bool(np.all(z_low > 0)), test="G'' - G' > 2 standard errors at every motility"),
         "storage_exceeds_loss_at_high_omega": finding(
             bool(np.all(z_high > 2)), "G' > G'' at high frequency (solid-like)", "2d", omega=float(osc.omega[-1]),

@@ -1143,10 +1143,11 @@ class OscillatoryShear:
 def _sweep_member(*, i: int, k: int, m: float, scheds: list[_Schedule], tissue: Tissue, geometry: str,
                   model: Model, clamp_depth: float, bulk_fraction: float, dt: float, t1_length: float,
                   threads: int | None, age_time: float, antisymmetric: bool, eps0: float, seed: int,
-                  retries: int, linear: tuple[int, float] | None) -> dict[str, Any]:
+                  retries: int, swept: list[bool], linear: tuple[int, float] | None) -> dict[str, Any]:
     """Member ``k`` of motility ``i`` of :func:`oscillatory_shear` (a task: module level,
     picklable arguments): the stress at every frequency, ``(t, antisymmetric half, symmetric
-    half or None, T1 rate)`` each, and at the linear-regime check ``(j, ε)`` if given. The
+    half or None, T1 rate)`` each (None where not ``swept``), and at the linear-regime check
+    ``(j, ε)`` if given. The
     tissue is aged once per noise seed; the seeds depend on ``(i, k)``, not on where it runs."""
     signs = (1.0, -1.0) if antisymmetric else (1.0,)
     aged_cache: dict[int, tuple[_Cell, Tissue]] = {}
@@ -1176,7 +1177,10 @@ def _sweep_member(*, i: int, k: int, m: float, scheds: list[_Schedule], tissue: 
         return tt, anti, sym, t1c / len(signs) / tissue.n_cells / tt[-1]
 
     base, failures, series = _seed(seed, 17, i, k), 0, []
-    for sch in scheds:
+    for sch, run in zip(scheds, swept):
+        if not run:
+            series.append(None)
+            continue
         r, f = _run_with_retries(lambda s, sch=sch: one(sch, eps0, s), base, retries)
         series.append(r)
         failures += f
@@ -1196,7 +1200,7 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
                       sample_every: float = 0.25, min_samples: int = 40,
                       antisymmetric: bool = True, lowpass: float | None = 4.0,
                       linear_check: bool = True, linear_factor: float = 0.5, omega_linear: float | None = None,
-                      linear_motility: Any = None,
+                      linear_motility: Any = None, min_omega: Any = None,
                       crossing: str = "last", clamp_depth: float = 1.0, bulk_fraction: float = 0.5,
                       seed: int = 0, threads: int | None = 1, retries: int = 2,
                       tissues: Sequence[Tissue] | None = None, workers: int | None = None) -> OscillatoryShear:
@@ -1254,6 +1258,11 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
         Cut-off of the study's low-pass filter as a multiple of ω (None: skip).
     linear_check, linear_factor, omega_linear, linear_motility
         See above.
+    min_omega : float or sequence of float, optional
+        Per motility (same order as ``motility``): requested frequencies below it are not run
+        for that motility, and its moduli there are NaN (a fluid's lowest frequencies add
+        nothing once its crossover is well inside the sweep). The crossover and its error use
+        the frequencies swept.
     crossing : {"last", "first"}
         Which G' = G'' crossing defines ω_c when noise makes several: the highest upward
         crossing (default; the onset of the elastic regime, bracketed by the best-measured
@@ -1293,6 +1302,17 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
     mot = raw[order]
     nmem = _members(members, mot.size)
     nmem = [nmem[i] for i in order]
+    if min_omega is None:
+        w_min = np.zeros(mot.size)
+    else:
+        w_min = np.broadcast_to(np.asarray(min_omega, dtype=float), raw.shape)[order] if np.ndim(min_omega) == 0 \
+            or np.shape(min_omega) == raw.shape else None
+        if w_min is None or not np.all(np.isfinite(w_min)):
+            raise ValueError(f"min_omega must be a number or one per motility ({raw.size}), got {min_omega!r}")
+        if np.any(w_min > w_req.max() * (1 + 1e-12)):
+            raise ValueError(f"min_omega: every motility needs a requested frequency >= its min_omega, got "
+                             f"{min_omega!r} for omega up to {w_req.max():g}")
+    swept = w_req[None, :] >= w_min[:, None] * (1 - 1e-12)   # (n_m, n_w)
     if window is not None:
         window = _positive("window", window)
     scheds = [_schedule(float(w), dt, int(periods), transient, sample_every, int(min_samples),
@@ -1315,12 +1335,16 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
             jl = int(np.argmin(np.abs(np.log(w_req) - math.log(_positive("omega_linear", omega_linear)))))
         check = mot if linear_motility is None else _motilities(linear_motility)
         linear_at = (jl, eps0 * _positive("linear_factor", linear_factor), check)
+        if any(np.isclose(check, m, rtol=1e-12, atol=0).any() and not swept[i, jl] for i, m in enumerate(mot)):
+            raise ValueError(f"min_omega: the linear-regime check at omega = {w_req[jl]:g} is below min_omega of a "
+                             "checked motility; lower its min_omega or set omega_linear or linear_motility")
     common = {"scheds": scheds, "geometry": geometry, "model": model, "clamp_depth": clamp_depth,
               "bulk_fraction": bulk_fraction, "dt": dt, "t1_length": t1_length, "threads": threads,
               "age_time": age_time, "antisymmetric": antisymmetric, "eps0": eps0, "seed": seed, "retries": retries}
     checked = [linear_at is not None and bool(np.any(np.isclose(linear_at[2], m, rtol=1e-12, atol=0))) for m in mot]
     index = [(i, k) for i in range(nm) for k in range(nmem[i])]
-    tasks = [dict(common, i=i, k=k, m=float(mot[i]), tissue=tissues[k], linear=linear_at[:2] if checked[i] else None)
+    tasks = [dict(common, i=i, k=k, m=float(mot[i]), tissue=tissues[k], swept=swept[i].tolist(),
+                  linear=linear_at[:2] if checked[i] else None)
              for i, k in index]
     done = dict(zip(index, map_tasks(_sweep_member, tasks, workers, "oscillatory shear")))
     failures = sum(r["failures"] for r in done.values())
@@ -1335,6 +1359,8 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
     mem2 = np.full((nm, nw, max(nmem)), np.nan)
     for i in range(nm):
         for j, sch in enumerate(scheds):
+            if not swept[i, j]:
+                continue
             series, rates, noise2 = [], [], []
             for k in range(nmem[i]):
                 tt, ss, sym, rate = done[i, k]["series"][j]
@@ -1387,7 +1413,7 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
                   "t1_length": t1_length, "relax_time": relax_time, "age_time": age_time, "sample_every": sample_every,
                   "min_samples": int(min_samples), "samples_per_period": [s.samples for s in scheds],
                   "sample_steps": [s.sample_steps for s in scheds], "imposed_by": "Simulation.set_shear",
-                  "omega_requested": w_req.tolist(), "crossing": crossing, "antisymmetric": antisymmetric,
+                  "omega_requested": w_req.tolist(), "min_omega": w_min.tolist(), "crossing": crossing, "antisymmetric": antisymmetric,
                   "lowpass": lowpass, "seed": seed,
                   "model": repr(model), "diverged_and_rerun": failures}
     return OscillatoryShear(
@@ -1406,6 +1432,8 @@ def _crossover(w: np.ndarray, g1: np.ndarray, g2: np.ndarray, crossing: str = "l
     moduli are smallest and noisiest, can add spurious crossing pairs there; the last upward
     crossing is bracketed by the best-measured points. Both interpolate the same way (in
     log ω of log(G'/G''))."""
+    swept = np.isfinite(w) & ~(np.isnan(g1) & np.isnan(g2))   # frequencies not run are NaN in both
+    w, g1, g2 = w[swept], g1[swept], g2[swept]
     if w.size < 2 or not (np.all(np.isfinite(g1)) and np.all(np.isfinite(g2))):
         return math.nan
     if crossing == "first":
@@ -1427,12 +1455,13 @@ def _crossover_bootstrap(w, G1, G2, E1, E2, seed: int, draws: int = 400,
     nm = G1.shape[0]
     err, frac = np.full(nm, np.nan), np.full(nm, np.nan)
     for i in range(nm):
-        if w.size < 2 or not (np.all(np.isfinite(E1[i])) and np.all(np.isfinite(E2[i]))):
+        ok = ~(np.isnan(G1[i]) & np.isnan(G2[i]))   # the frequencies swept at this motility
+        if ok.sum() < 2 or not (np.all(np.isfinite(E1[i][ok])) and np.all(np.isfinite(E2[i][ok]))):
             continue
         taus = []
         for _ in range(draws):
-            g1 = G1[i] + E1[i] * rng.standard_normal(w.size)
-            g2 = G2[i] + E2[i] * rng.standard_normal(w.size)
+            g1 = np.where(ok, G1[i] + np.nan_to_num(E1[i]) * rng.standard_normal(w.size), np.nan)
+            g2 = np.where(ok, G2[i] + np.nan_to_num(E2[i]) * rng.standard_normal(w.size), np.nan)
             wc = _crossover(w, g1, g2, crossing)
             if math.isfinite(wc):
                 taus.append(1.0 / wc)
