@@ -163,11 +163,11 @@ def test_bad_meshes_get_clear_errors(kwargs, match):
         av.Tissue.from_arrays(**kwargs)
 
 
-@pytest.mark.parametrize("n_cells, aspect, need", [(10, 8.0, 98), (6, 1.0, 13), (40, 0.1, 123)])
-def test_too_narrow_periodic_voronoi_box_says_how_many_cells(n_cells, aspect, need):
-    with pytest.raises(ValueError, match=rf"n_cells: .*3\.5 cells across.*n_cells >= {need}"):
-        av.Tissue.voronoi(n_cells, aspect=aspect, periodic=True)
-    assert av.Tissue.voronoi(need, aspect=aspect, periodic=True).n_cells == need
+@pytest.mark.parametrize("n_cells, aspect, seed, need", [(10, 8.0, 0, 98), (72, 8.0, 1, 98), (20, 20.0, 0, 245)])
+def test_too_narrow_periodic_voronoi_box_says_how_many_cells(n_cells, aspect, seed, need):
+    with pytest.raises(ValueError, match=rf"n_cells: .*too narrow.*n_cells >= {need}"):
+        av.Tissue.voronoi(n_cells, aspect=aspect, periodic=True, seed=seed)
+    assert av.Tissue.voronoi(need, aspect=aspect, periodic=True, seed=seed).n_cells == need
 
 
 @pytest.mark.parametrize("kwargs, match", [

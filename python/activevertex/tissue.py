@@ -102,15 +102,19 @@ class Tissue:
         if periodic:
             ly = np.sqrt(n_cells / aspect)
             lx = aspect * ly
-            if min(lx, ly) < 3.5:
-                # The Voronoi cells of a box narrower than about 3.5 cells wrap onto themselves.
-                need = int(np.ceil(12.25 * max(aspect, 1 / aspect)))
-                raise ValueError(f"n_cells: a periodic Voronoi tissue needs at least 3.5 cells across its box's "
-                                 f"shorter side; n_cells={n_cells}, aspect={aspect:g} gives {min(lx, ly):.2f}. "
-                                 f"Use n_cells >= {need} at this aspect")
             pts = rng.uniform((0, 0), (lx, ly), size=(n_cells, 2))
             verts, rings = _periodic_voronoi(pts, lx, ly, relax)
-            return cls.from_arrays(verts, rings, box=(lx, ly))
+            try:
+                return cls.from_arrays(verts, rings, box=(lx, ly))
+            except ValueError as e:
+                if min(lx, ly) >= 3.5:
+                    raise
+                # In a box narrower than about 3.5 cells a Voronoi cell can wrap onto itself.
+                need = int(np.ceil(12.25 * max(aspect, 1 / aspect)))
+                raise ValueError(f"n_cells: this periodic Voronoi tissue is too narrow ({min(lx, ly):.2f} cells across "
+                                 f"its box's shorter side; n_cells={n_cells}, aspect={aspect:g}, seed={seed}), so its "
+                                 f"cells wrap onto themselves. Use n_cells >= {need} at this aspect (3.5 cells "
+                                 f"across) or another seed") from e
         # Free: cut from a periodic tissue with a margin of three cell rows on each side.
         h = np.sqrt(n_cells / aspect) if shape == "rectangle" else 2 * np.sqrt(n_cells / np.pi)
         w = aspect * h if shape == "rectangle" else h
