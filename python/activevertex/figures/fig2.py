@@ -16,8 +16,9 @@ which spans solid to fluid; the oscillatory sweep uses M = 0.005–0.013, for wh
 G′ = G″ crossover (τ_V ≈ 20–50) lies inside an affordable sweep (ω ≥ 0.01 in quick mode:
 one period ≤ 630 time units); at M = 0.003 it is below ω ≈ 0.01 (τ_V ≳ 100), which only
 the paper-scale run reaches. The paper-scale sweep runs ω = 0.003 (a period of 2100 time
-units, a third of its cost) only at the two lower motilities: at M ≥ 0.008 the crossover is at
-ω ≈ 0.04 and G'' > G' already at ω = 0.01 (``min_omega``).
+units, a third of its cost) only at the two lower motilities (``min_omega``): at M ≥ 0.008
+the crossover is at ω ≈ 0.04, far above it. The price is a weaker low-frequency check there:
+G'' − G' is +1.1σ / +1.2σ at ω = 0.01, where it was +3.0σ / +2.4σ at ω = 0.003.
 
 Quick-mode budget (about 2 minutes of one core). The ± pairs (antisymmetric) are kept: at
 low frequency they remove the tissue's slowly ageing own stress, which otherwise dominates
