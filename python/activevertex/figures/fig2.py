@@ -15,10 +15,11 @@ M ≲ 0.002 (stress plateaus, T1 rate < 0.01 per cell per unit time) and a fluid
 which spans solid to fluid; the oscillatory sweep uses M = 0.005–0.013, for which the
 G′ = G″ crossover (τ_V ≈ 20–50) lies inside an affordable sweep (ω ≥ 0.01 in quick mode:
 one period ≤ 630 time units); at M = 0.003 it is below ω ≈ 0.01 (τ_V ≳ 100), which only
-the paper-scale run reaches. The paper-scale sweep runs ω = 0.003 (a period of 2100 time
-units, a third of its cost) only at the two lower motilities (``min_omega``): at M ≥ 0.008
-the crossover is at ω ≈ 0.04, far above it. The price is a weaker low-frequency check there:
-G'' − G' is +1.1σ / +1.2σ at ω = 0.01, where it was +3.0σ / +2.4σ at ω = 0.003.
+the paper-scale run reaches. Its lowest frequency, ω = 0.003 (a period of 2100 time units),
+costs a third of the sweep; it is run at every motility. Skipping it at M ≥ 0.008
+(``min_omega=[0.003, 0.003, 0.01, 0.01]``, whose crossover is at ω ≈ 0.04) saves about 4
+minutes of the full reproduction but weakens the low-frequency check there: G'' − G' is
++1.1σ / +1.2σ at ω = 0.01 against +3.0σ / +2.4σ at ω = 0.003.
 
 Quick-mode budget (about 2 minutes of one core). The ± pairs (antisymmetric) are kept: at
 low frequency they remove the tissue's slowly ageing own stress, which otherwise dominates
@@ -58,7 +59,6 @@ FULL = {
     "relax": {"motility": [0.001, 0.002, 0.003, 0.005, 0.0075, 0.01], "strain": 0.1, "duration": 600.0, "members": 8,
                "n_cells": 100, "age_time": 200.0, "n_samples": 160},
     "osc": {"motility": [0.003, 0.005, 0.008, 0.013], "omega": [0.003, 0.01, 0.02, 0.05, 0.1, 0.3, 1.0],
-             "min_omega": [0.003, 0.003, 0.01, 0.01],
              "strain_amplitude": 0.05, "members": [4, 4, 6, 8], "n_cells": 100, "window": 600.0, "transient": 150.0,
              "age_time": 200.0, "linear_motility": None, "linear_factor": 2.0},
 }
