@@ -17,7 +17,7 @@ G′ = G″ crossover (τ_V ≈ 20–50) lies inside an affordable sweep (ω ≥
 one period ≤ 630 time units); at M = 0.003 it is below ω ≈ 0.01 (τ_V ≳ 100), which only
 the paper-scale run reaches. Its lowest frequency, ω = 0.003 (a period of 2100 time units),
 costs a third of the sweep; it is run at every motility. Skipping it at M ≥ 0.008
-(``min_omega=[0.003, 0.003, 0.01, 0.01]``, whose crossover is at ω ≈ 0.04) saves about 4
+(``min_omega=[0.003, 0.003, 0.01, 0.01]``, whose crossover is at ω ≈ 0.04) saves about 5
 minutes of the full reproduction but weakens the low-frequency check there: G'' − G' is
 +1.1σ / +1.2σ at ω = 0.01 against +3.0σ / +2.4σ at ω = 0.003.
 
