@@ -359,6 +359,16 @@ class _Cell:
             sim.clamp(self.clamped)
         return sim
 
+    def aged(self, tissue: Tissue, motility: float, noise_seed: int, age_time: float, dt: float,
+             t1_length: float, threads: int | None) -> Tissue:
+        """``tissue`` after ``age_time`` at ``motility`` (unchanged if either is 0), seeded by
+        ``noise_seed``: the state a protocol starts its strain from."""
+        if age_time <= 0 or motility <= 0:
+            return tissue
+        pre = self.simulation(tissue, motility, _seed(noise_seed, 2), dt, t1_length, threads)
+        pre.run(_steps(age_time, dt) * dt)
+        return pre.tissue
+
     @property
     def mode(self) -> str:
         """The :meth:`Simulation.set_shear` mode of this geometry."""
@@ -881,11 +891,7 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
 
             def one(noise_seed: int, base=base, m=float(m)):
                 cell = _Cell(base, geometry, model, clamp_depth, bulk_fraction)
-                aged = base
-                if age_time > 0 and m > 0:
-                    pre = cell.simulation(base, m, _seed(noise_seed, 2), dt, t1_length, threads)
-                    pre.run(_steps(age_time, dt) * dt)
-                    aged = pre.tissue
+                aged = cell.aged(base, m, noise_seed, age_time, dt, t1_length, threads)
                 out, t1c = [], 0
                 for sgn in signs:
                     sim = cell.simulation(aged, m, _seed(noise_seed, 3), dt, t1_length, threads)
@@ -1155,12 +1161,7 @@ def _sweep_member(*, i: int, k: int, m: float, scheds: list[_Schedule], tissue: 
     def aged_tissue(noise_seed: int) -> tuple[_Cell, Tissue]:
         if noise_seed not in aged_cache:
             cell = _Cell(tissue, geometry, model, clamp_depth, bulk_fraction)
-            aged = tissue
-            if age_time > 0 and m > 0:
-                pre = cell.simulation(tissue, m, _seed(noise_seed, 2), dt, t1_length, threads)
-                pre.run(_steps(age_time, dt) * dt)
-                aged = pre.tissue
-            aged_cache[noise_seed] = (cell, aged)
+            aged_cache[noise_seed] = (cell, cell.aged(tissue, m, noise_seed, age_time, dt, t1_length, threads))
         return aged_cache[noise_seed]
 
     def one(sch: _Schedule, amp: float, noise_seed: int):
