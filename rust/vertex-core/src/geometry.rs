@@ -124,9 +124,21 @@ impl Space for PeriodicBox {
     }
     #[inline]
     fn wrap(&self, p: Vec2) -> Vec2 {
-        // Fast path: a point already inside, the usual case after a small move.
-        let s = p.x - p.y * self.tilt / self.ly;
-        if p.y >= 0.0 && p.y < self.ly && s >= 0.0 && s < self.lx { p } else { PeriodicBox::wrap(self, p) }
+        // Fast path: a point already inside, the usual case after a small move. Without tilt
+        // `s = p.x` exactly, and the division (on every vertex of every step) is skipped.
+        if p.y >= 0.0 && p.y < self.ly {
+            if self.tilt == 0.0 {
+                if p.x >= 0.0 && p.x < self.lx {
+                    return p;
+                }
+            } else {
+                let s = p.x - p.y * self.tilt / self.ly;
+                if s >= 0.0 && s < self.lx {
+                    return p;
+                }
+            }
+        }
+        PeriodicBox::wrap(self, p)
     }
     fn refreshed(self, current: Option<PeriodicBox>) -> Self {
         current.unwrap_or(self)

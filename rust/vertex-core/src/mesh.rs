@@ -11,7 +11,7 @@ use crate::error::{Error, Result, invalid};
 use crate::geometry::{PeriodicBox, Plane, Space, Vec2, is_simple, segments_intersect, signed_area};
 
 /// A vertex mesh of polygonal cells.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct Mesh {
     pub(crate) pos: Vec<Vec2>,
     pub(crate) vertex_ids: Vec<u64>,
@@ -22,6 +22,34 @@ pub struct Mesh {
     pub(crate) space: Option<PeriodicBox>,
     pub(crate) next_vertex_id: u64,
     pub(crate) next_cell_id: u64,
+}
+
+impl Clone for Mesh {
+    fn clone(&self) -> Self {
+        Self {
+            pos: self.pos.clone(),
+            vertex_ids: self.vertex_ids.clone(),
+            cells: self.cells.clone(),
+            cell_ids: self.cell_ids.clone(),
+            vcells: self.vcells.clone(),
+            space: self.space,
+            next_vertex_id: self.next_vertex_id,
+            next_cell_id: self.next_cell_id,
+        }
+    }
+
+    /// A copy into `self` that keeps its allocations (the rings' included): the undo copy a
+    /// simulation takes before a move with folds costs no allocation in steady state.
+    fn clone_from(&mut self, source: &Self) {
+        self.pos.clone_from(&source.pos);
+        self.vertex_ids.clone_from(&source.vertex_ids);
+        self.cells.clone_from(&source.cells);
+        self.cell_ids.clone_from(&source.cell_ids);
+        self.vcells.clone_from(&source.vcells);
+        self.space = source.space;
+        self.next_vertex_id = source.next_vertex_id;
+        self.next_cell_id = source.next_cell_id;
+    }
 }
 
 fn mesh_err(msg: String) -> Error {

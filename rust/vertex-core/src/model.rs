@@ -42,6 +42,13 @@ pub struct CellGeometry {
     /// `i+1` can cross only if the absolute turns at corners `i−1, i, i+1` add up to at least π
     /// (Fenchel: a closed polygon turns by at least 2π in total). Conservative like `fold_edges`.
     pub fold_tips: u64,
+    /// Whether the ring can fail to be a simple polygon: it has a corner that does not turn
+    /// left (`û_{i−1} × û_i ≤ 0`, a zero-length edge included), or its edge directions wind
+    /// around more than once. A closed ring whose every corner turns left and whose edge
+    /// direction turns once in total is a convex polygon, hence simple. The winding is the
+    /// number of times the edge direction passes angle 0 from below (`û_{i−1}.y < 0 ≤ û_i.y`),
+    /// exact when every turn is a left turn of less than π.
+    pub maybe_not_simple: bool,
 }
 
 impl Model {
@@ -218,7 +225,7 @@ pub fn cell_corner_forces(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGe
     let area = 0.5 * area2;
     let ka = -model.lam * (area - model.a0); // −2λ(A−A0) · ½
     let kp = -(2.0 * model.beta * perimeter + model.gamma);
-    let mut sharp = 0u64;
+    let (mut sharp, mut convex, mut winds) = (0u64, true, 0u32);
     // Cosines of the turns at the corners, for the fold masks (rings up to FOLD_RING only).
     let mut cos = [0.0f64; FOLD_RING];
     let corner = |p: Vec2, q: Vec2, u_prev: Vec2, u_next: Vec2| Vec2::new(q.y - p.y, p.x - q.x) * ka + (u_prev - u_next) * kp;
@@ -231,6 +238,8 @@ pub fn cell_corner_forces(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGe
         if c < 0.0 {
             sharp |= 1 << i.min(63);
         }
+        convex &= u_prev.perp(&u_next) > 0.0;
+        winds += u32::from(u_prev.y < 0.0 && u_next.y >= 0.0);
         let p = if i == 0 { r[n - 1] } else { r[i - 1] };
         out[i] = corner(p, r[i + 1], u_prev, u_next);
         u_prev = u_next;
@@ -240,9 +249,11 @@ pub fn cell_corner_forces(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGe
     if c < 0.0 {
         sharp |= 1 << (n - 1).min(63);
     }
+    convex &= u_prev.perp(&u_last) > 0.0;
+    winds += u32::from(u_prev.y < 0.0 && u_last.y >= 0.0);
     out[n - 1] = corner(r[n - 2], r[0], u_prev, u_last);
     let (fold_edges, fold_tips) = fold_masks(n, sharp, &cos, min_edge > 0.0);
-    CellGeometry { area, perimeter, min_edge, sharp, fold_edges, fold_tips }
+    CellGeometry { area, perimeter, min_edge, sharp, fold_edges, fold_tips, maybe_not_simple: !convex || winds > 1 }
 }
 
 /// Margin of the fold masks' angle tests (on sums of cosines, far above their rounding).

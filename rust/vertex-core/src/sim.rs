@@ -399,26 +399,28 @@ struct CellScan {
     area_sum: f64,
 }
 
-/// Whether ring `r` can fail to be a simple polygon: it has a corner that does not turn left
-/// (`e_{i−1} × e_i ≤ 0`), or its edge directions wind around more than once. A closed ring
-/// whose every corner turns left and whose edge direction turns once in total is a convex
-/// polygon, hence simple; so only rings flagged here need [`ring_crossing`]. O(n), no roots:
-/// the winding is the number of times the edge direction passes angle 0 from below
-/// (`e_{i−1}.y < 0 ≤ e_i.y`), exact when every turn is a left turn of less than π.
+/// Whether ring `r` (`n ≥ 3`) is star-shaped from its vertex mean `c`, with margin: every
+/// edge sees `c` on its left, `(r_i − c) × (r_{i+1} − c) > 10⁻¹² (|r_i − c|² + |r_{i+1} − c|²)`,
+/// and the angle of `r_i` about `c` winds once. Each edge then sweeps its own wedge about `c`
+/// (the angles increase by less than π per edge and by 2π in all), so no two edges meet but
+/// neighbours at their shared corner: a sufficient test of a simple polygon in O(n), which
+/// spares [`ring_crossing`] for nearly every non-convex cell of a tissue. The winding counts
+/// the passes of angle 0 from below (`y_i < 0 ≤ y_{i+1}` relative to `c`), exact when every
+/// step turns left by less than π.
 #[inline]
-fn may_self_intersect(r: &[Vec2]) -> bool {
+fn star_shaped(r: &[Vec2]) -> bool {
     let n = r.len();
-    let mut prev = r[0] - r[n - 1];
+    let c = r.iter().fold(Vec2::zeros(), |s, p| s + p) / n as f64;
+    let mut prev = r[n - 1] - c;
     let mut winds = 0u32;
-    for i in 0..n {
-        let next = if i + 1 == n { r[0] - r[i] } else { r[i + 1] - r[i] };
-        if prev.perp(&next) <= 0.0 {
-            return true;
-        }
+    let mut left = true;
+    for p in r {
+        let next = p - c;
+        left &= prev.perp(&next) > 1e-12 * (prev.norm_squared() + next.norm_squared());
         winds += u32::from(prev.y < 0.0 && next.y >= 0.0);
         prev = next;
     }
-    winds > 1
+    left && winds == 1
 }
 
 /// Two non-adjacent edges `(i, j)` (edge `i` is `r[i] → r[i+1]`) of ring `r` that meet, if any.
@@ -438,11 +440,12 @@ fn ring_crossing(r: &[Vec2]) -> Option<(usize, usize)> {
     None
 }
 
-/// The simple-polygon guard of one cell's ring (skipped when the local fold tests found a
-/// fold in it: the fold is resolved first and the cell scanned again).
+/// The simple-polygon guard of one cell's ring, for a ring that is not convex
+/// ([`CellGeometry::maybe_not_simple`]; skipped when the local fold tests found a fold in it:
+/// the fold is resolved first and the cell scanned again).
 #[inline]
 fn check_simple(r: &[Vec2], c: usize, scan: &mut CellScan) {
-    if scan.crossed.is_none() && may_self_intersect(r) {
+    if scan.crossed.is_none() && !star_shaped(r) {
         if let Some((i, j)) = ring_crossing(r) {
             scan.crossed = Some((c, i, j));
         }
@@ -544,6 +547,8 @@ pub struct Simulation {
     slots_shifted: bool,
     /// Vertex ids and positions before the current move, while its folds are resolved.
     pre_move: Option<(Vec<u64>, Vec<Vec2>)>,
+    /// The last undo copy of the mesh and `pre_move`'s buffers, kept for their allocations.
+    spare: Option<(Mesh, Vec<u64>, Vec<Vec2>)>,
     /// Moves rejected since the last accepted one.
     rejected_in_a_row: u64,
     /// Keep a copy of the mesh before every move, so that any failed move can be undone (set
@@ -614,6 +619,7 @@ impl Simulation {
             touched: Vec::new(),
             slots_shifted: false,
             pre_move: None,
+            spare: None,
             rejected_in_a_row: 0,
             undoable: false,
             undo_lost: false,
@@ -1427,18 +1433,29 @@ impl Simulation {
         }
         // Folds can fail to resolve (and a retaken step must be undoable): keep what is needed
         // to undo this move, and the positions before it by vertex id (for the fold guard).
-        let (mesh, counters, n_events) = (self.mesh.clone(), self.counters, self.events.len());
-        self.pre_move = Some((mesh.vertex_ids().to_vec(), self.kernel.trial.clone()));
+        let (mut mesh, mut ids, mut pos) = match self.spare.take() {
+            Some((mut mesh, ids, pos)) => {
+                mesh.clone_from(&self.mesh);
+                (mesh, ids, pos)
+            }
+            None => (self.mesh.clone(), Vec::new(), Vec::new()),
+        };
+        let (counters, n_events) = (self.counters, self.events.len());
+        ids.clone_from(&mesh.vertex_ids);
+        pos.clone_from(&self.kernel.trial);
+        self.pre_move = Some((ids, pos));
         let settled = self.settle(space, scan);
-        self.pre_move = None;
+        let (ids, pos) = self.pre_move.take().unwrap_or_default();
         match settled {
             Ok(()) => {
+                self.spare = Some((mesh, ids, pos));
                 applied(self);
                 Ok(())
             }
             Err(e) => {
                 let before_move = std::mem::take(&mut self.kernel.trial);
-                self.mesh = mesh;
+                std::mem::swap(&mut self.mesh, &mut mesh);
+                self.spare = Some((mesh, ids, pos));
                 self.mesh.pos = before_move;
                 self.mesh.space = box_before;
                 let c = self.counters;
@@ -1893,7 +1910,7 @@ fn scan_cell_at<S: Space>(
         scan.fold_spans.push((0..count).map(|d| vs[(first + d) % n]).collect());
     });
     scan.area_sum += g.area;
-    if scan.folded.len() == folds {
+    if g.maybe_not_simple && scan.folded.len() == folds {
         check_simple(ring, c, scan);
     }
 }
@@ -2065,6 +2082,40 @@ mod guard_tests {
         pts.iter().map(|&(x, y)| Vec2::new(x, y)).collect()
     }
 
+    fn may_self_intersect(r: &[Vec2]) -> bool {
+        let model = Model::new(1.0, 1.0, 0.1, -0.74).expect("model");
+        cell_corner_forces(&model, r, &mut vec![Vec2::zeros(); r.len()]).maybe_not_simple
+    }
+
+    /// The star test is sufficient: on random rings (5–8 corners jittered about a circle, many
+    /// of them reflex, some crossing), no star-shaped ring has two edges that meet, and it
+    /// spares most simple non-convex rings the O(n²) test.
+    #[test]
+    fn star_shaped_rings_never_cross() {
+        use crate::rng::{CounterRng, Stream};
+        let (mut star, mut simple, mut crossing) = (0, 0, 0);
+        for k in 0..200_000u64 {
+            let mut rng = CounterRng::new(11, k, Stream::VertexNoise, 0);
+            let n = 5 + (k % 4) as usize;
+            let jitter = 0.2 + 0.6 * ((k / 4) % 5) as f64 / 4.0;
+            let r: Vec<Vec2> = (0..n)
+                .map(|i| {
+                    let a = std::f64::consts::TAU * i as f64 / n as f64;
+                    Vec2::new(a.cos() + jitter * rng.normal(), a.sin() + jitter * rng.normal())
+                })
+                .collect();
+            let crosses = ring_crossing(&r).is_some();
+            crossing += usize::from(crosses);
+            if !crosses && may_self_intersect(&r) {
+                simple += 1;
+                star += usize::from(star_shaped(&r));
+            }
+            assert!(!(star_shaped(&r) && crosses), "star-shaped ring {k} crosses: {r:?}");
+        }
+        assert!(crossing > 10_000, "too few crossing rings to test: {crossing}");
+        assert!(star * 2 > simple, "the star test spares only {star} of {simple} simple non-convex rings");
+    }
+
     #[test]
     fn convex_rings_skip_the_simple_polygon_test() {
         let hex: Vec<Vec2> = (0..6).map(|i| Vec2::new((i as f64 * 1.047).cos(), (i as f64 * 1.047).sin())).collect();
@@ -2095,6 +2146,7 @@ mod guard_tests {
         assert!(may_self_intersect(&bad));
         let (i, j) = ring_crossing(&bad).expect("crossing");
         assert!(j >= i + 2 && !(i == 0 && j == 5));
+        assert!(!star_shaped(&bad));
         let mut scan = CellScan::default();
         check_simple(&bad, 7, &mut scan);
         assert_eq!(scan.crossed.map(|(c, _, _)| c), Some(7));
@@ -2145,7 +2197,8 @@ mod guard_tests {
         let mut sim = Simulation::new(mesh, model, cfg).expect("sim");
         sim.run_steps(3000).expect("warm-up");
         let rings: Vec<Vec<Vec2>> = (0..sim.mesh.n_cells()).map(|c| sim.mesh.ring_positions(c)).collect();
-        let flagged = rings.iter().filter(|r| may_self_intersect(r)).count();
+        let flags: Vec<bool> = rings.iter().map(|r| may_self_intersect(r)).collect();
+        let flagged = flags.iter().filter(|&&f| f).count();
         let mut out = vec![Vec2::zeros(); 64];
         let (mut t_forces, mut t_guard, mut sink) = (0.0, 0.0, 0.0);
         for _ in 0..50 {
@@ -2157,7 +2210,9 @@ mod guard_tests {
             let t = std::time::Instant::now();
             for (c, r) in rings.iter().enumerate() {
                 let mut scan = CellScan::default();
-                check_simple(r, c, &mut scan);
+                if flags[c] {
+                    check_simple(r, c, &mut scan);
+                }
                 sink += scan.crossed.map_or(0.0, |x| x.1 as f64);
             }
             t_guard += t.elapsed().as_secs_f64();
