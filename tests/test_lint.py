@@ -1,4 +1,5 @@
-"""Lint as tests: ruff on the Python code (rules in pyproject.toml), rustfmt on the Rust code."""
+"""Lint as tests: ruff on the Python code (rules in pyproject.toml), rustfmt and clippy on the Rust
+code (clippy's lints in Cargo.toml and clippy.toml)."""
 
 import pathlib
 import shutil
@@ -21,3 +22,15 @@ def test_python_passes_ruff():
 def test_rust_is_formatted():
     r = subprocess.run(["cargo", "fmt", "--all", "--check"], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, "run `cargo fmt --all`:\n" + r.stdout[-3000:] + r.stderr[-2000:]
+
+
+def _has_clippy() -> bool:
+    return shutil.which("cargo") is not None and subprocess.run(
+        ["cargo", "clippy", "--version"], capture_output=True).returncode == 0
+
+
+@pytest.mark.skipif(not _has_clippy(), reason="no cargo clippy")
+def test_rust_passes_clippy():
+    r = subprocess.run(["cargo", "clippy", "--workspace", "--all-targets", "--", "-D", "warnings"],
+                       cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-5000:]

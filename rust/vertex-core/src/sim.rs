@@ -445,10 +445,11 @@ fn ring_crossing(r: &[Vec2]) -> Option<(usize, usize)> {
 /// the fold is resolved first and the cell scanned again).
 #[inline]
 fn check_simple(r: &[Vec2], c: usize, scan: &mut CellScan) {
-    if scan.crossed.is_none() && !star_shaped(r) {
-        if let Some((i, j)) = ring_crossing(r) {
-            scan.crossed = Some((c, i, j));
-        }
+    if scan.crossed.is_none()
+        && !star_shaped(r)
+        && let Some((i, j)) = ring_crossing(r)
+    {
+        scan.crossed = Some((c, i, j));
     }
 }
 
@@ -520,7 +521,7 @@ fn edges_near_on_loop(loops: &[Vec<u32>], p: (u32, u32), q: (u32, u32), window: 
     loops.iter().any(|lp| {
         let n = lp.len();
         let (Some(i), Some(j)) = (lp.iter().position(|&v| v == p.0), lp.iter().position(|&v| v == q.0)) else { return false };
-        let d = if i > j { i - j } else { j - i };
+        let d = i.abs_diff(j);
         d.min(n - d) <= window
     })
 }

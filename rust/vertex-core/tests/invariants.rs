@@ -1,5 +1,6 @@
 //! Property tests: mesh invariants hold after long random sequences of T1 and T2, on free
 //! and periodic meshes, and through long high-motility runs at the free boundary.
+#![allow(clippy::unwrap_used)] // a failed unwrap is a failed test
 
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng, rngs::StdRng};
