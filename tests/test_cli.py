@@ -156,6 +156,22 @@ def test_reproduce_runs_figures_writes_report_and_skips_finished(tmp_path, monke
     assert cli.main(["reproduce", "fig1", "--quick", "--out", str(out), "--workers", "1", "--quiet",
                      "--rerun"]) == 0
     assert calls[-1] == "fig1"
+    # Other code (here: another digest of the package) never reuses a recorded figure.
+    monkeypatch.setattr(cli, "code_digest", lambda: "0123456789abcdef")
+    assert cli.main(["reproduce", "fig2", "--quick", "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    assert calls[-1] == "fig2" and len(calls) == 5
+
+
+def test_code_digest_follows_the_package_sources(tmp_path, monkeypatch):
+    d = cli.code_digest()
+    assert d == cli.code_digest() and len(d) == 16
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "cli.py").write_text("x = 1\n")
+    monkeypatch.setattr(cli, "__file__", str(pkg / "cli.py"))
+    a = cli.code_digest()
+    (pkg / "cli.py").write_text("x = 2\n")
+    assert cli.code_digest() != a
 
 
 def test_reproduce_reports_a_failed_figure_and_keeps_the_others(tmp_path, monkeypatch):

@@ -8,7 +8,9 @@
 ``reproduce`` runs the study's figures as members of an ensemble (:mod:`activevertex.ensemble`):
 Fig. 1, 2 and 4 side by side on local processes (or on a Dask cluster with ``--scheduler``),
 then Fig. 3, which uses Fig. 2's timescales. Each finished figure is recorded in
-``DIR/.members``; running the command again skips it (``--rerun`` runs everything again). It
+``DIR/.members``; running the command again skips it (``--rerun`` runs everything again), unless
+the package's code changed since (a figure's file records a digest of the package's source and
+core library, so results of other code, or of another figure configuration, are never reused). It
 writes every ``figN.png``/``figN.json``, ``summary.json`` and ``report.md``. With
 ``--scheduler`` the workers write the figure files, so ``DIR`` must be on a file system they
 share with this process.
@@ -17,6 +19,7 @@ share with this process.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import logging
 import os
 import pathlib
@@ -31,9 +34,11 @@ from activevertex import __version__
 log = logging.getLogger("activevertex")
 
 
-def _figure(name: str, out: str, quick: bool, seed: int, workers: int | None, progress: bool = False) -> dict[str, Any]:
+def _figure(name: str, out: str, quick: bool, seed: int, workers: int | None, progress: bool = False,
+            code: str = "") -> dict[str, Any]:
     """One ensemble member: figure ``name`` into ``out`` (module level so workers can import it).
-    ``progress``: the figure's own progress bars (off when figures run side by side)."""
+    ``progress``: the figure's own progress bars (off when figures run side by side); ``code``:
+    the :func:`code_digest` it runs with (part of the member's parameters, not used here)."""
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     logging.getLogger("activevertex.progress").setLevel(logging.INFO if progress else logging.WARNING)
     from activevertex import figures
@@ -42,6 +47,17 @@ def _figure(name: str, out: str, quick: bool, seed: int, workers: int | None, pr
     result = figures.run(name, out, quick, seed=seed, workers=workers)
     result["wall_seconds"] = round(time.perf_counter() - t0, 1)
     return result
+
+
+def code_digest() -> str:
+    """SHA-256 (16 hex digits) of the package's Python sources and its core library: the code
+    a recorded figure came from (its configuration tables included)."""
+    root = pathlib.Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for f in sorted(p for p in root.rglob("*") if p.suffix in {".py", ".so", ".pyd"} and p.is_file()):
+        h.update(f.relative_to(root).as_posix().encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
 
 
 def _which(names: list[str]) -> list[str]:
@@ -73,10 +89,12 @@ def reproduce(names: list[str], out: pathlib.Path, quick: bool, *, workers: int 
     if workers < 1:
         raise SystemExit(f"activevertex reproduce: --workers must be >= 1, got {workers}")
     scale = "quick" if quick else "full"
+    code = code_digest()
 
     def member(name: str, inner: int, alone: bool) -> Member:
         return Member(_figure, {"name": name, "out": str(out.resolve()), "quick": quick, "seed": seed,
-                                "workers": inner, "progress": progress and alone}, key=f"{name}-{scale}-seed{seed}")
+                                "workers": inner, "progress": progress and alone, "code": code},
+                      key=f"{name}-{scale}-seed{seed}")
 
     first = [n for n in names if n != "fig3"]
     alone = workers == 1 and scheduler is None
