@@ -21,6 +21,14 @@ costs a third of the sweep; it is run at every motility. Skipping it at M ≥ 0.
 minutes of the full reproduction but weakens the low-frequency check there: G'' − G' is
 +1.1σ / +1.2σ at ω = 0.01 against +3.0σ / +2.4σ at ω = 0.003.
 
+Members at paper scale: 8 at M = 0.005, where the crossover sits between the sweep's lowest
+frequencies and τ_V scatters most. With 4 there, τ_V(0.005) came out 123 ± 42, a high
+fluctuation: the τ_V fit scattered beyond its error bars (χ²/dof = 6.2) and its slope was
+−1.4 ± 0.9, not resolved. The same members plus 4 more (members are seeded by index, so the
+first 4 are unchanged) give 61 ± 15 and a slope of −1.1 ± 0.4 (χ²/dof = 1.4). Two more
+motilities (0.0065, 0.010; 6 members each) were also tried: 6 members at 0.010 gave τ_V =
+53 ± 19, another 6 gave 22 ± 5, so 12 would be needed there; left out for their cost.
+
 Quick-mode budget (about 2 minutes of one core). The ± pairs (antisymmetric) are kept: at
 low frequency they remove the tissue's slowly ageing own stress, which otherwise dominates
 the noise. Members grow with motility (the stress noise grows with M), as in the study. The
@@ -59,7 +67,7 @@ FULL = {
     "relax": {"motility": [0.001, 0.002, 0.003, 0.005, 0.0075, 0.01], "strain": 0.1, "duration": 600.0, "members": 8,
                "n_cells": 100, "age_time": 200.0, "n_samples": 160},
     "osc": {"motility": [0.003, 0.005, 0.008, 0.013], "omega": [0.003, 0.01, 0.02, 0.05, 0.1, 0.3, 1.0],
-             "strain_amplitude": 0.05, "members": [4, 4, 6, 8], "n_cells": 100, "window": 600.0, "transient": 150.0,
+             "strain_amplitude": 0.05, "members": [4, 8, 6, 8], "n_cells": 100, "window": 600.0, "transient": 150.0,
              "age_time": 200.0, "linear_motility": None, "linear_factor": 2.0},
 }
 

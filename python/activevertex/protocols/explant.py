@@ -39,12 +39,19 @@ package's default contractility (:math:`\beta = 0.1`, :math:`p_0 = 3.7`) doubles
 M = 0.02 lost 20–38 % of their cells (extruded at the boundary by T2) within 1000 time units,
 with this model 0–5 %.
 
-Free-boundary line tension :math:`\Lambda_b = 0.2` (``Model(boundary_tension=...)``, no
+Free-boundary line tension :math:`\Lambda_b = 0.1` (``Model(boundary_tension=...)``, no
 effect in periodic boxes). In the study's energy a boundary edge belongs to one cell only, so
-a fluidised explant has almost no surface tension and does not round; with
-:math:`\Lambda_b = 0.2`, 40-cell explants reach circularity 0.9 within about 160–240 time
-units at M = 0.02–0.005 and stall near 0.79 without motility (measured with a per-chunk
-force version of the same term before it entered the engine).
+a fluidised explant has almost no surface tension and does not round. The surface tension
+must be strong enough to round a fluid explant, yet weak enough that motility, not the
+tension itself, sets the pace. Paper-scale rounding explants (100 cells, 4 members) reach
+circularity 0.9 at t = 674 / 537 / 600 for M = 0.005 / 0.01 / 0.02 with
+:math:`\Lambda_b = 0.2`: the tension drives plastic flow at any motility, and the time does
+not fall with M. With 0.1 they take 1490 ± 207 / 1125 ± 130 / 1084 ± 49 (3000 time units),
+faster with M. With 0.05 the least motile explant does not reach 0.9 within 3000 (final
+0.88), the others take 2218 / 1901. Without motility an explant stalls well below round.
+The small explants of quick mode (40 cells) round in about 360 time units at every motility
+with 0.1: the Laplace pressure :math:`\sim \Lambda_b / R` of a small explant yields it
+whatever M is, so quick mode does not resolve the motility dependence.
 
 T1 threshold, ``T1_LENGTH = 0.15`` (reset to 1.5× that): above the 0.08 that free explants
 need against noise-driven folds at M ≳ 0.02, and a lower T1 barrier; with 0.08 the explants
@@ -57,9 +64,15 @@ thirds of their cells within 1000 time units and fold irrecoverably every few te
 units. Bulk (overlap, Green–Kubo): 0.01–0.03 (quick) and 0.005–0.03 (paper); periodic tissues
 stand 0.03, and below 0.01 :math:`\tau_\alpha` exceeds a quick record. Bulging:
 :math:`M = m_0\, e^{-(x - x_p)/\ell}` with :math:`m_0 = 0.02` at the posterior end
-:math:`x_p` and :math:`\ell = L_0/2`, so M falls :math:`e^2 \approx 7.4`-fold along the
-explant (to 0.0027, the anterior regime): the exponential posterior-to-anterior decay of PSM
-cell motility, with the posterior at the largest usable value. Motility is attached to cells
+:math:`x_p` and :math:`\ell = L_0/4`, so M falls :math:`e^4 \approx 55`-fold along the
+explant: the posterior at the largest usable value, the anterior (M ≲ 0.001) solid, as the
+study's mechanism needs (the posterior fluidises and rounds, the anterior stays elongated).
+With :math:`\ell = L_0/2` (a 7.4-fold fall, to 0.0027) the anterior flowed almost as much as
+the posterior: at paper scale the end widths grew alike (7.9 → 10.6 and 11.1), width ratio
+0.96 ± 0.05 with :math:`\Lambda_b = 0.2` and 0.90 ± 0.07 with 0.1. With :math:`\ell = 7.5`
+(about :math:`L_0/4`) and :math:`\Lambda_b = 0.1` the anterior width stays at 7.1–7.3 while
+the posterior grows to 9.8: ratio 1.35 ± 0.06 at t = 6000 (seeds 0–3; 1.35 ± 0.08 with seeds
+4–7), length 0.66 of the initial. Motility is attached to cells
 (material frame).
 
 Contracting start: every explant is a Lloyd-relaxed Voronoi rectangle (long axis x) scaled by
@@ -144,7 +157,7 @@ __all__ = [
 ]
 
 #: Mechanics of Fig. 1 (see the module docstring): p0 = 3.6.
-EXPLANT_MODEL = {"lam": 1.0, "A0": 1.0, "beta": 0.2, "gamma": -1.44, "eta": 1.0, "boundary_tension": 0.2}
+EXPLANT_MODEL = {"lam": 1.0, "A0": 1.0, "beta": 0.2, "gamma": -1.44, "eta": 1.0, "boundary_tension": 0.1}
 #: T1 threshold of Fig. 1.
 T1_LENGTH = 0.15
 
@@ -484,7 +497,7 @@ def bulging(
     """Rectangular explant with motility ``m0 exp(−(x − x_posterior)/decay_length)``.
 
     The explant starts stretched by ``stretch`` (it first contracts). ``decay_length``
-    defaults to half the initial length. Length and end widths are measured on cell centres
+    defaults to a quarter of the initial length. Length and end widths are measured on cell centres
     every ``interval``. See the module docstring for the parameter choices.
     """
     s = _settings(
@@ -501,7 +514,7 @@ def bulging(
         tissue = explant_tissue(s["n_cells"], s["aspect"], seed=seed, stretch=stretch)
         v = tissue.vertices
         x0, length0 = float(v[:, 0].min()), float(np.ptp(v[:, 0]))
-        ell = 0.5 * length0 if decay_length is None else float(decay_length)
+        ell = 0.25 * length0 if decay_length is None else float(decay_length)
         gradient = ExponentialGradient(
             m0=m0, length=ell, origin=(x0, float(v[:, 1].mean())), direction=(1.0, 0.0)
         )
@@ -541,7 +554,7 @@ def bulging(
         **s,
         "scale": scale,
         "m0": m0,
-        "decay_length": decay_length if decay_length is not None else "L0/2",
+        "decay_length": decay_length if decay_length is not None else "L0/4",
         "stretch": stretch,
         "dt": dt,
         "t1_length": t1_length,
