@@ -550,6 +550,8 @@ pub struct Simulation {
     pre_move: Option<(Vec<u64>, Vec<Vec2>)>,
     /// The last undo copy of the mesh and `pre_move`'s buffers, kept for their allocations.
     spare: Option<(Mesh, Vec<u64>, Vec<Vec2>)>,
+    /// The copy of the mesh taken at the start of the last `run_steps`, kept likewise.
+    run_start: Option<Mesh>,
     /// Moves rejected since the last accepted one.
     rejected_in_a_row: u64,
     /// Keep a copy of the mesh before every move, so that any failed move can be undone (set
@@ -621,6 +623,7 @@ impl Simulation {
             slots_shifted: false,
             pre_move: None,
             spare: None,
+            run_start: None,
             rejected_in_a_row: 0,
             undoable: false,
             undo_lost: false,
@@ -935,37 +938,45 @@ impl Simulation {
     pub fn run_steps(&mut self, n: u64) -> Result<()> {
         let pool = Arc::clone(&self.pool);
         pool.install(|| {
-            let (start, step0) = (self.snapshot(), self.step);
-            // Steps to take with a copy of the mesh before every move: a move of theirs failed
-            // after its topology changes, so it could not be retaken in halves in place.
-            let mut retake: Vec<u64> = Vec::new();
-            let step_at = |sim: &mut Self, retake: &[u64]| -> Result<()> {
-                sim.undoable = retake.contains(&sim.step);
-                let r = sim.step_any();
-                if r.is_ok() && sim.undoable {
-                    sim.counters.steps_retaken += 1;
-                }
-                sim.undoable = false;
-                r
-            };
-            // Back to the start, then the steps that succeeded again (deterministic replay).
-            let replay = |sim: &mut Self, done: u64, retake: &[u64]| -> Result<()> {
-                sim.roll_back(start.clone());
-                sim.step = step0;
-                (0..done).try_for_each(|_| step_at(sim, retake))
-            };
-            while self.step - step0 < n {
-                let Err(e) = step_at(self, &retake) else { continue };
-                let done = self.step - step0;
-                let lost = std::mem::take(&mut self.undo_lost);
-                replay(self, done, &retake)?;
-                if !lost || retake.contains(&self.step) {
-                    return Err(e);
-                }
-                retake.push(self.step);
-            }
-            Ok(())
+            let start = self.snapshot_reusing();
+            let result = self.run_from(&start, n);
+            self.run_start = Some(start.mesh);
+            result
         })
+    }
+
+    /// [`Self::run_steps`] from the state `start` (taken at the call's start).
+    fn run_from(&mut self, start: &Snapshot, n: u64) -> Result<()> {
+        let step0 = self.step;
+        // Steps to take with a copy of the mesh before every move: a move of theirs failed
+        // after its topology changes, so it could not be retaken in halves in place.
+        let mut retake: Vec<u64> = Vec::new();
+        let step_at = |sim: &mut Self, retake: &[u64]| -> Result<()> {
+            sim.undoable = retake.contains(&sim.step);
+            let r = sim.step_any();
+            if r.is_ok() && sim.undoable {
+                sim.counters.steps_retaken += 1;
+            }
+            sim.undoable = false;
+            r
+        };
+        // Back to the start, then the steps that succeeded again (deterministic replay).
+        let replay = |sim: &mut Self, done: u64, retake: &[u64]| -> Result<()> {
+            sim.roll_back(start.clone());
+            sim.step = step0;
+            (0..done).try_for_each(|_| step_at(sim, retake))
+        };
+        while self.step - step0 < n {
+            let Err(e) = step_at(self, &retake) else { continue };
+            let done = self.step - step0;
+            let lost = std::mem::take(&mut self.undo_lost);
+            replay(self, done, &retake)?;
+            if !lost || retake.contains(&self.step) {
+                return Err(e);
+            }
+            retake.push(self.step);
+        }
+        Ok(())
     }
 
     fn step_any(&mut self) -> Result<()> {
@@ -1250,8 +1261,25 @@ impl Simulation {
 
     /// What [`Self::roll_back`] needs to return to the state before a step.
     fn snapshot(&self) -> Snapshot {
+        self.snapshot_with(self.mesh.clone())
+    }
+
+    /// [`Self::snapshot`] into the mesh copy of the last [`Self::run_steps`] call, whose
+    /// allocations it keeps (a copy per call, without allocating, in steady state).
+    fn snapshot_reusing(&mut self) -> Snapshot {
+        let mesh = match self.run_start.take() {
+            Some(mut m) => {
+                m.clone_from(&self.mesh);
+                m
+            }
+            None => self.mesh.clone(),
+        };
+        self.snapshot_with(mesh)
+    }
+
+    fn snapshot_with(&self, mesh: Mesh) -> Snapshot {
         Snapshot {
-            mesh: self.mesh.clone(),
+            mesh,
             counters: self.counters,
             n_events: self.events.len(),
             shear: self.shear.clone(),
