@@ -1,5 +1,5 @@
-"""Lint as tests: ruff on the Python code (rules in pyproject.toml), rustfmt and clippy on the Rust
-code (clippy's lints in Cargo.toml and clippy.toml)."""
+"""Lint as tests: ruff and mypy on the Python code (settings in pyproject.toml), rustfmt and clippy
+on the Rust code (clippy's lints in Cargo.toml and clippy.toml)."""
 
 import pathlib
 import shutil
@@ -16,6 +16,12 @@ def test_python_passes_ruff():
     r = subprocess.run([sys.executable, "-m", "ruff", "check", "python", "tests", "benchmarks", "examples"],
                        cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_python_passes_mypy():
+    pytest.importorskip("mypy")
+    r = subprocess.run([sys.executable, "-m", "mypy"], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout[-5000:] + r.stderr[-2000:]
 
 
 @pytest.mark.skipif(shutil.which("cargo") is None, reason="no cargo")

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -869,7 +870,7 @@ def _biexponential(t, residual, a_fast, tau_fast, a_slow, tau_slow):
     return residual + a_fast * np.exp(-t / tau_fast) + a_slow * np.exp(-t / tau_slow)
 
 
-_MODELS = {
+_MODELS: dict[str, tuple[Callable[..., Any], tuple[str, ...]]] = {
     "stretched": (_stretched, ("residual_stress", "amplitude", "tau", "beta")),
     "biexponential": (_biexponential, ("residual_stress", "a_fast", "tau_fast", "a_slow", "tau_slow")),
 }

@@ -264,10 +264,10 @@ def grid(fn: Callable[..., Any], seeds: int | Iterable[int] | None = None, *,
     members = []
     for combo in itertools.product(*varied.values()):
         point = dict(zip(varied, combo))
-        for s in seed_list:
-            p = {**fixed, **point}
-            if s is not None:
-                p[seed_name] = s
+        for member_seed in seed_list:
+            p: dict[str, Any] = {**fixed, **point}
+            if member_seed is not None:
+                p[seed_name] = member_seed
             members.append(Member(fn, p))
     return members
 
@@ -520,8 +520,8 @@ class _Pool:
 
 def _wait_any(futures: Sequence[Any]) -> list[Any]:
     if all(isinstance(f, cf.Future) for f in futures):
-        done, _ = cf.wait(futures, return_when=cf.FIRST_COMPLETED)
-        return list(done)
+        finished, _ = cf.wait(futures, return_when=cf.FIRST_COMPLETED)
+        return list(finished)
     if not all(callable(getattr(f, "done", None)) for f in futures):
         return [futures[0]]  # no done(): block on the oldest
     while True:

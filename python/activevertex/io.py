@@ -263,7 +263,7 @@ def _tissue_from_arrays(vertices: np.ndarray, offsets: np.ndarray, indices: np.n
     mesh = _core.Mesh.from_arrays(np.ascontiguousarray(vertices, dtype=np.float64),
                                   np.ascontiguousarray(offsets, dtype=np.int64),
                                   np.ascontiguousarray(indices, dtype=np.int64),
-                                  None if box is None else tuple(float(x) for x in box))
+                                  None if box is None else (float(box[0]), float(box[1]), float(box[2])))
     return Tissue(mesh.with_ids([int(i) for i in vertex_ids], [int(i) for i in cell_ids],
                                 None if next_vertex_id is None else int(next_vertex_id)))
 
@@ -616,7 +616,7 @@ def read_trajectory(path: str | os.PathLike[str]) -> Trajectory:
             raise FileFormatError(f"{p}: frame {i} is not a valid tissue: {e}") from None
         row = None if counters is None else counters[i]
         known = row is not None and not np.all(row == _UNKNOWN)
-        ctr.append({k: int(x) for k, x in zip(names, row)} if known else None)
+        ctr.append({k: int(x) for k, x in zip(names, row)} if known and row is not None else None)
         cdata.append({k: v[c0:c1].copy() for k, v in data.items()})
     return Trajectory(str(p), arr["frames/time"], arr["frames/step"], frames, ctr, cdata, attrs)
 
@@ -871,7 +871,8 @@ def to_vtk(tissue: Tissue, path: str | os.PathLike[str], cell_data: Mapping[str,
         conn = [np.arange(starts[i], starts[i + 1]) for i in range(len(polys))]
     points3 = np.column_stack([pts2, np.zeros(len(pts2))])
     sizes = np.array([len(r) for r in conn])
-    blocks, block_data = [], {k: [] for k in data}
+    blocks: list[Any] = []
+    block_data: dict[str, list[Any]] = {k: [] for k in data}
     for n in np.unique(sizes):
         sel = np.flatnonzero(sizes == n)
         blocks.append(("polygon", np.array([conn[i] for i in sel], dtype=np.int64)))
@@ -926,9 +927,9 @@ def write_movie(trajectory: Trajectory | str | os.PathLike[str] | Sequence[Tissu
         raise ValueError(f"fps must be > 0, got {fps}")
     p = Path(path)
     if p.suffix.lower() == ".gif":
-        writer: Any = animation.PillowWriter(fps=fps)
+        writer: Any = animation.PillowWriter(fps=fps)  # type: ignore[arg-type]  # any fps > 0 works
     elif animation.writers.is_available("ffmpeg"):
-        writer = animation.FFMpegWriter(fps=fps)
+        writer = animation.FFMpegWriter(fps=fps)  # type: ignore[arg-type]  # any fps > 0 works
     else:
         raise ValueError(f"path {p}: writing {p.suffix or 'this format'} needs ffmpeg, which is not "
                          "installed; write a .gif instead or install ffmpeg")
@@ -969,7 +970,7 @@ def write_movie(trajectory: Trajectory | str | os.PathLike[str] | Sequence[Tissu
     ax.set_axis_off()
     coll = PolyCollection(polys[0], edgecolors="k", linewidths=0.4, cmap=cmap,
                           facecolors="lightsteelblue" if vals[0] is None else None)
-    if vals[0] is not None:
+    if vals[0] is not None and clim is not None:  # clim is set whenever there are values
         coll.set_array(vals[0])
         coll.set_clim(*clim)
         label = color_by if isinstance(color_by, str) else "value"

@@ -55,8 +55,9 @@ class ExponentialGradient:
 
     def to_core(self) -> _core.MotilityField:
         """The native field."""
-        return _core.MotilityField.exponential(float(self.m0), tuple(map(float, self.origin)),
-                                               tuple(map(float, self.direction)), float(self.length))
+        (ox, oy), (dx, dy) = self.origin, self.direction
+        return _core.MotilityField.exponential(float(self.m0), (float(ox), float(oy)), (float(dx), float(dy)),
+                                               float(self.length))
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import secrets
 from collections.abc import Callable, Iterable
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -291,7 +291,8 @@ class Simulation:
 
     def set_box(self, box: tuple[float, float, float], affine: bool = True) -> None:
         """Change the periodic box ``(Lx, Ly, tilt)``; with ``affine`` vertices follow the box map."""
-        self._sim.set_box(tuple(float(x) for x in box), bool(affine))
+        lx, ly, tilt = box
+        self._sim.set_box((float(lx), float(ly), float(tilt)), bool(affine))
 
     # ---- checkpoint state ---------------------------------------------------------------------
     def state(self) -> dict[str, Any]:
@@ -339,7 +340,7 @@ class Simulation:
         c = state["config"]
         sim = cls(state["initial"], state["model"], dt=c["dt"], motility=state["motility"],
                   integrator=c["integrator"], seed=c["seed"], t1_length=c["t1_length"], t2_area=c["t2_area"],
-                  threads=c.get("threads") if threads == "saved" else threads, frame=c["frame"],
+                  threads=c.get("threads") if threads == "saved" else cast("int | None", threads), frame=c["frame"],
                   t1_reset_factor=c["t1_reset_factor"], validate=bool(c.get("validate", False)),
                   implicit_tol=float(c.get("implicit_tol", 1e-10)))
         mesh = state["tissue"]._mesh

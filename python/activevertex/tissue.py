@@ -60,7 +60,7 @@ class Tissue:
         return cls(_core.Mesh.hexagonal(int(nx), int(ny), bool(periodic)))
 
     @classmethod
-    def from_arrays(cls, vertices: Any, cells: Sequence[Sequence[int]], box: Box | None = None) -> Tissue:
+    def from_arrays(cls, vertices: Any, cells: Sequence[Any], box: Box | None = None) -> Tissue:
         """Build from ``(Nv, 2)`` positions and counter-clockwise rings of vertex indices.
 
         ``box=(Lx, Ly)`` or ``(Lx, Ly, tilt)`` makes the tissue periodic; ``tilt`` is the

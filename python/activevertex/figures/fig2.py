@@ -253,7 +253,7 @@ def run(out: pathlib.Path, quick: bool = True, *, seed: int = 0, workers: int | 
     cfg = QUICK if quick else FULL
     out = pathlib.Path(out)
     workers = (os.cpu_count() or 1) if workers is None else workers
-    relax = dict(cfg["relax"], geometry=relax_geometry, seed=seed)
+    relax: dict[str, Any] = dict(cfg["relax"], geometry=relax_geometry, seed=seed)
     if relax_geometry == "clamped":
         relax.update(n_cells=2 * relax["n_cells"])      # the bulk is about a quarter of the cells
     t0 = time.perf_counter()

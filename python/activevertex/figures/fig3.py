@@ -115,7 +115,7 @@ def _plot(pf: pulsed.PulsedForcing, rot: pulsed.BulkRotation, ts: dict[str, Any]
     import matplotlib.pyplot as plt
 
     fig = plt.figure(figsize=(13, 9), layout="constrained")
-    top, mid, bottom = fig.subfigures(3, 1, height_ratios=[1, 1.1, 1])
+    top, mid, bottom = fig.subfigures(3, 1, height_ratios=[1, 1.1, 1])  # type: ignore[misc]  # an array of 3
     a = top.subplots(1, 3)
     m = np.asarray(ts["motility"], dtype=float)
     for key, label, mk in (("tau_alpha", r"$\tau_\alpha$ (control runs)", "o"),

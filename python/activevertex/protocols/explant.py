@@ -125,7 +125,7 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -210,7 +210,7 @@ def _seed_list(seeds: int | Sequence[int]) -> list[int]:
         if seeds < 1:
             raise ValueError(f"seeds must be >= 1 or a list of seeds, got {seeds}")
         return list(range(int(seeds)))
-    out = [int(s) for s in seeds]
+    out = [int(s) for s in cast(Sequence[int], seeds)]
     if not out:
         raise ValueError("seeds is empty")
     return out
@@ -253,7 +253,7 @@ def _new_axes(ax: Any):
     return ax.figure, ax
 
 
-def _colours(motilities: Sequence[float]) -> list[Any]:
+def _colours(motilities: Sequence[float] | np.ndarray) -> list[Any]:
     import matplotlib
 
     if len(motilities) == 3:
@@ -527,7 +527,8 @@ def bulging(
             snaps = [Snapshot(0.0, tissue.vertices, tissue.cells, m), Snapshot.of(run)]
         # Measure in the explant's own frame: undo its rigid rotation and translation
         # (best fit to the initial centres), so that x stays the posterior→anterior axis.
-        ext, ang = [], []
+        ext: list[analysis.TissueExtent | None] = []
+        ang: list[float] = []
         for p in pos:
             if not np.isfinite(p).any():
                 ext.append(None)
@@ -549,7 +550,7 @@ def bulging(
     am, ae = _mean_err(np.array(Wa))
     rl, rle = _mean_err(np.array(ratios_l))
     rw, rwe = _mean_err(np.array(ratios_w))
-    rot, rot_e = _mean_err(np.abs(np.array(angles)))
+    rot_m, rot_e = _mean_err(np.abs(np.array(angles)))
     params = {
         **s,
         "scale": scale,
@@ -576,7 +577,7 @@ def bulging(
         float(rwe),
         m_post,
         m_ant,
-        rot,
+        rot_m,
         rot_e,
         snaps,
         params,
@@ -959,6 +960,7 @@ def record_bulk(
         S = np.full((len(seeds_), n_samples), np.nan)
         for j, seed in enumerate(seeds_):
             tissue = Tissue.voronoi(int(s["n_cells"]), periodic=True, seed=seed)
+            assert tissue.box is not None  # a periodic box
             box = np.array(tissue.box[:2])
             area = float(box[0] * box[1])
             run = RecordedRun(
@@ -1113,8 +1115,8 @@ def overlap(
         for row in q:
             good = np.isfinite(row)
             own.append(analysis.tau_alpha(lag[good], row[good]) if good.sum() >= 2 else math.nan)
-        own = np.array(own)
-        tau_e.append(float(_mean_err(own)[1]) if np.all(np.isfinite(own)) else math.nan)
+        own_arr = np.array(own)
+        tau_e.append(float(_mean_err(own_arr)[1]) if np.all(np.isfinite(own_arr)) else math.nan)
         Qs.append(qm)
         Qe.append(qe)
         Ms.append(mm)

@@ -51,6 +51,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy import stats
 
 from activevertex import analysis, theory
@@ -124,7 +125,7 @@ def _run_one(tissue: Tissue, model: Model, motility: float, seed: int, k0: float
              free: bool = False) -> dict[str, Any]:
     """Age, then force (``k0``) or not (``None``); records at every cycle end (and, for the
     control, cell tracks every ``record_every``)."""
-    kw = dict(dt=dt, t1_length=t1_length, threads=threads)
+    kw: dict[str, Any] = {"dt": dt, "t1_length": t1_length, "threads": threads}
     age = Simulation(tissue, model, motility=motility, seed=seed, **kw)
     age.run(age_time)
     base = age.tissue
@@ -138,8 +139,8 @@ def _run_one(tissue: Tissue, model: Model, motility: float, seed: int, k0: float
     sub = period / per_record
     control = k0 is None
     tracker = _Tracker(base)
-    k_all = np.asarray(k_all, dtype=float)
-    amps = np.full((n_forced + n_relax + 1, k_all.size), np.nan)
+    k_arr = np.asarray(k_all, dtype=float)
+    amps = np.full((n_forced + n_relax + 1, k_arr.size), np.nan)
     amps[0] = 0.0
     rotation = np.full(n_forced + n_relax + 1, np.nan)
     rotation[0] = 0.0
@@ -154,7 +155,7 @@ def _run_one(tissue: Tissue, model: Model, motility: float, seed: int, k0: float
                 pos = tracker.update(sim.tissue)
                 if control:
                     tracks.append(pos.copy())
-            amps[n], rotation[n] = tracker.amplitudes(k_all, remove_rotation=free)
+            amps[n], rotation[n] = tracker.amplitudes(k_arr, remove_rotation=free)
     except SimulationDivergedError as err:  # keep what was recorded; report it
         message = str(err)
     final = sim.tissue
@@ -341,7 +342,7 @@ class PulsedForcing:
             raise ValueError(f"kind must be 'motility', 'k0', 'cycles' or 'snapshots', got {kind!r}")
         return ax
 
-    def _plot_snapshots(self, axes: Sequence[Any]) -> None:
+    def _plot_snapshots(self, axes: Any) -> None:
         from matplotlib.collections import PolyCollection
 
         keys = sorted(self.snapshots)
@@ -407,7 +408,7 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
                    cycles: int | None = None, relax_time: float | None = None, members: int | None = None,
                    age_time: float | None = None, f0: float = F0, tau_on: float = TAU_ON, tau_off: float = TAU_OFF,
                    long_mode: int = 4, short_mode: int = 16, model: Model | None = None, dt: float = 2.5e-3,
-                   t1_length: float = 0.04, record_every: float = 1.0, viscosity: Sequence[float] | None = None,
+                   t1_length: float = 0.04, record_every: float = 1.0, viscosity: ArrayLike | None = None,
                    seed: int = 0, threads: int | None = 1, workers: int | None = None) -> PulsedForcing:
     r"""Pulsed sinusoidal forcing of a periodic tissue over motilities × wavelengths (Fig. 3c,d).
 
@@ -475,7 +476,9 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
             raise ValueError(f"viscosity must have one value per motility ({mot.size}), got shape {visc.shape}")
 
     tissues = [pulsed_tissue(cfg["n_cells"], cfg["aspect"], seed=seed + 1000 * b) for b in range(n_members)]
-    lx, ly = tissues[0].box[:2]
+    box = tissues[0].box
+    assert box is not None  # pulsed tissues are periodic
+    lx, ly = box[:2]
     k0 = 2 * np.pi * mode_arr / ly
     common = dict(model=model, f0=f0, tau_on=tau_on, tau_off=tau_off, cycles=n_cyc, relax_time=relax_time,
                   age_time=float(cfg["age_time"]), record_every=record_every, dt=dt, t1_length=t1_length, threads=threads, k_all=k0)

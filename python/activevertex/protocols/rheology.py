@@ -665,7 +665,7 @@ class _Fit:
             self.amp_fast = float(fast[0])
             head = np.flatnonzero(t < t_split)
             target = self.amp_fast / math.e
-            cross = head[np.flatnonzero((fast[head] - target) * np.sign(self.amp_fast) <= 0)] if self.amp_fast else []
+            cross: Any = head[np.flatnonzero((fast[head] - target) * np.sign(self.amp_fast) <= 0)] if self.amp_fast else []
             if len(cross) and cross[0] > 0:
                 i = int(cross[0])
                 self.tau_fast = float(t[i - 1] + (target - fast[i - 1]) * (t[i] - t[i - 1]) / (fast[i] - fast[i - 1]))
@@ -1164,9 +1164,10 @@ def _sweep_member(*, i: int, k: int, m: float, scheds: list[_Schedule], tissue: 
             aged_cache[noise_seed] = (cell, cell.aged(tissue, m, noise_seed, age_time, dt, t1_length, threads))
         return aged_cache[noise_seed]
 
-    def one(sch: _Schedule, amp: float, noise_seed: int):
+    def one(sch: _Schedule, amp: float, noise_seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, float]:
         cell, aged = aged_tissue(noise_seed)
-        out, t1c, tt = [], 0, None
+        out: list[np.ndarray] = []
+        t1c, tt = 0, np.empty(0)
         for sgn in signs:
             sim = cell.simulation(aged, m, _seed(noise_seed, 3), dt, t1_length, threads)
             n0 = sim.t1_count
@@ -1177,12 +1178,17 @@ def _sweep_member(*, i: int, k: int, m: float, scheds: list[_Schedule], tissue: 
         sym = 0.5 * (out[0] + out[1]) if antisymmetric else None
         return tt, anti, sym, t1c / len(signs) / tissue.n_cells / tt[-1]
 
-    base, failures, series = _seed(seed, 17, i, k), 0, []
+    base, failures = _seed(seed, 17, i, k), 0
+    series: list[Any] = []
     for sch, run in zip(scheds, swept):
         if not run:
             series.append(None)
             continue
-        r, f = _run_with_retries(lambda s, sch=sch: one(sch, eps0, s), base, retries)
+
+        def at_schedule(s: int, sch: _Schedule = sch) -> Any:
+            return one(sch, eps0, s)
+
+        r, f = _run_with_retries(at_schedule, base, retries)
         series.append(r)
         failures += f
     at_linear = None
@@ -1303,6 +1309,7 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
     mot = raw[order]
     nmem = _members(members, mot.size)
     nmem = [nmem[i] for i in order]
+    w_min: np.ndarray | None
     if min_omega is None:
         w_min = np.zeros(mot.size)
     else:
@@ -1345,7 +1352,7 @@ def oscillatory_shear(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01,
     checked = [linear_at is not None and bool(np.any(np.isclose(linear_at[2], m, rtol=1e-12, atol=0))) for m in mot]
     index = [(i, k) for i in range(nm) for k in range(nmem[i])]
     tasks = [dict(common, i=i, k=k, m=float(mot[i]), tissue=tissues[k], swept=swept[i].tolist(),
-                  linear=linear_at[:2] if checked[i] else None)
+                  linear=linear_at[:2] if checked[i] and linear_at is not None else None)
              for i, k in index]
     done = dict(zip(index, map_tasks(_sweep_member, tasks, workers, "oscillatory shear")))
     failures = sum(r["failures"] for r in done.values())
