@@ -103,16 +103,23 @@ is not reached within the record, the integral is cut at a quarter of the record
 
 What this model does and does not show
 --------------------------------------
+Paper scale (``activevertex reproduce fig1``): the bulging explant shortens to 0.65 ± 0.02
+of its length; its posterior fifth widens from 8.0 to 9.9 while the anterior stays at
+6.9–7.2, a width ratio of 1.37 ± 0.07 at the end, climbing steadily from t ≈ 1000 (the pear).
+Rounding reaches 0.9 at t = 1490 ± 207 / 1125 ± 130 / 1084 ± 49 for M = 0.005 / 0.01 / 0.02:
+faster with M, but the step from 0.01 to 0.02 is not resolved (4 further members: 1108 ± 87
+and 1172 ± 168; pooled, 1119 and 1118). Above M ≈ 0.01 the rounding rate saturates, while
+below 0.005 it is motility-limited (3 members at M = 0 / 0.001 / 0.0025 stall at circularity
+0.72 / 0.79 / 0.89 within 3000 time units).
+
 Quick run (``activevertex reproduce fig1 --quick``): the bulging explant shortens to
-0.50 ± 0.01 of its length and ends with its posterior fifth 1.14 ± 0.03 times as wide as the
-anterior one; the rounding explants reach circularity 0.9 at t = 232, 183, 174 for M = 0.005,
-0.01, 0.02 (final 0.97, 0.97, 0.95); :math:`\tau_\alpha` = 138, 71, 47, 29 at M = 0.01, 0.015,
-0.02, 0.03; :math:`\eta_{GK}` = 1.16 ± 0.37, 1.06 ± 0.21, 0.94 ± 0.09, 0.80 ± 0.05 (it falls only
-weakly, because the stress fluctuations per unit M grow with M while their correlation time
-falls); the rounding explants make 17k, 35k, 67k T1s in 2000 time units. The pear shape is
-modest and fluctuates over the run (the width ratio wanders between about 0.9 and 1.25 in single
-members, and the whole explant eventually rounds); a steeper gradient (decay length L0/6) keeps
-the anterior solid longer but did not give a larger ratio beyond the scatter of two members.
+0.58 ± 0.01 and ends 1.17 ± 0.17 times as wide at its posterior fifth (not resolved in three
+60-cell members); the rounding explants reach circularity 0.9 at t = 380, 354, 364 for
+M = 0.005, 0.01, 0.02 (not ordered: see the line tension above); :math:`\tau_\alpha` = 138,
+71, 47, 29 at M = 0.01, 0.015, 0.02, 0.03; :math:`\eta_{GK}` = 1.16 ± 0.37, 1.06 ± 0.21,
+0.94 ± 0.09, 0.80 ± 0.05 (it falls only weakly, because the stress fluctuations per unit M grow
+with M while their correlation time falls); the rounding explants make 15k, 32k, 65k T1s in
+2000 time units.
 
 Engine caveats, reported with every result: see :mod:`activevertex.protocols._runner` for the
 rewind-on-fold policy; ``runs`` lists the rewinds, where a run stopped, T1/T2 counts and the

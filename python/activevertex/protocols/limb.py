@@ -35,8 +35,13 @@ their motility as they move, so cells that flow into an outgrowth stay motile (t
 snapshots show the motile cells in the buds). ``frame="lab"`` fixes the field in space.
 
 Mechanics: ``EXPLANT_MODEL`` of :mod:`activevertex.protocols.explant` (p0 = 3.6, solid
-without motility, fluidised at M = 0.02, free-boundary tension :math:`\Lambda_b = 0.2` so
+without motility, fluidised at M = 0.02, free-boundary tension :math:`\Lambda_b = 0.1` so
 that boundary cells are not lost) and its T1 threshold 0.15; pass ``model=`` to change it.
+The measurements below were made with :math:`\Lambda_b = 0.2`, the explant model's value
+until the explants' rounding showed it too strong. With 0.1, quick scale: hotspot edge
+0.44 ± 0.05 above the sheet's line against 0.08 ± 0.06 for the control, growing from 0.15 at
+mid-run, one protrusion detected and none at a hotspot; paper scale: 0.07 ± 0.04 against
+0.05 ± 0.03, no buds.
 
 Measurements
 ------------
