@@ -1267,13 +1267,7 @@ impl Simulation {
     /// [`Self::snapshot`] into the mesh copy of the last [`Self::run_steps`] call, whose
     /// allocations it keeps (a copy per call, without allocating, in steady state).
     fn snapshot_reusing(&mut self) -> Snapshot {
-        let mesh = match self.run_start.take() {
-            Some(mut m) => {
-                m.clone_from(&self.mesh);
-                m
-            }
-            None => self.mesh.clone(),
-        };
+        let mesh = copy_reusing(&self.mesh, self.run_start.take());
         self.snapshot_with(mesh)
     }
 
@@ -1462,13 +1456,8 @@ impl Simulation {
         }
         // Folds can fail to resolve (and a retaken step must be undoable): keep what is needed
         // to undo this move, and the positions before it by vertex id (for the fold guard).
-        let (mut mesh, mut ids, mut pos) = match self.spare.take() {
-            Some((mut mesh, ids, pos)) => {
-                mesh.clone_from(&self.mesh);
-                (mesh, ids, pos)
-            }
-            None => (self.mesh.clone(), Vec::new(), Vec::new()),
-        };
+        let (spare, mut ids, mut pos) = self.spare.take().map_or((None, Vec::new(), Vec::new()), |(m, i, p)| (Some(m), i, p));
+        let mut mesh = copy_reusing(&self.mesh, spare);
         let (counters, n_events) = (self.counters, self.events.len());
         ids.clone_from(&mesh.vertex_ids);
         pos.clone_from(&self.kernel.trial);
@@ -1797,6 +1786,17 @@ impl Interval {
     fn half(self, which: u64) -> Interval {
         let h = 0.5 * self.length();
         Interval { level: self.level + 1, index: 2 * self.index + which, start: self.start + which as f64 * h }
+    }
+}
+
+/// A copy of `mesh`, into `spare`'s allocations if given.
+fn copy_reusing(mesh: &Mesh, spare: Option<Mesh>) -> Mesh {
+    match spare {
+        Some(mut m) => {
+            m.clone_from(mesh);
+            m
+        }
+        None => mesh.clone(),
     }
 }
 
