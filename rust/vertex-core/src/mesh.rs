@@ -7,48 +7,93 @@
 
 use std::collections::HashMap;
 
+use smallvec::SmallVec;
+
 use crate::error::{Error, Result, invalid};
 use crate::geometry::{PeriodicBox, Plane, Space, Vec2, is_simple, segments_intersect, signed_area};
 
+/// A cell's ring of vertex slots, counter-clockwise: up to 8 corners stored inline (no heap
+/// allocation; most cells of a tissue have 5 to 7).
+pub type Ring = SmallVec<[u32; 8]>;
+
+/// The cell slots around a vertex, ascending: up to 4 stored inline (a vertex has 1 to 3).
+pub type VertexCells = SmallVec<[u32; 4]>;
+
 /// A vertex mesh of polygonal cells.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Mesh {
     pub(crate) pos: Vec<Vec2>,
     pub(crate) vertex_ids: Vec<u64>,
-    pub(crate) cells: Vec<Vec<u32>>,
+    pub(crate) cells: Vec<Ring>,
     pub(crate) cell_ids: Vec<u64>,
     /// Cells containing each vertex (slots), kept in ascending order.
-    pub(crate) vcells: Vec<Vec<u32>>,
+    pub(crate) vcells: Vec<VertexCells>,
     pub(crate) space: Option<PeriodicBox>,
     pub(crate) next_vertex_id: u64,
     pub(crate) next_cell_id: u64,
 }
 
-impl Clone for Mesh {
-    fn clone(&self) -> Self {
-        Self {
-            pos: self.pos.clone(),
-            vertex_ids: self.vertex_ids.clone(),
-            cells: self.cells.clone(),
-            cell_ids: self.cell_ids.clone(),
-            vcells: self.vcells.clone(),
-            space: self.space,
-            next_vertex_id: self.next_vertex_id,
-            next_cell_id: self.next_cell_id,
+/// A mesh without its vertex-to-cell adjacency, which [`MeshCopy::into_mesh`] rebuilds from
+/// the rings: the undo copies a simulation keeps (a third smaller than the mesh). A copy
+/// refreshed with [`MeshCopy::refresh`] keeps its allocations (none in steady state).
+#[derive(Debug, Clone)]
+pub(crate) struct MeshCopy(Mesh);
+
+impl MeshCopy {
+    /// A copy of `mesh`, into `reuse`'s allocations if given.
+    pub(crate) fn of(mesh: &Mesh, reuse: Option<MeshCopy>) -> Self {
+        match reuse {
+            Some(mut copy) => {
+                copy.refresh(mesh);
+                copy
+            }
+            None => Self(Mesh {
+                pos: mesh.pos.clone(),
+                vertex_ids: mesh.vertex_ids.clone(),
+                cells: mesh.cells.clone(),
+                cell_ids: mesh.cell_ids.clone(),
+                vcells: Vec::new(),
+                space: mesh.space,
+                next_vertex_id: mesh.next_vertex_id,
+                next_cell_id: mesh.next_cell_id,
+            }),
         }
     }
 
-    /// A copy into `self` that keeps its allocations (the rings' included): the undo copy a
-    /// simulation takes before a move with folds costs no allocation in steady state.
-    fn clone_from(&mut self, source: &Self) {
-        self.pos.clone_from(&source.pos);
-        self.vertex_ids.clone_from(&source.vertex_ids);
-        self.cells.clone_from(&source.cells);
-        self.cell_ids.clone_from(&source.cell_ids);
-        self.vcells.clone_from(&source.vcells);
-        self.space = source.space;
-        self.next_vertex_id = source.next_vertex_id;
-        self.next_cell_id = source.next_cell_id;
+    /// Make this the copy of `mesh`, keeping the allocations.
+    fn refresh(&mut self, mesh: &Mesh) {
+        let c = &mut self.0;
+        c.pos.clone_from(&mesh.pos);
+        c.vertex_ids.clone_from(&mesh.vertex_ids);
+        c.cells.clone_from(&mesh.cells);
+        c.cell_ids.clone_from(&mesh.cell_ids);
+        c.space = mesh.space;
+        c.next_vertex_id = mesh.next_vertex_id;
+        c.next_cell_id = mesh.next_cell_id;
+    }
+
+    /// A mesh as a copy (its adjacency is dropped).
+    pub(crate) fn from_mesh(mut mesh: Mesh) -> Self {
+        mesh.vcells = Vec::new();
+        Self(mesh)
+    }
+
+    /// The mesh again, with its adjacency rebuilt.
+    pub(crate) fn into_mesh(self) -> Mesh {
+        let mut mesh = self.0;
+        mesh.rebuild_adjacency();
+        mesh
+    }
+
+    /// The copy's vertex ids by slot, lent out while the copy is kept (see
+    /// [`MeshCopy::return_ids`]): the positions before a move are keyed by them.
+    pub(crate) fn lend_ids(&mut self) -> Vec<u64> {
+        std::mem::take(&mut self.0.vertex_ids)
+    }
+
+    /// Give back the ids of [`MeshCopy::lend_ids`].
+    pub(crate) fn return_ids(&mut self, ids: Vec<u64>) {
+        self.0.vertex_ids = ids;
     }
 }
 
@@ -83,7 +128,7 @@ impl Mesh {
         let mut mesh = Mesh {
             pos,
             vertex_ids: (0..nv as u64).collect(),
-            cells,
+            cells: cells.iter().map(|r| Ring::from_slice(r)).collect(),
             cell_ids: (0..nc as u64).collect(),
             vcells: Vec::new(),
             space,
@@ -91,7 +136,7 @@ impl Mesh {
             next_cell_id: nc as u64,
         };
         mesh.rebuild_adjacency();
-        if let Some(v) = mesh.vcells.iter().position(Vec::is_empty) {
+        if let Some(v) = mesh.vcells.iter().position(SmallVec::is_empty) {
             return Err(invalid("vertices", format!("vertex {v} belongs to no cell; remove unused vertices")));
         }
         for c in 0..nc {
@@ -154,7 +199,7 @@ impl Mesh {
     }
 
     pub(crate) fn rebuild_adjacency(&mut self) {
-        let mut vc = vec![Vec::with_capacity(3); self.pos.len()];
+        let mut vc = vec![VertexCells::new(); self.pos.len()];
         for (c, ring) in self.cells.iter().enumerate() {
             for &v in ring {
                 vc[v as usize].push(c as u32);
@@ -180,7 +225,7 @@ impl Mesh {
     }
     /// Cell rings as vertex slots, counter-clockwise.
     #[must_use]
-    pub fn cells(&self) -> &[Vec<u32>] {
+    pub fn cells(&self) -> &[Ring] {
         &self.cells
     }
     /// Stable vertex ids by slot.
@@ -448,7 +493,7 @@ impl Mesh {
             }
         }
         // Adjacency lists agree with the rings.
-        let mut vc = vec![Vec::new(); nv];
+        let mut vc = vec![VertexCells::new(); nv];
         for (c, ring) in self.cells.iter().enumerate() {
             for &v in ring {
                 vc[v as usize].push(c as u32);

@@ -27,12 +27,13 @@ mod implicit;
 
 use std::collections::{HashMap, HashSet};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
 
 use crate::error::{Error, Result, check, invalid};
 use crate::geometry::{PeriodicBox, Plane, Space, Vec2, segments_intersect};
-use crate::mesh::Mesh;
+use crate::mesh::{Mesh, MeshCopy};
 use crate::model::{CellGeometry, Model, add_boundary_tension, cell_corner_forces};
 use crate::motility::{Field, Frame};
 use crate::rng::{StepKey, Stream};
@@ -339,7 +340,7 @@ struct Kernel {
     /// Reference positions of clamped vertices under a clamped shear (by slot).
     clamp_ref: Vec<Vec2>,
     /// Slot of each vertex id at the last full rebuild.
-    slot_of: HashMap<u64, u32>,
+    slot_of: SlotIndex,
     /// Motility of each cell slot (material frame) and the cell ids it was built for.
     cell_m: Vec<f64>,
     cell_m_ids: Vec<u64>,
@@ -356,6 +357,10 @@ struct Kernel {
     seam: Vec<u32>,
     seam_idx: Vec<u32>,
     seam_force: Vec<Vec2>,
+    /// Set to release the jobs that keep the other workers awake between fused moves; how
+    /// many to start (none on one thread, or with more threads than cores).
+    warm: Option<Arc<AtomicBool>>,
+    warm_jobs: usize,
 }
 
 /// A fixed share of one Euler move, for one worker: it moves the vertex slots `verts` (its
@@ -375,6 +380,40 @@ struct Part {
     halo_pos: Vec<Vec2>,
     /// Halo size at the last rebuild (entries only join it in between, some go stale).
     halo_built: usize,
+}
+
+/// The slot of each vertex id: a table by id while the ids are dense (as a mesh hands them
+/// out: 4 bytes per id), else a map (ids set by the caller, e.g. restored from a file).
+#[derive(Debug, Default)]
+enum SlotIndex {
+    #[default]
+    Empty,
+    Dense(Vec<u32>),
+    Sparse(HashMap<u64, u32>),
+}
+
+impl SlotIndex {
+    fn new(ids: &[u64], next_id: u64) -> Self {
+        if next_id <= 4 * ids.len() as u64 + 64 {
+            let mut table = vec![u32::MAX; next_id as usize];
+            for (s, &id) in ids.iter().enumerate() {
+                if let Some(t) = table.get_mut(id as usize) {
+                    *t = s as u32; // every id is below the mesh's next id
+                }
+            }
+            Self::Dense(table)
+        } else {
+            Self::Sparse(ids.iter().enumerate().map(|(s, &id)| (id, s as u32)).collect())
+        }
+    }
+
+    fn get(&self, id: u64) -> Option<u32> {
+        match self {
+            Self::Empty => None,
+            Self::Dense(table) => table.get(usize::try_from(id).ok()?).copied().filter(|&s| s != u32::MAX),
+            Self::Sparse(map) => map.get(&id).copied(),
+        }
+    }
 }
 
 const CELL_CHUNK: usize = 256;
@@ -546,12 +585,13 @@ pub struct Simulation {
     touched: Vec<u32>,
     /// Whether slots shifted (T2, corner merge), so the kernel must be rebuilt whole.
     slots_shifted: bool,
-    /// Vertex ids and positions before the current move, while its folds are resolved.
+    /// Vertex ids and positions before the current move, while its folds are resolved (the
+    /// ids are lent by the undo copy).
     pre_move: Option<(Vec<u64>, Vec<Vec2>)>,
-    /// The last undo copy of the mesh and `pre_move`'s buffers, kept for their allocations.
-    spare: Option<(Mesh, Vec<u64>, Vec<Vec2>)>,
+    /// The last undo copy of the mesh and `pre_move`'s positions, kept for their allocations.
+    spare: Option<(MeshCopy, Vec<Vec2>)>,
     /// The copy of the mesh taken at the start of the last `run_steps`, kept likewise.
-    run_start: Option<Mesh>,
+    run_start: Option<MeshCopy>,
     /// Moves rejected since the last accepted one.
     rejected_in_a_row: u64,
     /// Keep a copy of the mesh before every move, so that any failed move can be undone (set
@@ -881,7 +921,7 @@ impl Simulation {
         }
         k.corner = vec![Vec2::zeros(); k.cell_vtx.len()];
         k.chunks = (0..m.n_cells()).step_by(CELL_CHUNK).map(|s| (s, (s + CELL_CHUNK).min(m.n_cells()))).collect();
-        k.slot_of = m.vertex_ids().iter().enumerate().map(|(s, &id)| (id, s as u32)).collect();
+        k.slot_of = SlotIndex::new(m.vertex_ids(), m.next_vertex_id());
         k.on_boundary = if m.periodic_box().is_none() { (0..nv as u32).map(|v| m.is_boundary_vertex(v)).collect() } else { Vec::new() };
         k.boundary_loops = m.boundary_loops_from(&k.on_boundary);
         let noise = !self.cfg.motility.is_zero();
@@ -918,9 +958,11 @@ impl Simulation {
             m.vertex_ids().iter().map(|id| self.external.get(id).copied().unwrap_or_else(Vec2::zeros)).collect()
         };
         k.fresh = false;
+        // Only Heun's two stages need these.
+        let heun = self.cfg.integrator == Integrator::Heun;
         for buf in [&mut k.force1, &mut k.predictor] {
             buf.clear();
-            buf.resize(nv, Vec2::zeros());
+            buf.resize(if heun { nv } else { 0 }, Vec2::zeros());
         }
         // `trial` keeps the positions before the last move (the fold guard reads them);
         // only its length follows the mesh.
@@ -1031,6 +1073,9 @@ impl Simulation {
         t1: f64,
         t2: f64,
     ) -> (Option<usize>, CellScan) {
+        if let Some(flag) = k.warm.take() {
+            flag.store(true, Ordering::Release);
+        }
         // Forces of the vertices whose cells span parts, from the corner forces before the move.
         let mut seam_force = std::mem::take(&mut k.seam_force);
         {
@@ -1130,6 +1175,9 @@ impl Simulation {
         k.trial = trial;
         k.parts = parts;
         k.seam_force = seam_force;
+        if k.warm_jobs > 0 {
+            k.warm = Some(keep_warm(k.warm_jobs));
+        }
         (bad, scan)
     }
 
@@ -1261,17 +1309,17 @@ impl Simulation {
 
     /// What [`Self::roll_back`] needs to return to the state before a step.
     fn snapshot(&self) -> Snapshot {
-        self.snapshot_with(self.mesh.clone())
+        self.snapshot_with(MeshCopy::of(&self.mesh, None))
     }
 
     /// [`Self::snapshot`] into the mesh copy of the last [`Self::run_steps`] call, whose
     /// allocations it keeps (a copy per call, without allocating, in steady state).
     fn snapshot_reusing(&mut self) -> Snapshot {
-        let mesh = copy_reusing(&self.mesh, self.run_start.take());
+        let mesh = MeshCopy::of(&self.mesh, self.run_start.take());
         self.snapshot_with(mesh)
     }
 
-    fn snapshot_with(&self, mesh: Mesh) -> Snapshot {
+    fn snapshot_with(&self, mesh: MeshCopy) -> Snapshot {
         Snapshot {
             mesh,
             counters: self.counters,
@@ -1282,7 +1330,7 @@ impl Simulation {
     }
 
     fn roll_back(&mut self, s: Snapshot) {
-        self.mesh = s.mesh;
+        self.mesh = s.mesh.into_mesh();
         self.counters = s.counters;
         self.events.truncate(s.n_events);
         self.shear = s.shear;
@@ -1456,24 +1504,24 @@ impl Simulation {
         }
         // Folds can fail to resolve (and a retaken step must be undoable): keep what is needed
         // to undo this move, and the positions before it by vertex id (for the fold guard).
-        let (spare, mut ids, mut pos) = self.spare.take().map_or((None, Vec::new(), Vec::new()), |(m, i, p)| (Some(m), i, p));
-        let mut mesh = copy_reusing(&self.mesh, spare);
+        let (spare, mut pos) = self.spare.take().map_or((None, Vec::new()), |(m, p)| (Some(m), p));
+        let mut copy = MeshCopy::of(&self.mesh, spare);
         let (counters, n_events) = (self.counters, self.events.len());
-        ids.clone_from(&mesh.vertex_ids);
         pos.clone_from(&self.kernel.trial);
-        self.pre_move = Some((ids, pos));
+        self.pre_move = Some((copy.lend_ids(), pos));
         let settled = self.settle(space, scan);
         let (ids, pos) = self.pre_move.take().unwrap_or_default();
+        copy.return_ids(ids);
         match settled {
             Ok(()) => {
-                self.spare = Some((mesh, ids, pos));
+                self.spare = Some((copy, pos));
                 applied(self);
                 Ok(())
             }
             Err(e) => {
                 let before_move = std::mem::take(&mut self.kernel.trial);
-                std::mem::swap(&mut self.mesh, &mut mesh);
-                self.spare = Some((mesh, ids, pos));
+                let after = std::mem::replace(&mut self.mesh, copy.into_mesh());
+                self.spare = Some((MeshCopy::from_mesh(after), pos));
                 self.mesh.pos = before_move;
                 self.mesh.space = box_before;
                 let c = self.counters;
@@ -1649,8 +1697,8 @@ impl Simulation {
     /// Slot of a vertex id: by the id map built at the last full rebuild, checked, else a search.
     fn slot_of(&self, id: u64) -> Option<u32> {
         let ids = self.mesh.vertex_ids();
-        match self.kernel.slot_of.get(&id) {
-            Some(&s) if ids.get(s as usize) == Some(&id) => Some(s),
+        match self.kernel.slot_of.get(id) {
+            Some(s) if ids.get(s as usize) == Some(&id) => Some(s),
             _ => ids.iter().position(|&x| x == id).map(|s| s as u32),
         }
     }
@@ -1748,7 +1796,7 @@ const TILING_TOLERANCE: f64 = 1e-9;
 /// The state before a step (the validation mode's roll-back).
 #[derive(Clone)]
 struct Snapshot {
-    mesh: Mesh,
+    mesh: MeshCopy,
     counters: Counters,
     n_events: usize,
     shear: Option<ShearState>,
@@ -1786,17 +1834,6 @@ impl Interval {
     fn half(self, which: u64) -> Interval {
         let h = 0.5 * self.length();
         Interval { level: self.level + 1, index: 2 * self.index + which, start: self.start + which as f64 * h }
-    }
-}
-
-/// A copy of `mesh`, into `spare`'s allocations if given.
-fn copy_reusing(mesh: &Mesh, spare: Option<Mesh>) -> Mesh {
-    match spare {
-        Some(mut m) => {
-            m.clone_from(mesh);
-            m
-        }
-        None => mesh.clone(),
     }
 }
 
@@ -1981,6 +2018,8 @@ fn build_parts(k: &mut Kernel, nc: usize, nv: usize, n: usize) {
     for part in &mut k.parts {
         part.halo_built = part.halo.len();
     }
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+    k.warm_jobs = if n > 1 && n <= cores { n - 1 } else { 0 };
 }
 
 /// The start of the chunk of CELL_CHUNK cells nearest to cell `c` (at most `nc`).
@@ -2075,6 +2114,27 @@ impl<'a> Gather<'a> {
         }
         f
     }
+}
+
+/// How long [`keep_warm`]'s job spins at most.
+const WARM_LIMIT: std::time::Duration = std::time::Duration::from_micros(500);
+
+/// `jobs` jobs that keep workers of the current pool spinning until the returned flag is set
+/// (at most [`WARM_LIMIT`]): rayon puts an idle worker to sleep after about 30 µs, and waking
+/// it for the next move costs tens of µs on a virtual machine, longer than the serial part
+/// (topology, scans) between two moves of a 4096-cell tissue. Timing only: no result changes.
+fn keep_warm(jobs: usize) -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    for _ in 0..jobs {
+        let f = Arc::clone(&flag);
+        rayon::spawn(move || {
+            let t0 = std::time::Instant::now();
+            while !f.load(Ordering::Acquire) && t0.elapsed() < WARM_LIMIT {
+                std::hint::spin_loop();
+            }
+        });
+    }
+    flag
 }
 
 /// Fill `out[v] = update(v)` in parallel; returns the first vertex with a non-finite result.

@@ -4,8 +4,10 @@
 //! cells and vertices it touched are still valid (counter-clockwise simple cells, manifold
 //! vertices); otherwise it is undone and reported as rejected, so the mesh stays valid.
 
+use smallvec::SmallVec;
+
 use crate::geometry::{Vec2, is_simple, segments_intersect, signed_area};
-use crate::mesh::Mesh;
+use crate::mesh::{Mesh, Ring};
 
 /// Why a topology change was not applied.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -24,13 +26,13 @@ pub enum Rejected {
     NotTriangle,
 }
 
-fn remove_value(v: &mut Vec<u32>, x: u32) {
+fn remove_value<A: smallvec::Array<Item = u32>>(v: &mut SmallVec<A>, x: u32) {
     if let Some(i) = v.iter().position(|&y| y == x) {
         v.remove(i);
     }
 }
 
-fn insert_sorted(v: &mut Vec<u32>, x: u32) {
+fn insert_sorted<A: smallvec::Array<Item = u32>>(v: &mut SmallVec<A>, x: u32) {
     if let Err(i) = v.binary_search(&x) {
         v.insert(i, x);
     }
@@ -231,7 +233,7 @@ pub fn apply_t1_at(mesh: &mut Mesh, a: u32, b: u32, new_length: f64, centre_on_n
     }
     let Some(sides) = junction_sides(mesh, a, b, l, r) else { return Err(Rejected::Degenerate) };
     let touched: Vec<u32> = [l, r, ca, cb].into_iter().flatten().collect();
-    let saved_rings: Vec<Vec<u32>> = touched.iter().map(|&c| mesh.cells[c as usize].clone()).collect();
+    let saved_rings: Vec<Ring> = touched.iter().map(|&c| mesh.cells[c as usize].clone()).collect();
     let saved = (mesh.pos[a as usize], mesh.pos[b as usize], mesh.vcells[a as usize].clone(), mesh.vcells[b as usize].clone());
 
     if let Some(c) = l {
@@ -295,10 +297,10 @@ pub fn merge_corner(mesh: &mut Mesh, a: u32, b: u32) -> Result<(), Rejected> {
         return Err(Rejected::TooFewSides);
     }
     let backup = mesh.clone();
-    mesh.cells[c].retain(|&v| v != a);
+    mesh.cells[c].retain(|v| *v != a);
     remove_vertex_slots(mesh, &[a]);
     let b = if b > a { b - 1 } else { b };
-    let cells: Vec<u32> = mesh.vcells[b as usize].clone();
+    let cells = mesh.vcells[b as usize].clone();
     if locally_valid(mesh, &cells, &[b]) && !star_edges_cross(mesh, &[b]) && !boundary_crosses_far(mesh, BOUNDARY_NEAR) {
         Ok(())
     } else {
@@ -389,7 +391,7 @@ pub fn apply_t2(mesh: &mut Mesh, c: usize) -> Result<(), Rejected> {
             *mesh = backup;
             return Err(Rejected::TooFewSides);
         }
-        let mut out = Vec::with_capacity(kept + 1);
+        let mut out = Ring::new();
         for i in 0..n {
             if !inside[i] {
                 out.push(ring[i]);
@@ -406,7 +408,7 @@ pub fn apply_t2(mesh: &mut Mesh, c: usize) -> Result<(), Rejected> {
     mesh.cell_ids.remove(c);
     let remap = remove_vertex_slots(mesh, &[tri[1], tri[2]]);
     let m_new = remap[m as usize];
-    let cells_after: Vec<u32> = mesh.vcells[m_new as usize].clone();
+    let cells_after = mesh.vcells[m_new as usize].clone();
     if locally_valid(mesh, &cells_after, &[m_new]) && !star_edges_cross(mesh, &[m_new]) && !boundary_crosses(mesh) {
         Ok(())
     } else {
