@@ -448,6 +448,28 @@ impl Mesh {
         e
     }
 
+    /// A fingerprint of the state's bits: FNV-1a over every position's bit pattern and vertex
+    /// id (by slot) and every cell ring. Equal fingerprints mean bitwise-equal runs (for checks
+    /// of determinism across threads, restarts and optimisations of the step).
+    #[must_use]
+    pub fn fingerprint(&self) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |x: u64| {
+            for b in x.to_le_bytes() {
+                h = (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3);
+            }
+        };
+        for (p, &id) in self.pos.iter().zip(&self.vertex_ids) {
+            eat(p.x.to_bits());
+            eat(p.y.to_bits());
+            eat(id);
+        }
+        for ring in &self.cells {
+            ring.iter().for_each(|&v| eat(u64::from(v)));
+        }
+        h
+    }
+
     /// Check every invariant; the first violation is returned with the ids involved.
     ///
     /// - each cell has ≥ 3 distinct vertices, is counter-clockwise and simple;

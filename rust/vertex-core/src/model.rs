@@ -206,6 +206,26 @@ pub fn add_boundary_tension(tension: f64, boundary: u64, r: &[Vec2], out: &mut [
 /// A zero-length edge contributes no perimeter force.
 #[inline]
 pub fn cell_corner_forces(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGeometry {
+    // The usual ring sizes get their own copy of the code, with the loops unrolled: a loop of
+    // varying length mispredicts its exit, and a tissue's rings vary from cell to cell.
+    match r.len() {
+        5 => corner_forces_of::<5>(model, r, out),
+        6 => corner_forces_of::<6>(model, r, out),
+        7 => corner_forces_of::<7>(model, r, out),
+        _ => corner_forces_any(model, r, out),
+    }
+}
+
+/// [`cell_corner_forces`] for rings of `N` corners.
+fn corner_forces_of<const N: usize>(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGeometry {
+    match (<&[Vec2; N]>::try_from(r), out.get_mut(..N).map(<&mut [Vec2; N]>::try_from)) {
+        (Ok(r), Some(Ok(out))) => corner_forces_any(model, r, out),
+        _ => corner_forces_any(model, r, out),
+    }
+}
+
+#[inline(always)] // into each ring size's copy
+fn corner_forces_any(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGeometry {
     let n = r.len();
     let out = &mut out[..n];
     let (mut area2, mut perimeter, mut min_edge) = (0.0, 0.0, f64::INFINITY);
@@ -281,10 +301,11 @@ fn fold_masks(n: usize, sharp: u64, cos: &[f64; FOLD_RING], nonzero_edges: bool)
         // Edges j−1 and j (either side of the sharp corner j).
         fe |= u64::from(cm + cj <= FOLD_MARGIN) << jm | u64::from(cj + cp <= FOLD_MARGIN) << j;
         // Tip j: α + β + γ ≥ π with γ the tip's turn: α + β ≥ π (cos α + cos β ≤ 0), or
-        // cos(α + β) = cα cβ − sα sβ ≤ cos(π − γ) = −cγ.
+        // cos(α + β) = cα cβ − sα sβ ≤ cos(π − γ) = −cγ, i.e. x = cα cβ + cγ − margin ≤ sα sβ:
+        // true for x ≤ 0, else x² ≤ (1 − cα²)(1 − cβ²) (both sides ≥ 0; no square roots).
         if n >= 5 {
-            let sin = |c: f64| (1.0 - c * c).max(0.0).sqrt();
-            if cm + cp <= FOLD_MARGIN || cm * cp - sin(cm) * sin(cp) + cj <= FOLD_MARGIN {
+            let x = cm * cp + cj - FOLD_MARGIN;
+            if cm + cp <= FOLD_MARGIN || x <= 0.0 || x * x <= (1.0 - cm * cm).max(0.0) * (1.0 - cp * cp).max(0.0) {
                 ft |= 1 << j;
             }
         }
@@ -350,6 +371,33 @@ pub fn cell_corner_force_jvp(model: &Model, boundary: u64, r: &[Vec2], w: &[Vec2
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The copies for rings of 5, 6 and 7 corners give bitwise what the general code gives.
+    #[test]
+    fn ring_size_copies_match_the_general_code_bitwise() {
+        use crate::rng::{CounterRng, Stream};
+        let model = Model::new(1.0, 1.0, 0.1, -0.74).unwrap();
+        for n in 3..=9 {
+            for case in 0..500u64 {
+                let mut rng = CounterRng::new(11, case, Stream::VertexNoise, n as u64);
+                let r: Vec<Vec2> = (0..n)
+                    .map(|i| {
+                        let a = i as f64 * std::f64::consts::TAU / n as f64;
+                        Vec2::new(a.cos() + 0.3 * rng.normal(), a.sin() + 0.3 * rng.normal())
+                    })
+                    .collect();
+                let (mut a, mut b) = (vec![Vec2::zeros(); n], vec![Vec2::zeros(); n]);
+                let (ga, gb) = (cell_corner_forces(&model, &r, &mut a), corner_forces_any(&model, &r, &mut b));
+                let bits = |g: &CellGeometry, f: &[Vec2]| {
+                    let mut v = vec![g.area.to_bits(), g.perimeter.to_bits(), g.min_edge.to_bits(), g.sharp, g.fold_edges, g.fold_tips];
+                    v.push(u64::from(g.maybe_not_simple));
+                    v.extend(f.iter().flat_map(|p| [p.x.to_bits(), p.y.to_bits()]));
+                    v
+                };
+                assert_eq!(bits(&ga, &a), bits(&gb, &b), "ring {r:?}");
+            }
+        }
+    }
 
     /// The analytic force derivative matches a central finite difference of the forces.
     #[test]

@@ -1929,6 +1929,8 @@ fn scan_cell<S: Space>(
 }
 
 /// [`scan_cell`] with the corner positions `at(loc[i])` (a part's own and halo positions).
+/// The usual ring sizes unwrap into a fixed array, with the loops unrolled (a loop of varying
+/// length mispredicts its exit; a tissue's ring sizes vary from cell to cell).
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn scan_cell_at<S: Space>(
@@ -1945,16 +1947,45 @@ fn scan_cell_at<S: Space>(
     t2: f64,
     scan: &mut CellScan,
 ) {
-    ring.clear();
+    let mut fixed = |r: &[Vec2]| scan_ring(bnd, model, vs, r, out, c, t1, t2, scan);
+    match loc.len() {
+        5 => fixed(&unwrap_ring::<S, 5>(space, loc, &at)),
+        6 => fixed(&unwrap_ring::<S, 6>(space, loc, &at)),
+        7 => fixed(&unwrap_ring::<S, 7>(space, loc, &at)),
+        _ => {
+            ring.clear();
+            let mut prev = at(loc[0]);
+            let mut r = prev;
+            ring.push(r);
+            for &l in &loc[1..] {
+                let next = at(l);
+                r += space.delta(prev, next);
+                ring.push(r);
+                prev = next;
+            }
+            scan_ring(bnd, model, vs, ring, out, c, t1, t2, scan);
+        }
+    }
+}
+
+/// The ring of `N` corners `at(loc[i])` unwrapped from its first corner (`loc.len() == N`).
+#[inline(always)]
+fn unwrap_ring<S: Space, const N: usize>(space: S, loc: &[u32], at: &impl Fn(u32) -> Vec2) -> [Vec2; N] {
+    let mut ring = [Vec2::zeros(); N];
     let mut prev = at(loc[0]);
-    let mut r = prev;
-    ring.push(r);
-    for &l in &loc[1..] {
-        let next = at(l);
-        r += space.delta(prev, next);
-        ring.push(r);
+    ring[0] = prev;
+    for i in 1..N {
+        let next = at(loc[i]);
+        ring[i] = ring[i - 1] + space.delta(prev, next);
         prev = next;
     }
+    ring
+}
+
+/// The cell pass of one unwrapped ring: corner forces to `out`, and the flags in `scan`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn scan_ring(bnd: u64, model: &Model, vs: &[u32], ring: &[Vec2], out: &mut [Vec2], c: usize, t1: f64, t2: f64, scan: &mut CellScan) {
     let g = cell_corner_forces(model, ring, out);
     if bnd != 0 && model.boundary_tension > 0.0 {
         add_boundary_tension(model.boundary_tension, bnd, ring, out);
@@ -2331,6 +2362,46 @@ mod tests {
     use crate::model::Model;
     use crate::rng::{CounterRng, Stream};
     use rand_core::RngCore;
+
+    /// The id→slot index finds every id, as a table (dense ids) or a map (sparse ones).
+    #[test]
+    fn slot_index_finds_every_id() {
+        let dense: Vec<u64> = (0..100).rev().collect();
+        let sparse: Vec<u64> = (0..100).map(|i| i * 1_000_003 + 7).collect();
+        for (ids, next, is_table) in [(dense, 100, true), (sparse, 99_000_305, false)] {
+            let index = SlotIndex::new(&ids, next);
+            assert_eq!(matches!(index, SlotIndex::Dense(_)), is_table);
+            for (s, &id) in ids.iter().enumerate() {
+                assert_eq!(index.get(id), Some(s as u32));
+            }
+            assert_eq!(index.get(next + 5), None);
+        }
+    }
+
+    /// An undo copy gives back the mesh, adjacency included, also when refreshed in place.
+    #[test]
+    fn mesh_copies_give_the_mesh_back() {
+        let mut sim = Simulation::new(
+            Mesh::hexagonal(8, 8, false).unwrap(),
+            Model::new(1.0, 1.0, 0.1, -0.74).unwrap(),
+            SimConfig { threads: Some(1), motility: Field::Uniform(0.05), seed: 2, ..SimConfig::default() },
+        )
+        .unwrap();
+        let first = sim.mesh.clone();
+        sim.run_steps(2000).unwrap();
+        assert!(sim.counters().t1 > 0);
+        let copy = MeshCopy::of(&first, None);
+        let refreshed = MeshCopy::of(&sim.mesh, Some(copy.clone()));
+        for (back, mesh) in [(copy.into_mesh(), &first), (refreshed.into_mesh(), &sim.mesh)] {
+            assert_eq!(back.fingerprint(), mesh.fingerprint());
+            assert_eq!(back.vcells, mesh.vcells);
+            assert_eq!(
+                (back.next_vertex_id, back.next_cell_id, back.cell_ids()),
+                (mesh.next_vertex_id, mesh.next_cell_id, mesh.cell_ids())
+            );
+            back.validate().unwrap();
+        }
+    }
 
     /// The fused Euler pass (one part per thread, halos recomputed) gives the bitwise-same
     /// trajectory for 1, 2 and 3 threads: a periodic fluid with T1s (4096 cells: 16 chunks, parts
