@@ -27,7 +27,7 @@ mod implicit;
 
 use std::collections::{HashMap, HashSet};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
@@ -1076,6 +1076,7 @@ impl Simulation {
         if let Some(flag) = k.warm.take() {
             flag.store(true, Ordering::Release);
         }
+        let spin = k.warm_jobs > 0; // a thread per core at most: waiting threads may spin
         // Forces of the vertices whose cells span parts, from the corner forces before the move.
         let mut seam_force = std::mem::take(&mut k.seam_force);
         {
@@ -1168,7 +1169,7 @@ impl Simulation {
             let (own, out) = (trial_parts.pop().unwrap_or_default(), corner_parts.pop().unwrap_or_default());
             vec![work(&mut parts[0], own, out)]
         } else {
-            parts.par_iter_mut().zip(trial_parts).zip(corner_parts).map(|((part, own), out)| work(part, own, out)).collect()
+            join_parts(&mut parts, trial_parts, corner_parts, &work, spin)
         };
         let bad = results.iter().filter_map(|r| r.0).min();
         let scan = merge_scans(results.into_iter().flat_map(|r| r.1));
@@ -2145,6 +2146,44 @@ impl<'a> Gather<'a> {
         }
         f
     }
+}
+
+/// `work` on every part, the first on this thread and the others on the pool's workers; the
+/// results in part order. With `spin`, this thread waits for the others by spinning (at most
+/// [`WARM_LIMIT`]) while they run: rayon's own wait would put it to sleep after about 30 µs,
+/// and waking it costs as much again (a tenth of a 4096-cell step on two threads).
+fn join_parts<'a, R: Send>(
+    parts: &'a mut [Part],
+    own: Vec<&'a mut [Vec2]>,
+    out: Vec<&'a mut [Vec2]>,
+    work: &(impl Fn(&mut Part, &mut [Vec2], &mut [Vec2]) -> R + Sync),
+    spin: bool,
+) -> Vec<R> {
+    let n = parts.len();
+    let mut results: Vec<Option<R>> = (0..n).map(|_| None).collect();
+    let (started, finished) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let mut jobs = parts.iter_mut().zip(own).zip(out).zip(results.iter_mut());
+    let first = jobs.next();
+    rayon::scope(|s| {
+        for (((part, own), out), slot) in jobs {
+            let (started, finished) = (&started, &finished);
+            s.spawn(move |_| {
+                started.fetch_add(1, Ordering::AcqRel);
+                *slot = Some(work(part, own, out));
+                finished.fetch_add(1, Ordering::AcqRel);
+            });
+        }
+        if let Some((((part, own), out), slot)) = first {
+            *slot = Some(work(part, own, out));
+        }
+        // Spin only while every other part is running elsewhere: one not yet begun is left to
+        // the scope, which runs it here.
+        let t0 = std::time::Instant::now();
+        while spin && finished.load(Ordering::Acquire) < n - 1 && started.load(Ordering::Acquire) == n - 1 && t0.elapsed() < WARM_LIMIT {
+            std::hint::spin_loop();
+        }
+    });
+    results.into_iter().flatten().collect()
 }
 
 /// How long [`keep_warm`]'s job spins at most.
