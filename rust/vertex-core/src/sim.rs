@@ -417,6 +417,8 @@ impl SlotIndex {
 }
 
 const CELL_CHUNK: usize = 256;
+/// Fewest cells of a part of the fused Euler pass (see [`Part`]).
+const MIN_PART_CELLS: usize = 2 * CELL_CHUNK;
 /// Spare ring slots per cell and corner slots per vertex, for in-place T1 updates.
 const CELL_SLACK: usize = 3;
 const VERTEX_SLACK: usize = 2;
@@ -967,7 +969,9 @@ impl Simulation {
         // `trial` keeps the positions before the last move (the fold guard reads them);
         // only its length follows the mesh.
         k.trial.resize(nv, Vec2::zeros());
-        let n_parts = self.pool.current_num_threads().clamp(1, m.n_cells().max(1));
+        // A part per thread, of at least MIN_PART_CELLS cells: a smaller tissue's step is too
+        // short to pay for the hand-offs (100 cells ran 0.6x as fast on two threads as on one).
+        let n_parts = self.pool.current_num_threads().clamp(1, (m.n_cells() / MIN_PART_CELLS).max(1));
         build_parts(k, m.n_cells(), nv, n_parts);
     }
 
@@ -2444,7 +2448,7 @@ mod tests {
 
     /// The fused Euler pass (one part per thread, halos recomputed) gives the bitwise-same
     /// trajectory for 1, 2 and 3 threads: a periodic fluid with T1s (4096 cells: 16 chunks, parts
-    /// of 8 / 5–6 chunks) and a free explant with boundary T1s, fold reverts and sub-steps.
+    /// of 8 / 5–6 chunks) and a free explant with boundary T1s (1600 cells: 3 parts on 3 threads).
     #[test]
     fn fused_parts_are_thread_independent() {
         use crate::mesh::Mesh;
@@ -2454,7 +2458,7 @@ mod tests {
             let (mesh, m, t1, steps) = if periodic {
                 (Mesh::hexagonal(64, 64, true).unwrap(), 0.01, 0.04, 1500)
             } else {
-                (Mesh::hexagonal(10, 10, false).unwrap(), 0.04, 0.08, 3000)
+                (Mesh::hexagonal(40, 40, false).unwrap(), 0.04, 0.08, 3000) // 3 parts on 3 threads
             };
             let cfg = SimConfig { motility: Field::Uniform(m), t1_length: t1, threads: Some(threads), seed: 5, ..SimConfig::default() };
             let mut sim = Simulation::new(mesh, model, cfg).unwrap();
@@ -2464,7 +2468,7 @@ mod tests {
         };
         for periodic in [true, false] {
             let one = run(periodic, 1);
-            assert!(one.3.t1 > 10, "{:?}", one.3);
+            assert!(one.3.t1 > 10 && (periodic || one.3.t1_boundary > 0), "{:?}", one.3);
             for threads in [2, 3] {
                 assert!(run(periodic, threads) == one, "periodic {periodic}: {threads} threads differ from 1");
             }
