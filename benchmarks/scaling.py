@@ -5,7 +5,10 @@ profile_step``: 4096 periodic cells, p0 = 3.7, M = 0.01, T1 detection at 0.04, `
 steps to reach the disordered steady state, then ``--steps`` timed steps). Runs of one and two
 threads alternate, so that the host's drift (a shared VM moves by ±15 % from minute to minute)
 falls on both alike; the medians and the ratio of the medians are reported, beside the rate
-per CPU-second (the steadier measure of one thread's work).
+per CPU-second (the steadier measure of one thread's work). Each round also runs two
+one-thread processes at once: their summed rate over one process alone is what this host gives
+two independent copies of the work, the ceiling of any two-thread speed-up here (a shared VM's
+two vCPUs need not be two idle cores).
 
     python benchmarks/scaling.py --rounds 8
 """
@@ -24,14 +27,19 @@ ROOT = Path(__file__).resolve().parents[1]
 RATE = re.compile(r"([0-9.e+]+) vertex-steps/s wall, ([0-9.e+]+) per CPU-second")
 
 
-def run(binary: Path, threads: int, warmup: int, steps: int) -> tuple[float, float]:
-    """(wall rate, rate per CPU-second) of one run, in vertex-steps/s."""
+def run(binary: Path, threads: int, warmup: int, steps: int, copies: int = 1) -> list[tuple[float, float]]:
+    """(wall rate, rate per CPU-second) in vertex-steps/s of each of `copies` runs at once."""
     env = dict(os.environ, WARMUP=str(warmup), STEPS=str(steps), NOISE_ONLY="1", THREADS=str(threads))
-    out = subprocess.run([str(binary)], env=env, capture_output=True, text=True, check=True).stderr
-    m = RATE.search(out)
-    if m is None:
-        raise RuntimeError(f"profile_step printed no rate:\n{out}")
-    return float(m.group(1)), float(m.group(2))
+    procs = [subprocess.Popen([str(binary)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+             for _ in range(copies)]
+    rates = []
+    for proc in procs:
+        _, err = proc.communicate()
+        m = RATE.search(err)
+        if proc.returncode != 0 or m is None:
+            raise RuntimeError(f"profile_step failed (exit {proc.returncode}):\n{err}")
+        rates.append((float(m.group(1)), float(m.group(2))))
+    return rates
 
 
 def main() -> None:
@@ -45,23 +53,26 @@ def main() -> None:
                    cwd=ROOT, check=True)
     binary = ROOT / "target" / "release" / "examples" / "profile_step"
     rates: dict[int, list[tuple[float, float]]] = {1: [], 2: []}
+    pairs: list[float] = []
     for _ in range(a.rounds):
         for threads in (1, 2):
-            rates[threads].append(run(binary, threads, a.warmup, a.steps))
+            rates[threads] += run(binary, threads, a.warmup, a.steps)
+        pairs.append(sum(r[0] for r in run(binary, 1, a.warmup, a.steps, copies=2)))
+    medians = {t: (statistics.median(r[0] for r in rs), statistics.median(r[1] for r in rs)) for t, rs in rates.items()}
+    ratio = medians[2][0] / medians[1][0]
+    ceiling = statistics.median(pairs) / medians[1][0]
+    for t, (wall, cpu) in medians.items():
+        print(f"{t} thread(s): median {wall:.3e} vertex-steps/s (wall), {cpu:.3e} per CPU-second")
+    print(f"two threads / one thread (medians): {ratio:.2f}; "
+          f"two one-thread processes at once / one alone: {ceiling:.2f} (this host's ceiling)")
     result = {
-        f"{t}_thread{'s' if t > 1 else ''}": {
-            "wall_median": statistics.median(r[0] for r in rs),
-            "cpu_median": statistics.median(r[1] for r in rs),
-            "wall": [r[0] for r in rs],
-        }
-        for t, rs in rates.items()
+        "wall_median": {str(t): m[0] for t, m in medians.items()},
+        "cpu_median": {str(t): m[1] for t, m in medians.items()},
+        "wall": {str(t): [r[0] for r in rs] for t, rs in rates.items()},
+        "two_processes_summed": pairs,
+        "speed_up_2_threads": ratio,
+        "ceiling_2_processes": ceiling,
     }
-    ratio = result["2_threads"]["wall_median"] / result["1_thread"]["wall_median"]
-    result["speed_up_2_threads"] = ratio
-    for name in ("1_thread", "2_threads"):
-        r = result[name]
-        print(f"{name}: median {r['wall_median']:.3e} vertex-steps/s (wall), {r['cpu_median']:.3e} per CPU-second")
-    print(f"two threads / one thread (medians): {ratio:.2f}")
     if a.out:
         Path(a.out).write_text(json.dumps(result, indent=2))
 
