@@ -16,7 +16,8 @@ use crate::geometry::{PeriodicBox, Plane, Space, Vec2, is_simple, segments_inter
 /// allocation; most cells of a tissue have 5 to 7).
 pub type Ring = SmallVec<[u32; 8]>;
 
-/// The cell slots around a vertex, ascending: up to 4 stored inline (a vertex has 1 to 3).
+/// The cell slots around a vertex, ascending: up to 4 stored inline (a vertex usually has 1
+/// to 3).
 pub type VertexCells = SmallVec<[u32; 4]>;
 
 /// A vertex mesh of polygonal cells.
