@@ -2153,8 +2153,8 @@ impl<'a> Gather<'a> {
 }
 
 /// `work` on every part, the first on this thread and the others on the pool's workers; the
-/// results in part order. With `spin`, this thread waits for the others by spinning (at most
-/// [`WARM_LIMIT`]) while they run: rayon's own wait would put it to sleep after about 30 µs,
+/// results in part order. With `spin`, this thread waits for the others awake ([`wait_awake`])
+/// while they run: rayon's own wait would put it to sleep after about 30 µs,
 /// and waking it costs as much again (a tenth of a 4096-cell step on two threads).
 fn join_parts<'a, R: Send>(
     parts: &'a mut [Part],
@@ -2180,35 +2180,37 @@ fn join_parts<'a, R: Send>(
         if let Some((((part, own), out), slot)) = first {
             *slot = Some(work(part, own, out));
         }
-        // Spin only while every other part is running elsewhere: one not yet begun is left to
-        // the scope, which runs it here.
-        let t0 = std::time::Instant::now();
-        while spin && finished.load(Ordering::Acquire) < n - 1 && started.load(Ordering::Acquire) == n - 1 && t0.elapsed() < WARM_LIMIT {
-            std::thread::yield_now(); // as in `keep_warm`
+        // Wait awake only while every other part is running elsewhere: one not yet begun is
+        // left to the scope, which runs it here.
+        if spin {
+            wait_awake(|| finished.load(Ordering::Acquire) == n - 1 || started.load(Ordering::Acquire) < n - 1);
         }
     });
     results.into_iter().flatten().collect()
 }
 
-/// How long a thread waits awake at most ([`keep_warm`], [`join_parts`]). Waiting threads
-/// yield in a loop: with more runnable threads than cores (two 2-thread runs on two cores)
-/// the summed throughput was the same as with a pure spin (3.19 against 3.20 × 10⁷).
+/// How long a thread waits awake at most ([`wait_awake`]).
 const WARM_LIMIT: std::time::Duration = std::time::Duration::from_micros(500);
 
-/// `jobs` jobs that keep workers of the current pool spinning until the returned flag is set
-/// (at most [`WARM_LIMIT`]): rayon puts an idle worker to sleep after about 30 µs, and waking
+/// Wait until `done()`, at most [`WARM_LIMIT`], without sleeping: the thread yields in a loop,
+/// so it gives way to any other runnable thread (two 2-thread runs on two cores gave the same
+/// summed throughput as a pure spin, 3.19 against 3.20 × 10⁷).
+fn wait_awake(done: impl Fn() -> bool) {
+    let t0 = std::time::Instant::now();
+    while !done() && t0.elapsed() < WARM_LIMIT {
+        std::thread::yield_now();
+    }
+}
+
+/// `jobs` jobs that keep workers of the current pool awake ([`wait_awake`]) until the returned
+/// flag is set: rayon puts an idle worker to sleep after about 30 µs, and waking
 /// it for the next move costs tens of µs on a virtual machine, longer than the serial part
 /// (topology, scans) between two moves of a 4096-cell tissue. Timing only: no result changes.
 fn keep_warm(jobs: usize) -> Arc<AtomicBool> {
     let flag = Arc::new(AtomicBool::new(false));
     for _ in 0..jobs {
         let f = Arc::clone(&flag);
-        rayon::spawn(move || {
-            let t0 = std::time::Instant::now();
-            while !f.load(Ordering::Acquire) && t0.elapsed() < WARM_LIMIT {
-                std::thread::yield_now(); // awake, but giving way to any other runnable thread
-            }
-        });
+        rayon::spawn(move || wait_awake(|| f.load(Ordering::Acquire)));
     }
     flag
 }
