@@ -30,7 +30,8 @@ pub struct CellGeometry {
     /// Shortest edge length.
     pub min_edge: f64,
     /// Corners where the boundary turns back (`û_{i−1} · û_i < 0`), bit `i` for corner
-    /// `i` (corners from 63 on share bit 63): the precondition of a folded edge.
+    /// `i` (corners from 63 on share bit 63): the precondition of a folded edge. Like the fold
+    /// masks, 0 for a ring that is a convex polygon (`maybe_not_simple` false): it cannot fold.
     pub sharp: u64,
     /// Edges `i → i+1` that can have folded (bit `i`): their neighbours `i−1` and `i+1` can
     /// cross only if the turns at corners `i` and `i+1` add up to at least π (the crossing
@@ -245,35 +246,63 @@ fn corner_forces_any(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGeometr
     let area = 0.5 * area2;
     let ka = -model.lam * (area - model.a0); // −2λ(A−A0) · ½
     let kp = -(2.0 * model.beta * perimeter + model.gamma);
-    let (mut sharp, mut convex, mut winds) = (0u64, true, 0u32);
+    // Rings longer than FOLD_RING flag their sharp corners in the loop; shorter ones only if
+    // they may not be simple, from the cosines afterwards.
+    let (mut sharp, mut convex, mut cos_min) = (0u64, true, f64::INFINITY);
     // Cosines of the turns at the corners, for the fold masks (rings up to FOLD_RING only).
     let mut cos = [0.0f64; FOLD_RING];
     let corner = |p: Vec2, q: Vec2, u_prev: Vec2, u_next: Vec2| Vec2::new(q.y - p.y, p.x - q.x) * ka + (u_prev - u_next) * kp;
     let u_last = out[n - 1];
     let mut u_prev = u_last;
-    for i in 0..n - 1 {
-        let u_next = out[i];
+    for i in 0..n {
+        let u_next = if i + 1 == n { u_last } else { out[i] };
         let c = u_prev.dot(&u_next);
         cos[i % FOLD_RING] = c;
-        if c < 0.0 {
+        if n > FOLD_RING && c < 0.0 {
             sharp |= 1 << i.min(63);
         }
+        cos_min = cos_min.min(c);
         convex &= u_prev.perp(&u_next) > 0.0;
-        winds += u32::from(u_prev.y < 0.0 && u_next.y >= 0.0);
-        let p = if i == 0 { r[n - 1] } else { r[i - 1] };
-        out[i] = corner(p, r[i + 1], u_prev, u_next);
+        let (p, q) = (if i == 0 { r[n - 1] } else { r[i - 1] }, if i + 1 == n { r[0] } else { r[i + 1] });
+        out[i] = corner(p, q, u_prev, u_next);
         u_prev = u_next;
     }
-    let c = u_prev.dot(&u_last);
-    cos[(n - 1) % FOLD_RING] = c;
-    if c < 0.0 {
-        sharp |= 1 << (n - 1).min(63);
+    let maybe_not_simple = !convex || may_wind_twice(n, cos_min) && winding(r) > 1;
+    if !maybe_not_simple {
+        // A convex polygon: no edge can have folded over.
+        return CellGeometry { area, perimeter, min_edge, sharp: 0, fold_edges: 0, fold_tips: 0, maybe_not_simple };
     }
-    convex &= u_prev.perp(&u_last) > 0.0;
-    winds += u32::from(u_prev.y < 0.0 && u_last.y >= 0.0);
-    out[n - 1] = corner(r[n - 2], r[0], u_prev, u_last);
+    if n <= FOLD_RING {
+        sharp = cos[..n].iter().enumerate().fold(0, |m, (i, &c)| m | u64::from(c < 0.0) << i);
+    }
     let (fold_edges, fold_tips) = fold_masks(n, sharp, &cos, min_edge > 0.0);
-    CellGeometry { area, perimeter, min_edge, sharp, fold_edges, fold_tips, maybe_not_simple: !convex || winds > 1 }
+    CellGeometry { area, perimeter, min_edge, sharp, fold_edges, fold_tips, maybe_not_simple }
+}
+
+/// Whether a ring of `n` corners that turns left at every corner, with `cos_min` the cosine of
+/// its sharpest turn, can wind around more than once. Its turns `θ_i ∈ (0, π)` add up to
+/// `2π w` (`w` windings), so `w ≥ 2` needs `n ≥ 5` and a turn of at least `4π/n`, i.e.
+/// `cos_min ≤ cos(4π/n)` (a margin far above rounding; rings of more than 8 always count).
+#[inline(always)]
+fn may_wind_twice(n: usize, cos_min: f64) -> bool {
+    // cos(4π/n) for n = 5, 6, 7, 8.
+    const COS_4PI_OVER: [f64; 4] = [-0.809_016_994_374_947_5, -0.5, -0.222_520_933_956_314_4, 0.0];
+    n >= 5 && (n > 8 || cos_min <= COS_4PI_OVER[n - 5] + 1e-9)
+}
+
+/// How often the edge direction of ring `r` passes angle 0 from below (`y_i − y_{i−1} < 0 ≤
+/// y_{i+1} − y_i`): its number of windings when every corner turns left by less than π.
+fn winding(r: &[Vec2]) -> u32 {
+    let n = r.len();
+    let dy = |i: usize| r[if i + 1 == n { 0 } else { i + 1 }].y - r[i].y;
+    let mut prev = dy(n - 1);
+    let mut winds = 0;
+    for i in 0..n {
+        let next = dy(i);
+        winds += u32::from(prev < 0.0 && next >= 0.0);
+        prev = next;
+    }
+    winds
 }
 
 /// Margin of the fold masks' angle tests (on sums of cosines, far above their rounding).
@@ -397,6 +426,38 @@ mod tests {
                 assert_eq!(bits(&ga, &a), bits(&gb, &b), "ring {r:?}");
             }
         }
+    }
+
+    /// The winding is counted only where a second winding is possible, and every ring that
+    /// turns left everywhere but winds more than once is still flagged: star polygons `{n/k}`
+    /// (n = 5…12, k = 1…3, jittered) against a full count of the edge direction's passes.
+    #[test]
+    fn rings_that_wind_twice_are_flagged() {
+        use crate::rng::{CounterRng, Stream};
+        let model = Model::new(1.0, 1.0, 0.1, -0.74).unwrap();
+        let (mut twice, mut convex) = (0, 0);
+        for n in 5..=12usize {
+            for k in 1..=3usize {
+                for case in 0..400u64 {
+                    let mut rng = CounterRng::new(5, case, Stream::VertexNoise, (n * 4 + k) as u64);
+                    let jitter = [0.0, 0.01, 0.05][case as usize % 3];
+                    let r: Vec<Vec2> = (0..n)
+                        .map(|i| {
+                            let a = (i * k) as f64 * std::f64::consts::TAU / n as f64;
+                            Vec2::new(a.cos() + jitter * rng.normal(), a.sin() + jitter * rng.normal())
+                        })
+                        .collect();
+                    let u: Vec<Vec2> = (0..n).map(|i| (r[(i + 1) % n] - r[i]).normalize()).collect();
+                    let left = (0..n).all(|i| u[(i + n - 1) % n].perp(&u[i]) > 0.0);
+                    let winds = (0..n).filter(|&i| u[(i + n - 1) % n].y < 0.0 && u[i].y >= 0.0).count();
+                    let g = cell_corner_forces(&model, &r, &mut vec![Vec2::zeros(); n]);
+                    assert_eq!(g.maybe_not_simple, !left || winds > 1, "ring {r:?}");
+                    twice += usize::from(left && winds > 1);
+                    convex += usize::from(left && winds == 1);
+                }
+            }
+        }
+        assert!(twice > 2000 && convex > 2000, "too few rings of each kind: {twice} winding twice, {convex} convex");
     }
 
     /// The analytic force derivative matches a central finite difference of the forces.

@@ -499,7 +499,8 @@ fn check_simple(r: &[Vec2], c: usize, scan: &mut CellScan) {
 /// passed through zero length within one step), and a two-edge spike whose sides' outer
 /// neighbours cross. Only the candidates of the cell's fold masks are tested
 /// ([`CellGeometry::fold_edges`], [`CellGeometry::fold_tips`]: both need a corner that turns
-/// back, and turns that add up to at least π); rings longer than 63 test every edge and corner.
+/// back, and turns that add up to at least π; none in a convex ring); rings longer than 63
+/// with a sharp corner test every edge and corner.
 fn folded_edges(r: &[Vec2], g: &CellGeometry, mut found: impl FnMut(usize, usize, usize)) {
     let n = r.len();
     if n < 4 || g.sharp == 0 {
@@ -2523,8 +2524,9 @@ mod tests {
     }
 
     /// The fold masks only skip tests that cannot succeed: on random rings (convex, bent,
-    /// spiky and folded, with short edges), the masked tests find exactly the folds that
-    /// testing every edge and corner next to a sharp corner finds, in the same order.
+    /// spiky and folded, with short edges), the masked tests (none for a convex ring) find
+    /// exactly the folds that testing every edge and corner next to a sharp corner finds, in
+    /// the same order.
     #[test]
     fn fold_masks_skip_no_fold() {
         let model = Model::new(1.0, 1.0, 0.1, -0.74).unwrap();
@@ -2543,11 +2545,14 @@ mod tests {
             let g = cell_corner_forces(&model, &r, &mut out);
             let mut filtered = Vec::new();
             folded_edges(&r, &g, |i, first, count| filtered.push((i, first, count)));
+            // Every edge and corner next to a sharp corner, whether the ring is convex or not.
+            let unit = |i: usize| (r[(i + 1) % n] - r[i]).normalize();
+            let sharp = (0..n).fold(0u64, |m, i| m | u64::from(unit((i + n - 1) % n).dot(&unit(i)) < 0.0) << i);
             let mut all = Vec::new();
-            if g.sharp != 0 {
-                let edges = (g.sharp | g.sharp >> 1 | (g.sharp & 1) << (n - 1)) & ((1 << n) - 1);
-                for j in crate::model::set_bits(edges | g.sharp) {
-                    fold_tests(&r, j, edges >> j & 1 == 1, g.sharp >> j & 1 == 1, &mut |i, first, count| all.push((i, first, count)));
+            if sharp != 0 {
+                let edges = (sharp | sharp >> 1 | (sharp & 1) << (n - 1)) & ((1 << n) - 1);
+                for j in crate::model::set_bits(edges | sharp) {
+                    fold_tests(&r, j, edges >> j & 1 == 1, sharp >> j & 1 == 1, &mut |i, first, count| all.push((i, first, count)));
                 }
             }
             assert_eq!(filtered, all, "ring {r:?}");
