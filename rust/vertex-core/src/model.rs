@@ -218,7 +218,8 @@ pub fn cell_corner_forces(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGe
 }
 
 /// [`cell_corner_forces`] for rings of `N` corners.
-fn corner_forces_of<const N: usize>(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGeometry {
+#[inline(always)] // into each ring size's copy of the cell pass
+pub(crate) fn corner_forces_of<const N: usize>(model: &Model, r: &[Vec2], out: &mut [Vec2]) -> CellGeometry {
     match (<&[Vec2; N]>::try_from(r), out.get_mut(..N).map(<&mut [Vec2; N]>::try_from)) {
         (Ok(r), Some(Ok(out))) => corner_forces_any(model, r, out),
         _ => corner_forces_any(model, r, out),

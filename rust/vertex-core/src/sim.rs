@@ -34,7 +34,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result, check, invalid};
 use crate::geometry::{PeriodicBox, Plane, Space, Vec2, segments_intersect};
 use crate::mesh::{Mesh, MeshCopy};
-use crate::model::{CellGeometry, Model, add_boundary_tension, cell_corner_forces};
+use crate::model::{CellGeometry, Model, add_boundary_tension, cell_corner_forces, corner_forces_of};
 use crate::motility::{Field, Frame};
 use crate::rng::{StepKey, Stream};
 use crate::topology::{Rejected, apply_t1_at, apply_t2, detach_cell, locally_valid, merge_corner, star_edges_cross};
@@ -1107,29 +1107,34 @@ impl Simulation {
         let work = |part: &mut Part, own: &mut [Vec2], out: &mut [Vec2]| {
             let base = cell_off[part.cells.0];
             let mut bad = None;
-            for (i, slot) in own.iter_mut().enumerate() {
-                let v = part.verts.0 + i;
-                let f = match seam_idx[v] {
-                    u32::MAX => {
-                        // As `Gather::force`, from this part's own corners.
-                        let s = vtx_off[v];
-                        let g = Gather {
-                            off: vtx_off,
-                            len: vtx_len,
-                            idx: &vtx_corner[s..s + vtx_len[v] as usize],
-                            corner: out,
-                            ext,
-                            body: ctx.body,
-                        };
-                        g.force_shifted(pos, v, s, base)
-                    }
-                    j => seam_f[j as usize],
-                };
-                let r = ctx.advance(space, pos[v], f, v, amp, clamped);
-                if !(r.x.is_finite() && r.y.is_finite()) && bad.is_none() {
-                    bad = Some(v);
+            let (v0, n) = (part.verts.0, own.len());
+            let (pos_p, seam_p, off_p, len_p) = (&pos[v0..v0 + n], &seam_idx[v0..v0 + n], &vtx_off[v0..v0 + n], &vtx_len[v0..v0 + n]);
+            // The force on own vertex `i` (slot v0 + i): from this part's own corners (as
+            // `Gather::force`, before the part overwrites them), else gathered before the region.
+            let force = |i: usize, applied: bool| match seam_p[i] {
+                u32::MAX => {
+                    let s = off_p[i];
+                    let f = Gather::sum(&vtx_corner[s..s + len_p[i] as usize], out, base);
+                    if applied { Gather::add_applied(f, ext, ctx.body, pos, v0 + i) } else { f }
                 }
-                *slot = r;
+                j => seam_f[j as usize],
+            };
+            let mut check = |i: usize, r: Vec2| {
+                if !(r.x.is_finite() && r.y.is_finite()) && bad.is_none() {
+                    bad = Some(v0 + i);
+                }
+                r
+            };
+            if ctx.is_plain(clamped, ext) {
+                let (ids_p, amp_p) = (&ctx.ids[v0..v0 + n], amp.get(v0..v0 + n));
+                for (i, slot) in own.iter_mut().enumerate() {
+                    let a = amp_p.map_or(0.0, |a| a[i]);
+                    *slot = check(i, ctx.advance_plain(space, pos_p[i], force(i, false), a, ids_p[i]));
+                }
+            } else {
+                for (i, slot) in own.iter_mut().enumerate() {
+                    *slot = check(i, ctx.advance(space, pos_p[i], force(i, true), v0 + i, amp, clamped));
+                }
             }
             let mut halo_pos = std::mem::take(&mut part.halo_pos);
             halo_pos.clear();
@@ -1888,6 +1893,29 @@ impl VertexCtx<'_> {
         w
     }
 
+    /// Whether [`Self::advance_plain`] moves every vertex as [`Self::advance`] does: no clamped
+    /// vertices, no streaming, no lab-frame field, no second noise key or sub-step, and no
+    /// external or body force (none to add to a vertex's corner forces).
+    fn is_plain(&self, clamped: &[bool], ext: &[Vec2]) -> bool {
+        clamped.is_empty()
+            && self.stream == 0.0
+            && self.lab.is_none()
+            && self.next_key.is_none()
+            && self.iv.level == 0
+            && self.body.is_none()
+            && ext.is_empty()
+    }
+
+    /// [`Self::advance`] of vertex `id` with noise amplitude `a`, in a plain move ([`Self::is_plain`]).
+    #[inline(always)] // called once per vertex and step: no call overhead
+    fn advance_plain<S: Space>(&self, space: S, r: Vec2, f: Vec2, a: f64, id: u64) -> Vec2 {
+        let mut dr = f * (self.dt / self.eta);
+        if a > 0.0 {
+            dr += self.noise(id) * a;
+        }
+        space.wrap(r + dr)
+    }
+
     /// `r + dt f / η + sqrt(2 M dt / η) ξ`, wrapped; clamped vertices stay.
     #[inline(always)] // called once per vertex and step: no call overhead
     fn advance<S: Space>(&self, space: S, r: Vec2, f: Vec2, v: usize, amp: &[f64], clamped: &[bool]) -> Vec2 {
@@ -1953,11 +1981,10 @@ fn scan_cell_at<S: Space>(
     t2: f64,
     scan: &mut CellScan,
 ) {
-    let mut fixed = |r: &[Vec2]| scan_ring(bnd, model, vs, r, out, c, t1, t2, scan);
     match loc.len() {
-        5 => fixed(&unwrap_ring::<S, 5>(space, loc, &at)),
-        6 => fixed(&unwrap_ring::<S, 6>(space, loc, &at)),
-        7 => fixed(&unwrap_ring::<S, 7>(space, loc, &at)),
+        5 => scan_fixed::<S, 5>(bnd, space, model, vs, loc, &at, out, c, t1, t2, scan),
+        6 => scan_fixed::<S, 6>(bnd, space, model, vs, loc, &at, out, c, t1, t2, scan),
+        7 => scan_fixed::<S, 7>(bnd, space, model, vs, loc, &at, out, c, t1, t2, scan),
         _ => {
             ring.clear();
             let mut prev = at(loc[0]);
@@ -1969,9 +1996,31 @@ fn scan_cell_at<S: Space>(
                 ring.push(r);
                 prev = next;
             }
-            scan_ring(bnd, model, vs, ring, out, c, t1, t2, scan);
+            let g = cell_corner_forces(model, ring, out);
+            scan_ring(bnd, model, vs, ring, g, out, c, t1, t2, scan);
         }
     }
+}
+
+/// [`scan_cell_at`] for a ring of `N` corners, unwrapped into a fixed array.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn scan_fixed<S: Space, const N: usize>(
+    bnd: u64,
+    space: S,
+    model: &Model,
+    vs: &[u32],
+    loc: &[u32],
+    at: &impl Fn(u32) -> Vec2,
+    out: &mut [Vec2],
+    c: usize,
+    t1: f64,
+    t2: f64,
+    scan: &mut CellScan,
+) {
+    let r = unwrap_ring::<S, N>(space, loc, at);
+    let g = corner_forces_of::<N>(model, &r, out);
+    scan_ring(bnd, model, vs, &r, g, out, c, t1, t2, scan);
 }
 
 /// The ring of `N` corners `at(loc[i])` unwrapped from its first corner (`loc.len() == N`).
@@ -1988,11 +2037,11 @@ fn unwrap_ring<S: Space, const N: usize>(space: S, loc: &[u32], at: &impl Fn(u32
     ring
 }
 
-/// The cell pass of one unwrapped ring: corner forces to `out`, and the flags in `scan`.
+/// The rest of the cell pass of one unwrapped ring, whose geometry `g` and corner forces
+/// (in `out`) are computed: the boundary tension, and the flags in `scan`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn scan_ring(bnd: u64, model: &Model, vs: &[u32], ring: &[Vec2], out: &mut [Vec2], c: usize, t1: f64, t2: f64, scan: &mut CellScan) {
-    let g = cell_corner_forces(model, ring, out);
+fn scan_ring(bnd: u64, model: &Model, vs: &[u32], ring: &[Vec2], g: CellGeometry, out: &mut [Vec2], c: usize, t1: f64, t2: f64, scan: &mut CellScan) {
     if bnd != 0 && model.boundary_tension > 0.0 {
         add_boundary_tension(model.boundary_tension, bnd, ring, out);
     }
@@ -2118,18 +2167,23 @@ impl<'a> Gather<'a> {
         Self { off: &k.vtx_off, len: &k.vtx_len, idx: &k.vtx_corner, corner: &k.corner, ext: &k.external, body }
     }
 
-    /// [`Self::force`] with `idx` already the corner list of `v` and `corner` a slice of the
-    /// corner forces starting at corner `base` (`_s`: the list's start, for symmetry).
+    /// `Σ corner[k − base]` over the corner indices `idx` (ascending cell order).
     #[inline(always)]
-    fn force_shifted(&self, pos: &[Vec2], v: usize, _s: usize, base: usize) -> Vec2 {
+    fn sum(idx: &[u32], corner: &[Vec2], base: usize) -> Vec2 {
         let mut f = Vec2::zeros();
-        for &k in self.idx {
-            f += self.corner[k as usize - base];
+        for &k in idx {
+            f += corner[k as usize - base];
         }
-        if !self.ext.is_empty() {
-            f += self.ext[v];
+        f
+    }
+
+    /// `f` plus the external force on vertex `v` and the body force at `pos[v]`.
+    #[inline(always)]
+    fn add_applied(mut f: Vec2, ext: &[Vec2], body: Option<PulsedShearForce>, pos: &[Vec2], v: usize) -> Vec2 {
+        if !ext.is_empty() {
+            f += ext[v];
         }
-        if let Some(b) = self.body {
+        if let Some(b) = body {
             f.x += b.f0 * (b.k0 * pos[v].y + b.phase).sin();
         }
         f
@@ -2138,18 +2192,9 @@ impl<'a> Gather<'a> {
     /// `F_v = Σ corner forces (ascending cell order) + external + body force at `pos[v]`.
     #[inline(always)] // once per vertex and step
     fn force(&self, pos: &[Vec2], v: usize) -> Vec2 {
-        let mut f = Vec2::zeros();
         let s = self.off[v];
-        for &k in &self.idx[s..s + self.len[v] as usize] {
-            f += self.corner[k as usize];
-        }
-        if !self.ext.is_empty() {
-            f += self.ext[v];
-        }
-        if let Some(b) = self.body {
-            f.x += b.f0 * (b.k0 * pos[v].y + b.phase).sin();
-        }
-        f
+        let f = Self::sum(&self.idx[s..s + self.len[v] as usize], self.corner, 0);
+        Self::add_applied(f, self.ext, self.body, pos, v)
     }
 }
 
