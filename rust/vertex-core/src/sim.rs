@@ -1111,14 +1111,14 @@ impl Simulation {
             let (pos_p, seam_p, off_p, len_p) = (&pos[v0..v0 + n], &seam_idx[v0..v0 + n], &vtx_off[v0..v0 + n], &vtx_len[v0..v0 + n]);
             // The force on own vertex `i` (slot v0 + i): from this part's own corners (as
             // `Gather::force`, before the part overwrites them), else gathered before the region.
-            let force = |i: usize, applied: bool| match seam_p[i] {
-                u32::MAX => {
-                    let s = off_p[i];
-                    let f = Gather::sum(&vtx_corner[s..s + len_p[i] as usize], out, base);
-                    if applied { Gather::add_applied(f, ext, ctx.body, pos, v0 + i) } else { f }
+            #[inline(always)] // once per vertex and step
+            fn own_force(seam: u32, corners: &[u32], out: &[Vec2], base: usize, seam_f: &[Vec2], applied: impl Fn(Vec2) -> Vec2) -> Vec2 {
+                match seam {
+                    u32::MAX => applied(Gather::sum(corners, out, base)),
+                    j => seam_f[j as usize],
                 }
-                j => seam_f[j as usize],
-            };
+            }
+            let corners = |i: usize| &vtx_corner[off_p[i]..off_p[i] + len_p[i] as usize];
             let mut check = |i: usize, r: Vec2| {
                 if !(r.x.is_finite() && r.y.is_finite()) && bad.is_none() {
                     bad = Some(v0 + i);
@@ -1129,11 +1129,13 @@ impl Simulation {
                 let (ids_p, amp_p) = (&ctx.ids[v0..v0 + n], amp.get(v0..v0 + n));
                 for (i, slot) in own.iter_mut().enumerate() {
                     let a = amp_p.map_or(0.0, |a| a[i]);
-                    *slot = check(i, ctx.advance_plain(space, pos_p[i], force(i, false), a, ids_p[i]));
+                    let f = own_force(seam_p[i], corners(i), out, base, seam_f, |f| f);
+                    *slot = check(i, ctx.advance_plain(space, pos_p[i], f, a, ids_p[i]));
                 }
             } else {
                 for (i, slot) in own.iter_mut().enumerate() {
-                    *slot = check(i, ctx.advance(space, pos_p[i], force(i, true), v0 + i, amp, clamped));
+                    let f = own_force(seam_p[i], corners(i), out, base, seam_f, |f| Gather::add_applied(f, ext, ctx.body, pos, v0 + i));
+                    *slot = check(i, ctx.advance(space, pos_p[i], f, v0 + i, amp, clamped));
                 }
             }
             let mut halo_pos = std::mem::take(&mut part.halo_pos);
