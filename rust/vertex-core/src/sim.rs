@@ -1106,7 +1106,6 @@ impl Simulation {
         let (cell_off, cell_len, cell_vtx, cell_bnd, cell_loc) = (&k.cell_off, &k.cell_len, &k.cell_vtx, &k.cell_bnd, &k.cell_loc);
         let work = |part: &mut Part, own: &mut [Vec2], out: &mut [Vec2]| {
             let base = cell_off[part.cells.0];
-            let mut bad = None;
             let (v0, n) = (part.verts.0, own.len());
             let (pos_p, seam_p, off_p, len_p) = (&pos[v0..v0 + n], &seam_idx[v0..v0 + n], &vtx_off[v0..v0 + n], &vtx_len[v0..v0 + n]);
             // The force on own vertex `i` (slot v0 + i): from this part's own corners (as
@@ -1119,25 +1118,31 @@ impl Simulation {
                 }
             }
             let corners = |i: usize| &vtx_corner[off_p[i]..off_p[i] + len_p[i] as usize];
-            let mut check = |i: usize, r: Vec2| {
-                if !(r.x.is_finite() && r.y.is_finite()) && bad.is_none() {
-                    bad = Some(v0 + i);
-                }
-                r
-            };
+            // `r − r` is 0 for a finite position, NaN otherwise: their sum flags a non-finite
+            // one without a branch per vertex (the first is looked up only then).
+            let mut nonfinite = Vec2::zeros();
             if ctx.is_plain(clamped, ext) {
                 let (ids_p, amp_p) = (&ctx.ids[v0..v0 + n], amp.get(v0..v0 + n));
                 for (i, slot) in own.iter_mut().enumerate() {
                     let a = amp_p.map_or(0.0, |a| a[i]);
                     let f = own_force(seam_p[i], corners(i), out, base, seam_f, |f| f);
-                    *slot = check(i, ctx.advance_plain(space, pos_p[i], f, a, ids_p[i]));
+                    let r = ctx.advance_plain(space, pos_p[i], f, a, ids_p[i]);
+                    nonfinite += r - r;
+                    *slot = r;
                 }
             } else {
                 for (i, slot) in own.iter_mut().enumerate() {
                     let f = own_force(seam_p[i], corners(i), out, base, seam_f, |f| Gather::add_applied(f, ext, ctx.body, pos, v0 + i));
-                    *slot = check(i, ctx.advance(space, pos_p[i], f, v0 + i, amp, clamped));
+                    let r = ctx.advance(space, pos_p[i], f, v0 + i, amp, clamped);
+                    nonfinite += r - r;
+                    *slot = r;
                 }
             }
+            let bad = if nonfinite == Vec2::zeros() {
+                None
+            } else {
+                own.iter().position(|r| !(r.x.is_finite() && r.y.is_finite())).map(|i| v0 + i)
+            };
             let mut halo_pos = std::mem::take(&mut part.halo_pos);
             halo_pos.clear();
             halo_pos.extend(part.halo.iter().map(|&h| {
@@ -1913,7 +1918,9 @@ impl VertexCtx<'_> {
     fn advance_plain<S: Space>(&self, space: S, r: Vec2, f: Vec2, a: f64, id: u64) -> Vec2 {
         let mut dr = f * (self.dt / self.eta);
         if a > 0.0 {
-            dr += self.noise(id) * a;
+            // `noise` of a whole step without a second key.
+            let mut rng = self.key.rng(id);
+            dr += Vec2::new(rng.normal(), rng.normal()) * a;
         }
         space.wrap(r + dr)
     }
