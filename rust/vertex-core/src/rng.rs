@@ -2,8 +2,11 @@
 //! `(seed, step, stream, stable id)`, so results do not depend on thread count,
 //! iteration order or restarts, and a checkpoint needs no generator state.
 
+use std::sync::LazyLock;
+
+use rand::Rng;
 use rand_core::{RngCore, impls};
-use rand_distr::{Distribution, StandardNormal};
+use rand_distr::{Distribution, Open01, StandardNormal};
 
 /// Independent random streams. Never renumber: the numbers are part of the results.
 #[repr(u64)]
@@ -45,8 +48,83 @@ impl StepKey {
     #[inline]
     #[must_use]
     pub fn rng(self, id: u64) -> CounterRng {
-        CounterRng { state: mix64(self.0 ^ id.wrapping_mul(0x8CB9_2BA7_2F3D_8DD7)) }
+        CounterRng { state: self.hash(id) }
     }
+
+    /// Two independent standard normal deviates of stable id `id` under this key, from one
+    /// 64-bit hash: each half of it makes one ziggurat draw (see [`zig_normal`]).
+    #[inline(always)] // once per vertex and step
+    #[must_use]
+    pub fn normal_pair(self, id: u64) -> (f64, f64) {
+        let h = self.hash(id);
+        let zig = &*ZIGGURAT;
+        (zig_normal(h as u32, zig, h), zig_normal((h >> 32) as u32, zig, !h))
+    }
+
+    #[inline(always)]
+    fn hash(self, id: u64) -> u64 {
+        mix64(self.0 ^ id.wrapping_mul(0x8CB9_2BA7_2F3D_8DD7))
+    }
+}
+
+/// The ziggurat of the standard normal density `f(x) = exp(−x²/2)` (Marsaglia & Tsang 2000):
+/// 256 layers of equal area `V`, with abscissae `x_0 = V/f(R) > x_1 = R > … > x_256 = 0`
+/// (`x_{i+1} = sqrt(−2 ln(V/x_i + f(x_i)))`) and `f(x_i)`. Layer `i ≥ 1` is the rectangle
+/// `[0, x_i] × [f(x_i), f(x_{i+1})]`; layer 0 is `[0, x_0] × [0, f(R)]`, which holds the tail `x > R`.
+struct Ziggurat {
+    x: [f64; 257],
+    f: [f64; 257],
+}
+
+const ZIG_R: f64 = 3.654_152_885_361_009;
+const ZIG_V: f64 = 0.004_928_673_233_99;
+
+static ZIGGURAT: LazyLock<Ziggurat> = LazyLock::new(|| {
+    let pdf = |x: f64| (-0.5 * x * x).exp();
+    let mut x = [0.0; 257];
+    x[0] = ZIG_V / pdf(ZIG_R);
+    x[1] = ZIG_R;
+    for i in 1..256 {
+        x[i + 1] = (-2.0 * (ZIG_V / x[i] + pdf(x[i])).ln()).max(0.0).sqrt();
+    }
+    x[256] = 0.0;
+    Ziggurat { x, f: x.map(pdf) }
+});
+
+/// One standard normal deviate by the ziggurat, from 32 random `bits`: the low 8 pick the
+/// layer `i`, the high 24 a point `x = u x_i` with `u ∈ [−1, 1)` (sign included; granularity
+/// `2⁻²³ x_i`, below 5 × 10⁻⁷). `|x| < x_{i+1}` lies under the density: accepted at once
+/// (about 99 % of draws). Otherwise the rest of the method runs on a SplitMix64 stream
+/// started at `seed` ([`zig_rest`]).
+#[inline(always)]
+fn zig_normal(bits: u32, zig: &Ziggurat, seed: u64) -> f64 {
+    let i = (bits & 0xff) as usize;
+    let u = f64::from_bits(0x4000_0000_0000_0000 | u64::from(bits >> 8) << 28) - 3.0; // [2, 4) − 3
+    let x = u * zig.x[i];
+    if x.abs() < zig.x[i + 1] { x } else { zig_rest(i, u, x, zig, seed) }
+}
+
+/// The rare end of [`zig_normal`]: the tail `|x| > R` from layer 0 (Marsaglia 1964), or the
+/// wedge test of layer `i` (accept `x` if a uniform height in the layer lies under `f(x)`),
+/// else a fresh draw (the ziggurat restarted, by `rand_distr`'s own).
+#[cold]
+#[inline(never)]
+fn zig_rest(i: usize, u: f64, x: f64, zig: &Ziggurat, seed: u64) -> f64 {
+    let mut rng = CounterRng { state: seed };
+    if i == 0 {
+        loop {
+            let a: f64 = rng.sample(Open01);
+            let b: f64 = rng.sample(Open01);
+            let (t, y) = (a.ln() / ZIG_R, b.ln());
+            if -2.0 * y >= t * t {
+                return if u < 0.0 { t - ZIG_R } else { ZIG_R - t };
+            }
+        }
+    }
+    if zig.f[i + 1] + (zig.f[i] - zig.f[i + 1]) * rng.random::<f64>() < (-0.5 * x * x).exp() {
+        return x;
+    }
+    rng.normal()
 }
 
 /// A small generator whose state is derived by hashing its key; the stream itself is
@@ -101,6 +179,101 @@ mod tests {
         for (a, b) in normals.iter().zip(GOLDEN_NORMAL) {
             assert_eq!(*a, b, "normal stream changed: {normals:?}");
         }
+    }
+
+    #[test]
+    fn golden_values_of_the_normal_pairs() {
+        // The vertex noise: a change of these numbers changes every stochastic result.
+        let key = StepKey::new(42, 7, Stream::VertexNoise);
+        let got: Vec<(f64, f64)> = (3..6).map(|id| key.normal_pair(id)).collect();
+        assert_eq!(got, GOLDEN_PAIRS, "normal pairs changed");
+    }
+
+    const GOLDEN_PAIRS: [(f64, f64); 3] =
+        [(-0.644_868_609_646_138_5, -1.147_842_846_186_290_2), (1.132_221_296_606_375_8, -1.102_653_992_221_947_4), (-0.520_588_283_959_051_9, 0.269_869_683_036_429_5)];
+
+    /// Every layer of the ziggurat has the same area `V` (the top one under `f` up to 1, the
+    /// base one with the tail `∫_R^∞ f`), and the abscissae decrease to 0.
+    #[test]
+    fn ziggurat_layers_have_equal_areas() {
+        let z = &*ZIGGURAT;
+        let tail = (std::f64::consts::PI / 2.0).sqrt() * two_sided_tail(ZIG_R); // ∫_R^∞ exp(−x²/2) dx
+        assert!((ZIG_R * z.f[1] + tail - ZIG_V).abs() < 1e-9 * ZIG_V, "base layer");
+        assert!((z.x[0] * z.f[1] - ZIG_V).abs() < 1e-12);
+        for i in 1..255 {
+            assert!(z.x[i + 1] < z.x[i] && z.x[i + 1] > 0.0);
+            assert!((z.x[i] * (z.f[i + 1] - z.f[i]) - ZIG_V).abs() < 1e-9 * ZIG_V, "layer {i}");
+        }
+        assert!((z.x[255] * (1.0 - z.f[255]) - ZIG_V).abs() < 1e-6 * ZIG_V, "top layer");
+    }
+
+    /// `erfc` by its continued fraction (x > 2: converged far below 1e-12).
+    fn erfc(x: f64) -> f64 {
+        let mut t = 0.0;
+        for k in (1..200).rev() {
+            t = (k as f64 / 2.0) / (x + t);
+        }
+        (-x * x).exp() / std::f64::consts::PI.sqrt() / (x + t)
+    }
+
+    /// The pairs are standard normal: moments, the distribution function at 13 points
+    /// (Kolmogorov distance of 2 × 10⁶ draws), the far tail beyond the ziggurat's R, and no
+    /// correlation between the two of a pair, nor between ids or steps.
+    #[test]
+    fn normal_pairs_are_standard_normal_and_independent() {
+        let n = 1_000_000u64;
+        let (mut m1, mut m2, mut m4, mut cross, mut ids, mut steps) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let mut all = Vec::with_capacity(2 * n as usize);
+        let mut far = 0usize;
+        for i in 0..n {
+            let key = StepKey::new(9, i / 1000, Stream::VertexNoise);
+            let (a, b) = key.normal_pair(i % 1000);
+            let (c, _) = key.normal_pair(i % 1000 + 1);
+            let (d, _) = StepKey::new(9, i / 1000 + 1, Stream::VertexNoise).normal_pair(i % 1000);
+            for x in [a, b] {
+                m1 += x;
+                m2 += x * x;
+                m4 += x * x * x * x;
+                far += usize::from(x.abs() > ZIG_R);
+                all.push(x);
+            }
+            cross += a * b;
+            ids += a * c;
+            steps += a * d;
+        }
+        let nf = 2.0 * n as f64;
+        let se = (1.0 / nf).sqrt();
+        assert!((m1 / nf).abs() < 5.0 * se, "mean {}", m1 / nf);
+        assert!((m2 / nf - 1.0).abs() < 5.0 * 2f64.sqrt() * se, "variance {}", m2 / nf);
+        assert!((m4 / nf - 3.0).abs() < 5.0 * 96f64.sqrt() * se, "fourth moment {}", m4 / nf);
+        for c in [cross, ids, steps] {
+            assert!((c / (nf / 2.0)).abs() < 5.0 * (2.0 / nf).sqrt(), "correlation {}", c / (nf / 2.0));
+        }
+        // P(|x| > R) ≈ 2.58e-4: about 516 of 2e6, all from the tail draw.
+        let p = two_sided_tail(ZIG_R);
+        assert!((far as f64 - p * nf).abs() < 5.0 * (p * nf).sqrt(), "{far} draws beyond R, expected {}", p * nf);
+        all.sort_by(f64::total_cmp);
+        let phi = |x: f64| if x < 0.0 { 0.5 * two_sided_tail(-x) } else { 1.0 - 0.5 * two_sided_tail(x) };
+        for q in [-3.0, -2.0, -1.5, -1.0, -0.5, -0.1, 0.0, 0.1, 0.5, 1.0, 1.5, 2.0, 3.0] {
+            let below = all.partition_point(|&x| x < q) as f64 / nf;
+            assert!((below - phi(q)).abs() < 1.63 / nf.sqrt(), "P(x < {q}) = {below}, expected {}", phi(q));
+        }
+    }
+
+    /// `P(|X| > x) = erfc(x/√2)` of a standard normal `X`, `x ≥ 0` (the series of erf below
+    /// `x/√2 = 2`, [`erfc`] above).
+    fn two_sided_tail(x: f64) -> f64 {
+        let z = x / std::f64::consts::SQRT_2;
+        if z > 2.0 {
+            return erfc(z);
+        }
+        // erf(z) = 2/√π Σ (−1)^k z^(2k+1) / (k! (2k+1))
+        let (mut term, mut sum) = (z, z);
+        for k in 1..60 {
+            term *= -z * z / k as f64;
+            sum += term / (2 * k + 1) as f64;
+        }
+        1.0 - 2.0 / std::f64::consts::PI.sqrt() * sum
     }
 
     const GOLDEN_U64: [u64; 3] = [9_802_059_393_763_153_012, 6_393_600_385_872_049_346, 3_702_230_749_114_140_016];

@@ -1882,17 +1882,18 @@ impl VertexCtx<'_> {
     /// replaces the step's draw by `(ξ_n + ξ_{n+1})/2` before the split.
     #[inline(always)] // called once per vertex and step: no call overhead
     fn noise(&self, id: u64) -> Vec2 {
-        let mut rng = self.key.rng(id);
-        let mut w = Vec2::new(rng.normal(), rng.normal());
-        if let Some(next) = &self.next_key {
-            let mut rng = next.rng(id);
-            w = (w + Vec2::new(rng.normal(), rng.normal())) * 0.5;
+        let pair = |key: StepKey, id: u64| {
+            let (x, y) = key.normal_pair(id);
+            Vec2::new(x, y)
+        };
+        let mut w = pair(self.key, id);
+        if let Some(next) = self.next_key {
+            w = (w + pair(next, id)) * 0.5;
         }
         let mut h = 1.0;
         for level in 0..self.iv.level {
             let node = self.iv.index >> (self.iv.level - level);
-            let mut z = self.bridge.rng(id ^ ((u64::from(level) << 58) | (node << 32)).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-            let zeta = Vec2::new(z.normal(), z.normal());
+            let zeta = pair(self.bridge, id ^ ((u64::from(level) << 58) | (node << 32)).wrapping_mul(0x9E37_79B9_7F4A_7C15));
             let sign = if (self.iv.index >> (self.iv.level - level - 1)) & 1 == 0 { 1.0 } else { -1.0 };
             w = w * 0.5 + zeta * (sign * (h * 0.25f64).sqrt());
             h *= 0.5;
@@ -1919,8 +1920,8 @@ impl VertexCtx<'_> {
         let mut dr = f * (self.dt / self.eta);
         if a > 0.0 {
             // `noise` of a whole step without a second key.
-            let mut rng = self.key.rng(id);
-            dr += Vec2::new(rng.normal(), rng.normal()) * a;
+            let (x, y) = self.key.normal_pair(id);
+            dr += Vec2::new(x, y) * a;
         }
         space.wrap(r + dr)
     }
@@ -2568,8 +2569,8 @@ mod tests {
         let (k0, k1) = (StepKey::new(3, 0, Stream::VertexNoise), StepKey::new(3, 1, Stream::VertexNoise));
         let pbox = e.mesh().space.unwrap();
         for (v, &id) in e1.mesh().vertex_ids().iter().enumerate() {
-            let (mut r0, mut r1) = (k0.rng(id), k1.rng(id));
-            let (x0, x1) = (Vec2::new(r0.normal(), r0.normal()), Vec2::new(r1.normal(), r1.normal()));
+            let ((a0, b0), (a1, b1)) = (k0.normal_pair(id), k1.normal_pair(id));
+            let (x0, x1) = (Vec2::new(a0, b0), Vec2::new(a1, b1));
             let expected = ((x0 + x1) * 0.5 - x0) * a;
             let got = pbox.minimum_image(l1.mesh().positions()[v] - e1.mesh().positions()[v]);
             assert!((got - expected).norm() < 1e-12, "vertex {id}: {got:?} vs {expected:?}");

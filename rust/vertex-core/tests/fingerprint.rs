@@ -12,7 +12,7 @@ use vertex_core::{
     sim::{SimConfig, Simulation},
 };
 
-const PINNED: u64 = 0x7131_a32c_c191_c871;
+const PINNED: u64 = 0xa658_01bb_9f67_0ffc;
 
 #[test]
 fn the_reference_run_is_bitwise_unchanged() {
