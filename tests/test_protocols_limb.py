@@ -114,8 +114,9 @@ def test_detector_finds_four_bumps_and_no_noise_peaks():
 def test_strong_hotspots_raise_the_edge_above_the_control():
     # Strong hotspots fixed in space just below the free edge (lab frame), nearly solid
     # background: the free edge at the hotspots stands higher than the control's at the same x
-    # (time mean of the amplitude over the second half of the record).
-    r = limb.limb_bud(nx=16, ny=5, duration=100.0, interval=5.0, seeds=2, amplitude=0.04,
+    # (time mean of the amplitude over the second half of the record, over four seeds: the
+    # difference of one pair of runs ranges from 0.01 to 0.1).
+    r = limb.limb_bud(nx=16, ny=5, duration=100.0, interval=5.0, seeds=4, amplitude=0.04,
                       background=0.001, frame="lab", depth=1.0)
     half = len(r.time) // 2
     hot = float(np.nanmean(r.amplitude_t[half:]))

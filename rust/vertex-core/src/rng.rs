@@ -189,8 +189,11 @@ mod tests {
         assert_eq!(got, GOLDEN_PAIRS, "normal pairs changed");
     }
 
-    const GOLDEN_PAIRS: [(f64, f64); 3] =
-        [(-0.644_868_609_646_138_5, -1.147_842_846_186_290_2), (1.132_221_296_606_375_8, -1.102_653_992_221_947_4), (-0.520_588_283_959_051_9, 0.269_869_683_036_429_5)];
+    const GOLDEN_PAIRS: [(f64, f64); 3] = [
+        (-0.644_868_609_646_138_5, -1.147_842_846_186_290_2),
+        (1.132_221_296_606_375_8, -1.102_653_992_221_947_4),
+        (-0.520_588_283_959_051_9, 0.269_869_683_036_429_5),
+    ];
 
     /// Every layer of the ziggurat has the same area `V` (the top one under `f` up to 1, the
     /// base one with the tail `∫_R^∞ f`), and the abscissae decrease to 0.

@@ -1118,8 +1118,8 @@ impl Simulation {
                 }
             }
             let corners = |i: usize| &vtx_corner[off_p[i]..off_p[i] + len_p[i] as usize];
-            // `r − r` is 0 for a finite position, NaN otherwise: their sum flags a non-finite
-            // one without a branch per vertex (the first is looked up only then).
+            // A sum that flags a non-finite position without a branch per vertex (the first
+            // is looked up only then).
             let mut nonfinite = Vec2::zeros();
             if ctx.is_plain(clamped, ext) {
                 let (ids_p, amp_p) = (&ctx.ids[v0..v0 + n], amp.get(v0..v0 + n));
@@ -1127,14 +1127,14 @@ impl Simulation {
                     let a = amp_p.map_or(0.0, |a| a[i]);
                     let f = own_force(seam_p[i], corners(i), out, base, seam_f, |f| f);
                     let r = ctx.advance_plain(space, pos_p[i], f, a, ids_p[i]);
-                    nonfinite += r - r;
+                    nonfinite += nan_unless_finite(r);
                     *slot = r;
                 }
             } else {
                 for (i, slot) in own.iter_mut().enumerate() {
                     let f = own_force(seam_p[i], corners(i), out, base, seam_f, |f| Gather::add_applied(f, ext, ctx.body, pos, v0 + i));
                     let r = ctx.advance(space, pos_p[i], f, v0 + i, amp, clamped);
-                    nonfinite += r - r;
+                    nonfinite += nan_unless_finite(r);
                     *slot = r;
                 }
             }
@@ -1952,6 +1952,13 @@ impl VertexCtx<'_> {
     }
 }
 
+/// `r − r`: zero for a finite position, NaN in a non-finite coordinate.
+#[allow(clippy::eq_op)] // on purpose: inf − inf and NaN − NaN are NaN
+#[inline(always)]
+fn nan_unless_finite(r: Vec2) -> Vec2 {
+    r - r
+}
+
 /// One cell of the cell pass: unwrap its ring, write its corner forces to `out`, and flag
 /// it in `scan` (inverted; short edge; small triangle; folded edges).
 #[allow(clippy::too_many_arguments)]
@@ -2051,7 +2058,18 @@ fn unwrap_ring<S: Space, const N: usize>(space: S, loc: &[u32], at: &impl Fn(u32
 /// (in `out`) are computed: the boundary tension, and the flags in `scan`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn scan_ring(bnd: u64, model: &Model, vs: &[u32], ring: &[Vec2], g: CellGeometry, out: &mut [Vec2], c: usize, t1: f64, t2: f64, scan: &mut CellScan) {
+fn scan_ring(
+    bnd: u64,
+    model: &Model,
+    vs: &[u32],
+    ring: &[Vec2],
+    g: CellGeometry,
+    out: &mut [Vec2],
+    c: usize,
+    t1: f64,
+    t2: f64,
+    scan: &mut CellScan,
+) {
     if bnd != 0 && model.boundary_tension > 0.0 {
         add_boundary_tension(model.boundary_tension, bnd, ring, out);
     }
