@@ -30,9 +30,13 @@ const fn mix64(mut z: u64) -> u64 {
 
 const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
 
-/// The hashed `(seed, step, stream)` part of a key, computed once per step.
+/// The hashed `(seed, step, stream)` part of a key, computed once per step (with the
+/// ziggurat's tables at hand).
 #[derive(Debug, Clone, Copy)]
-pub struct StepKey(u64);
+pub struct StepKey {
+    hash: u64,
+    zig: &'static Ziggurat,
+}
 
 impl StepKey {
     /// Key of `(seed, step, stream)`.
@@ -41,7 +45,7 @@ impl StepKey {
     pub fn new(seed: u64, step: u64, stream: Stream) -> Self {
         let h = mix64(seed ^ GOLDEN);
         let h = mix64(h ^ step.wrapping_mul(GOLDEN));
-        Self(mix64(h ^ (stream as u64).wrapping_mul(0xD1B5_4A32_D192_ED03)))
+        Self { hash: mix64(h ^ (stream as u64).wrapping_mul(0xD1B5_4A32_D192_ED03)), zig: &ZIGGURAT }
     }
 
     /// The generator of stable id `id` under this key.
@@ -57,13 +61,12 @@ impl StepKey {
     #[must_use]
     pub fn normal_pair(self, id: u64) -> (f64, f64) {
         let h = self.hash(id);
-        let zig = &*ZIGGURAT;
-        (zig_normal(h as u32, zig, h), zig_normal((h >> 32) as u32, zig, !h))
+        (zig_normal(h as u32, self.zig, h), zig_normal((h >> 32) as u32, self.zig, !h))
     }
 
     #[inline(always)]
     fn hash(self, id: u64) -> u64 {
-        mix64(self.0 ^ id.wrapping_mul(0x8CB9_2BA7_2F3D_8DD7))
+        mix64(self.hash ^ id.wrapping_mul(0x8CB9_2BA7_2F3D_8DD7))
     }
 }
 
@@ -71,13 +74,18 @@ impl StepKey {
 /// 256 layers of equal area `V`, with abscissae `x_0 = V/f(R) > x_1 = R > … > x_256 = 0`
 /// (`x_{i+1} = sqrt(−2 ln(V/x_i + f(x_i)))`) and `f(x_i)`. Layer `i ≥ 1` is the rectangle
 /// `[0, x_i] × [f(x_i), f(x_{i+1})]`; layer 0 is `[0, x_0] × [0, f(R)]`, which holds the tail `x > R`.
+#[derive(Debug)]
 struct Ziggurat {
     x: [f64; 257],
     f: [f64; 257],
+    /// `x_i 2⁻²³`: the step of layer `i`'s abscissae.
+    step: [f64; 256],
 }
 
 const ZIG_R: f64 = 3.654_152_885_361_009;
 const ZIG_V: f64 = 0.004_928_673_233_99;
+/// `u`'s granularity: 24 bits over [−1, 1).
+const U_STEP: f64 = 1.0 / (1u32 << 23) as f64;
 
 static ZIGGURAT: LazyLock<Ziggurat> = LazyLock::new(|| {
     let pdf = |x: f64| (-0.5 * x * x).exp();
@@ -88,20 +96,20 @@ static ZIGGURAT: LazyLock<Ziggurat> = LazyLock::new(|| {
         x[i + 1] = (-2.0 * (ZIG_V / x[i] + pdf(x[i])).ln()).max(0.0).sqrt();
     }
     x[256] = 0.0;
-    Ziggurat { x, f: x.map(pdf) }
+    Ziggurat { x, f: x.map(pdf), step: std::array::from_fn(|i| x[i] * U_STEP) }
 });
 
 /// One standard normal deviate by the ziggurat, from 32 random `bits`: the low 8 pick the
-/// layer `i`, the high 24 a point `x = u x_i` with `u ∈ [−1, 1)` (sign included; granularity
-/// `2⁻²³ x_i`, below 5 × 10⁻⁷). `|x| < x_{i+1}` lies under the density: accepted at once
-/// (about 99 % of draws). Otherwise the rest of the method runs on a SplitMix64 stream
-/// started at `seed` ([`zig_rest`]).
+/// layer `i`, the high 24 (as a signed integer `k`) a point `x = u x_i` with `u = k 2⁻²³ ∈
+/// [−1, 1)` (granularity `2⁻²³ x_i`, below 5 × 10⁻⁷). `|x| < x_{i+1}` lies under the density:
+/// accepted at once (98.5 % of draws). Otherwise the rest of the method runs on a SplitMix64
+/// stream started at `seed` ([`zig_rest`]).
 #[inline(always)]
 fn zig_normal(bits: u32, zig: &Ziggurat, seed: u64) -> f64 {
     let i = (bits & 0xff) as usize;
-    let u = f64::from_bits(0x4000_0000_0000_0000 | u64::from(bits >> 8) << 28) - 3.0; // [2, 4) − 3
-    let x = u * zig.x[i];
-    if x.abs() < zig.x[i + 1] { x } else { zig_rest(i, u, x, zig, seed) }
+    let k = f64::from(bits.cast_signed() >> 8);
+    let x = k * zig.step[i];
+    if x.abs() < zig.x[i + 1] { x } else { zig_rest(i, k * U_STEP, x, zig, seed) }
 }
 
 /// The rare end of [`zig_normal`]: the tail `|x| > R` from layer 0 (Marsaglia 1964), or the
@@ -190,9 +198,9 @@ mod tests {
     }
 
     const GOLDEN_PAIRS: [(f64, f64); 3] = [
-        (-0.644_868_609_646_138_5, -1.147_842_846_186_290_2),
-        (1.132_221_296_606_375_8, -1.102_653_992_221_947_4),
-        (-0.520_588_283_959_051_9, 0.269_869_683_036_429_5),
+        (0.308_733_800_229_434_14, 0.246_567_304_738_781_05),
+        (-1.091_222_043_484_53, 0.501_130_163_801_635_7),
+        (0.793_296_389_187_817_1, -1.238_431_913_242_142_4),
     ];
 
     /// Every layer of the ziggurat has the same area `V` (the top one under `f` up to 1, the

@@ -12,7 +12,7 @@ use vertex_core::{
     sim::{SimConfig, Simulation},
 };
 
-const PINNED: u64 = 0xa658_01bb_9f67_0ffc;
+const PINNED: u64 = 0xb92a_7f73_b315_7c95;
 
 #[test]
 fn the_reference_run_is_bitwise_unchanged() {
