@@ -1882,18 +1882,14 @@ impl VertexCtx<'_> {
     /// replaces the step's draw by `(ξ_n + ξ_{n+1})/2` before the split.
     #[inline(always)] // called once per vertex and step: no call overhead
     fn noise(&self, id: u64) -> Vec2 {
-        let pair = |key: StepKey, id: u64| {
-            let (x, y) = key.normal_pair(id);
-            Vec2::new(x, y)
-        };
-        let mut w = pair(self.key, id);
+        let mut w = normals(self.key, id);
         if let Some(next) = self.next_key {
-            w = (w + pair(next, id)) * 0.5;
+            w = (w + normals(next, id)) * 0.5;
         }
         let mut h = 1.0;
         for level in 0..self.iv.level {
             let node = self.iv.index >> (self.iv.level - level);
-            let zeta = pair(self.bridge, id ^ ((u64::from(level) << 58) | (node << 32)).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            let zeta = normals(self.bridge, id ^ ((u64::from(level) << 58) | (node << 32)).wrapping_mul(0x9E37_79B9_7F4A_7C15));
             let sign = if (self.iv.index >> (self.iv.level - level - 1)) & 1 == 0 { 1.0 } else { -1.0 };
             w = w * 0.5 + zeta * (sign * (h * 0.25f64).sqrt());
             h *= 0.5;
@@ -1919,9 +1915,7 @@ impl VertexCtx<'_> {
     fn advance_plain<S: Space>(&self, space: S, r: Vec2, f: Vec2, a: f64, id: u64) -> Vec2 {
         let mut dr = f * (self.dt / self.eta);
         if a > 0.0 {
-            // `noise` of a whole step without a second key.
-            let (x, y) = self.key.normal_pair(id);
-            dr += Vec2::new(x, y) * a;
+            dr += normals(self.key, id) * a; // `noise` of a whole step without a second key
         }
         space.wrap(r + dr)
     }
@@ -1950,6 +1944,13 @@ impl VertexCtx<'_> {
         }
         space.wrap(r + dr)
     }
+}
+
+/// The pair of standard normals of vertex `id` under `key`, as a vector.
+#[inline(always)]
+fn normals(key: StepKey, id: u64) -> Vec2 {
+    let (x, y) = key.normal_pair(id);
+    Vec2::new(x, y)
 }
 
 /// `r − r`: zero for a finite position, NaN in a non-finite coordinate.
@@ -2594,6 +2595,28 @@ mod tests {
             assert!((got - expected).norm() < 1e-12, "vertex {id}: {got:?} vs {expected:?}");
         }
         assert_eq!(Integrator::from_name("leimkuhler_matthews").unwrap(), Integrator::LeimkuhlerMatthews);
+    }
+
+    /// A plain move (no clamps, shear, lab field, sub-step or applied force) skips the general
+    /// update's checks and gives bitwise what the general update gives: the same noisy fluid
+    /// run with a zero external force on every vertex (which takes the general update).
+    #[test]
+    fn plain_moves_match_the_general_update_bitwise() {
+        use crate::mesh::Mesh;
+        use crate::motility::Field;
+        let model = Model::new(1.0, 1.0, 0.1, -0.74).unwrap();
+        for threads in [1, 2] {
+            let cfg =
+                SimConfig { motility: Field::Uniform(0.02), t1_length: 0.04, seed: 5, threads: Some(threads), ..SimConfig::default() };
+            let mut plain = Simulation::new(Mesh::hexagonal(40, 40, true).unwrap(), model, cfg.clone()).unwrap();
+            let mut general = Simulation::new(Mesh::hexagonal(40, 40, true).unwrap(), model, cfg).unwrap();
+            let zero: Vec<(u64, Vec2)> = general.mesh().vertex_ids().iter().map(|&id| (id, Vec2::zeros())).collect();
+            general.set_external_forces(&zero).unwrap();
+            plain.run_steps(400).unwrap();
+            general.run_steps(400).unwrap();
+            assert!(plain.counters().t1 > 20, "{:?}", plain.counters());
+            assert_eq!(plain.mesh().fingerprint(), general.mesh().fingerprint(), "{threads} threads");
+        }
     }
 
     /// The fold masks only skip tests that cannot succeed: on random rings (convex, bent,
