@@ -40,13 +40,14 @@ def test_random_scene_ends_valid_or_diverges_clearly(index):
 
 
 def test_a_move_that_fails_after_its_t1s_is_retaken_not_kept():
-    """Scene 259 of seed 0 (free, p0 = 4.13, M = 0.043, Heun, pulsed force): at step 17284 a
-    boundary T1 leaves a fold that cannot be resolved. The move cannot be undone in place, so
-    the step is replayed and retaken with a copy of the mesh before every move; before, the
-    fold stayed and the mesh was invalid after step 17285. Steps are taken one call at a time
-    here (the replay starts at the call's first step) and checked after each."""
-    sim = st.build(st.make_scene(0, 259), validate=False)
-    sim.run_steps(17280)
+    """Scene 25 of seed 0 (free, 109 cells, p0 = 3.64, M = 0.064, dt = 2× default, Heun): at
+    step 4260 a move without a fold makes T1s that leave a fold that cannot be resolved. The
+    move cannot be undone in place, so the step is replayed and retaken with a copy of the mesh
+    before every move (with the previous noise stream, scene 259 did this at step 17285, and
+    before the retake rule its fold stayed and the mesh was invalid). Steps are taken one call
+    at a time here (the replay starts at the call's first step) and checked after each."""
+    sim = st.build(st.make_scene(0, 25), validate=False)
+    sim.run_steps(4255)
     for _ in range(10):
         sim.run_steps(1)
         sim.tissue.validate()
