@@ -113,18 +113,15 @@ pub(crate) fn star_edges_cross(mesh: &Mesh, moved: &[u32]) -> bool {
         .collect();
     edges.sort_unstable();
     edges.dedup();
-    for &(p, q) in edges.iter().filter(|(p, q)| moved.contains(p) || moved.contains(q)) {
-        for &(s, t) in &edges {
-            if s == p || s == q || t == p || t == q {
-                continue;
-            }
-            let (p0, s0) = (at(p), at(s));
-            if segments_intersect(p0, p0 + mesh.delta(p as usize, q as usize), s0, s0 + mesh.delta(s as usize, t as usize)) {
-                return true;
-            }
-        }
-    }
-    false
+    // Each edge's segment once, unwrapped about `origin` (from its first end).
+    let segment = |(p, q): (u32, u32)| {
+        let p0 = at(p);
+        (p, q, p0, p0 + mesh.delta(p as usize, q as usize))
+    };
+    let segments: Vec<(u32, u32, Vec2, Vec2)> = edges.into_iter().map(segment).collect();
+    segments.iter().filter(|(p, q, ..)| moved.contains(p) || moved.contains(q)).any(|&(p, q, p0, p1)| {
+        segments.iter().any(|&(s, t, s0, s1)| s != p && s != q && t != p && t != q && segments_intersect(p0, p1, s0, s1))
+    })
 }
 
 /// Whether the free boundary crosses itself anywhere (false in a periodic box). O(N); for
