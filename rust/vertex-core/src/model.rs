@@ -48,7 +48,8 @@ pub struct CellGeometry {
     /// around more than once. A closed ring whose every corner turns left and whose edge
     /// direction turns once in total is a convex polygon, hence simple. The winding is the
     /// number of times the edge direction passes angle 0 from below (`û_{i−1}.y < 0 ≤ û_i.y`),
-    /// exact when every turn is a left turn of less than π.
+    /// exact when every turn is a left turn of less than π; it is counted only for such rings
+    /// with a turn that allows a second winding (`may_wind_twice`).
     pub maybe_not_simple: bool,
 }
 
