@@ -1121,12 +1121,17 @@ impl Simulation {
             // A sum that flags a non-finite position without a branch per vertex (the first
             // is looked up only then).
             let mut nonfinite = Vec2::zeros();
-            if ctx.is_plain(clamped, ext) {
-                let (ids_p, amp_p) = (&ctx.ids[v0..v0 + n], amp.get(v0..v0 + n));
+            if ctx.is_plain(ext) {
+                let (ids_p, amp_p, held) = (&ctx.ids[v0..v0 + n], amp.get(v0..v0 + n), clamped.get(v0..v0 + n));
                 for (i, slot) in own.iter_mut().enumerate() {
-                    let a = amp_p.map_or(0.0, |a| a[i]);
-                    let f = own_force(seam_p[i], corners(i), out, base, seam_f, |f| f);
-                    let r = ctx.advance_plain(space, pos_p[i], f, a, ids_p[i]);
+                    // A clamped vertex of a plain move is held where it is.
+                    let r = if held.is_some_and(|h| h[i]) {
+                        pos_p[i]
+                    } else {
+                        let a = amp_p.map_or(0.0, |a| a[i]);
+                        let f = own_force(seam_p[i], corners(i), out, base, seam_f, |f| f);
+                        ctx.advance_plain(space, pos_p[i], f, a, ids_p[i])
+                    };
                     nonfinite += nan_unless_finite(r);
                     *slot = r;
                 }
@@ -1897,11 +1902,12 @@ impl VertexCtx<'_> {
         w
     }
 
-    /// Whether [`Self::advance_plain`] moves every vertex as [`Self::advance`] does: no clamped
-    /// vertices, no streaming, no lab-frame field, no second noise key or sub-step, and no
-    /// external or body force (none to add to a vertex's corner forces).
-    fn is_plain(&self, clamped: &[bool], ext: &[Vec2]) -> bool {
-        clamped.is_empty()
+    /// Whether [`Self::advance_plain`] moves every vertex that is not clamped as
+    /// [`Self::advance`] does, and clamped vertices stay: no clamped shear, no streaming, no
+    /// lab-frame field, no second noise key or sub-step, and no external or body force (none to
+    /// add to a vertex's corner forces).
+    fn is_plain(&self, ext: &[Vec2]) -> bool {
+        self.clamp_shift.is_none()
             && self.stream == 0.0
             && self.lab.is_none()
             && self.next_key.is_none()
@@ -2597,9 +2603,10 @@ mod tests {
         assert_eq!(Integrator::from_name("leimkuhler_matthews").unwrap(), Integrator::LeimkuhlerMatthews);
     }
 
-    /// A plain move (no clamps, shear, lab field, sub-step or applied force) skips the general
-    /// update's checks and gives bitwise what the general update gives: the same noisy fluid
-    /// run with a zero external force on every vertex (which takes the general update).
+    /// A plain move (no shear, lab field, sub-step or applied force; clamped vertices held)
+    /// skips the general update's checks and gives bitwise what the general update gives: the
+    /// same noisy fluid run, with every 10th vertex clamped, and a zero external force on every
+    /// vertex (which takes the general update).
     #[test]
     fn plain_moves_match_the_general_update_bitwise() {
         use crate::mesh::Mesh;
@@ -2612,6 +2619,10 @@ mod tests {
             let mut general = Simulation::new(Mesh::hexagonal(40, 40, true).unwrap(), model, cfg).unwrap();
             let zero: Vec<(u64, Vec2)> = general.mesh().vertex_ids().iter().map(|&id| (id, Vec2::zeros())).collect();
             general.set_external_forces(&zero).unwrap();
+            // Every 10th vertex held (a plain move holds them without the general update).
+            let held: Vec<u64> = general.mesh().vertex_ids().iter().copied().step_by(10).collect();
+            plain.set_clamped(&held).unwrap();
+            general.set_clamped(&held).unwrap();
             plain.run_steps(400).unwrap();
             general.run_steps(400).unwrap();
             assert!(plain.counters().t1 > 20, "{:?}", plain.counters());
