@@ -52,7 +52,7 @@ impl StepKey {
     #[inline]
     #[must_use]
     pub fn rng(self, id: u64) -> CounterRng {
-        CounterRng { state: self.hash(id) }
+        CounterRng { state: self.id_hash(id) }
     }
 
     /// Two independent standard normal deviates of stable id `id` under this key, from one
@@ -60,12 +60,13 @@ impl StepKey {
     #[inline(always)] // once per vertex and step
     #[must_use]
     pub fn normal_pair(self, id: u64) -> (f64, f64) {
-        let h = self.hash(id);
+        let h = self.id_hash(id);
         (zig_normal(h as u32, self.zig, h), zig_normal((h >> 32) as u32, self.zig, !h))
     }
 
+    /// The 64-bit hash of stable id `id` under this key.
     #[inline(always)]
-    fn hash(self, id: u64) -> u64 {
+    fn id_hash(self, id: u64) -> u64 {
         mix64(self.hash ^ id.wrapping_mul(0x8CB9_2BA7_2F3D_8DD7))
     }
 }

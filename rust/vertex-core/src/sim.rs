@@ -2594,8 +2594,7 @@ mod tests {
         let (k0, k1) = (StepKey::new(3, 0, Stream::VertexNoise), StepKey::new(3, 1, Stream::VertexNoise));
         let pbox = e.mesh().space.unwrap();
         for (v, &id) in e1.mesh().vertex_ids().iter().enumerate() {
-            let ((a0, b0), (a1, b1)) = (k0.normal_pair(id), k1.normal_pair(id));
-            let (x0, x1) = (Vec2::new(a0, b0), Vec2::new(a1, b1));
+            let (x0, x1) = (normals(k0, id), normals(k1, id));
             let expected = ((x0 + x1) * 0.5 - x0) * a;
             let got = pbox.minimum_image(l1.mesh().positions()[v] - e1.mesh().positions()[v]);
             assert!((got - expected).norm() < 1e-12, "vertex {id}: {got:?} vs {expected:?}");
