@@ -1,7 +1,8 @@
 //! A fixed workload for profilers and quick timing: a 4096-cell periodic tissue evolved with
 //! motility 0.01 and T1, then timed with and without noise from the same disordered state.
-//! Env: `WARMUP` (steps, 4000), `STEPS` (2000), `NOISE_ONLY`, `THREADS` (1). Besides the wall
-//! rate it reports the rate per CPU-second of the process's threads (from
+//! Env: `WARMUP` (steps, 4000), `STEPS` (2000), `CHUNK` (steps per `run_steps` call: all by
+//! default; the criterion benchmark's calls are 20 steps), `NOISE_ONLY`, `THREADS` (1).
+//! Besides the wall rate it reports the rate per CPU-second of the process's threads (from
 //! `/proc/self/task/*/schedstat`, Linux), and the time they waited for a CPU: on a shared
 //! machine the CPU-time rate is the steadier number, and the wait says how much the wall
 //! rate lost to other processes.
@@ -28,7 +29,11 @@ fn main() {
         let mut s = Simulation::new(disordered.clone(), model, cfg).expect("sim");
         let (cpu0, wait0) = sched();
         let t0 = Instant::now();
-        s.run_steps(std::env::var("STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(2000)).expect("run");
+        let total: u64 = std::env::var("STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(2000);
+        let chunk: u64 = std::env::var("CHUNK").ok().and_then(|s| s.parse().ok()).unwrap_or(total).max(1);
+        while s.step() < total {
+            s.run_steps(chunk.min(total - s.step())).expect("run");
+        }
         let dt = t0.elapsed().as_secs_f64();
         let (cpu1, wait1) = sched();
         let work = 8192.0 * s.step() as f64;

@@ -36,37 +36,52 @@ pub struct Mesh {
 
 /// A mesh without its vertex-to-cell adjacency, which [`MeshCopy::into_mesh`] rebuilds from
 /// the rings: the undo copies a simulation keeps (a third smaller than the mesh). A copy
-/// refreshed with [`MeshCopy::refresh`] keeps its allocations (none in steady state).
+/// made into another's allocations ([`MeshCopy::of`]'s `reuse`) keeps them (none in steady state).
 #[derive(Debug, Clone)]
 pub(crate) struct MeshCopy(Mesh);
 
 impl MeshCopy {
     /// A copy of `mesh`, into `reuse`'s allocations if given.
     pub(crate) fn of(mesh: &Mesh, reuse: Option<MeshCopy>) -> Self {
-        match reuse {
-            Some(mut copy) => {
-                copy.refresh(mesh);
-                copy
-            }
-            None => Self(Mesh {
-                pos: mesh.pos.clone(),
-                vertex_ids: mesh.vertex_ids.clone(),
-                cells: mesh.cells.clone(),
-                cell_ids: mesh.cell_ids.clone(),
-                vcells: Vec::new(),
-                space: mesh.space,
-                next_vertex_id: mesh.next_vertex_id,
-                next_cell_id: mesh.next_cell_id,
-            }),
-        }
+        let mut copy = reuse.unwrap_or_else(Self::empty);
+        // The positions and the rings are the bulk of it: copied side by side.
+        rayon::join(
+            || {
+                copy.0.pos.clone_from(&mesh.pos);
+                copy.0.vertex_ids.clone_from(&mesh.vertex_ids);
+            },
+            || copy_rings(&mut copy.0.cells, &mesh.cells),
+        );
+        copy.copy_rest(mesh);
+        copy
     }
 
-    /// Make this the copy of `mesh`, keeping the allocations.
-    fn refresh(&mut self, mesh: &Mesh) {
+    /// A copy of `mesh` with the positions `before` in place of its own (a move's undo copy:
+    /// the topology now, the positions before the move, by slot); `before` gets the reused
+    /// copy's old position buffer back, to be overwritten.
+    pub(crate) fn with_positions(mesh: &Mesh, reuse: Option<MeshCopy>, before: &mut Vec<Vec2>) -> Self {
+        let mut copy = reuse.unwrap_or_else(Self::empty);
+        std::mem::swap(&mut copy.0.pos, before);
+        rayon::join(|| copy.0.vertex_ids.clone_from(&mesh.vertex_ids), || copy_rings(&mut copy.0.cells, &mesh.cells));
+        copy.copy_rest(mesh);
+        copy
+    }
+
+    fn empty() -> Self {
+        Self(Mesh {
+            pos: Vec::new(),
+            vertex_ids: Vec::new(),
+            cells: Vec::new(),
+            cell_ids: Vec::new(),
+            vcells: Vec::new(),
+            space: None,
+            next_vertex_id: 0,
+            next_cell_id: 0,
+        })
+    }
+
+    fn copy_rest(&mut self, mesh: &Mesh) {
         let c = &mut self.0;
-        c.pos.clone_from(&mesh.pos);
-        c.vertex_ids.clone_from(&mesh.vertex_ids);
-        c.cells.clone_from(&mesh.cells);
         c.cell_ids.clone_from(&mesh.cell_ids);
         c.space = mesh.space;
         c.next_vertex_id = mesh.next_vertex_id;
@@ -86,16 +101,33 @@ impl MeshCopy {
         mesh
     }
 
-    /// The copy's vertex ids by slot, lent out while the copy is kept (see
-    /// [`MeshCopy::return_ids`]): the positions before a move are keyed by them.
-    pub(crate) fn lend_ids(&mut self) -> Vec<u64> {
-        std::mem::take(&mut self.0.vertex_ids)
+    /// The copy's vertex ids and positions by slot, lent out while the copy is kept (see
+    /// [`MeshCopy::give_back`]).
+    pub(crate) fn lend(&mut self) -> (Vec<u64>, Vec<Vec2>) {
+        (std::mem::take(&mut self.0.vertex_ids), std::mem::take(&mut self.0.pos))
     }
 
-    /// Give back the ids of [`MeshCopy::lend_ids`].
-    pub(crate) fn return_ids(&mut self, ids: Vec<u64>) {
+    /// Give back what [`MeshCopy::lend`] lent.
+    pub(crate) fn give_back(&mut self, (ids, pos): (Vec<u64>, Vec<Vec2>)) {
         self.0.vertex_ids = ids;
+        self.0.pos = pos;
     }
+}
+
+/// `dst = src`, ring by ring, keeping `dst`'s allocations (a ring of the same length is
+/// overwritten in place: faster than `clone_from`, which empties and refills each ring).
+fn copy_rings(dst: &mut Vec<Ring>, src: &[Ring]) {
+    dst.truncate(src.len());
+    for (d, s) in dst.iter_mut().zip(src) {
+        if d.len() == s.len() {
+            d.copy_from_slice(s);
+        } else {
+            d.clear();
+            d.extend_from_slice(s);
+        }
+    }
+    let have = dst.len();
+    dst.extend_from_slice(&src[have..]);
 }
 
 fn mesh_err(msg: String) -> Error {

@@ -26,8 +26,8 @@
 mod implicit;
 
 use std::collections::{HashMap, HashSet};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock, PoisonError};
 
 use rayon::prelude::*;
 
@@ -363,11 +363,11 @@ struct Kernel {
     warm_jobs: usize,
 }
 
-/// A fixed share of one Euler move, for one worker: it moves the vertex slots `verts` (its
-/// own, written to the new positions) and the `halo` (vertices of its cells owned by another
-/// part, recomputed — the update is a pure function of the old state, so bitwise the same),
-/// then runs the cell pass of its cells `cells` on those positions, writing their corner
-/// forces in place. One parallel region per move instead of two (vertex pass, then cell pass),
+/// A fixed share of one Euler move (one per thread): one thread moves the vertex slots `verts`
+/// (its own, written to the new positions) and the `halo` (vertices of its cells owned by
+/// another part, recomputed — the update is a pure function of the old state, so bitwise the
+/// same); then the cell pass of its cells `cells` runs on those positions, writing their
+/// corner forces in place, in chunks that any free thread takes ([`PartJob`]). One parallel region per move instead of two (vertex pass, then cell pass),
 /// for any split the same result. A vertex whose cells all lie in its part gathers its force
 /// from the part's own corners (before the part overwrites them); the others' forces are
 /// gathered before the region.
@@ -416,9 +416,12 @@ impl SlotIndex {
     }
 }
 
-const CELL_CHUNK: usize = 256;
+/// Cells per chunk of a cell pass: the unit of its parallel work and of its area sum's grouping
+/// (the same for any number of threads). Small, so the threads of a fused move finish within
+/// a few µs of each other (a chunk of a tissue of hexagon-like cells is about 3 µs of work).
+const CELL_CHUNK: usize = 64;
 /// Fewest cells of a part of the fused Euler pass (see [`Part`]).
-const MIN_PART_CELLS: usize = 2 * CELL_CHUNK;
+const MIN_PART_CELLS: usize = 512;
 /// Spare ring slots per cell and corner slots per vertex, for in-place T1 updates.
 const CELL_SLACK: usize = 3;
 const VERTEX_SLACK: usize = 2;
@@ -588,11 +591,11 @@ pub struct Simulation {
     touched: Vec<u32>,
     /// Whether slots shifted (T2, corner merge), so the kernel must be rebuilt whole.
     slots_shifted: bool,
-    /// Vertex ids and positions before the current move, while its folds are resolved (the
-    /// ids are lent by the undo copy).
+    /// Vertex ids and positions before the current move, while its folds are resolved (lent
+    /// by the undo copy).
     pre_move: Option<(Vec<u64>, Vec<Vec2>)>,
-    /// The last undo copy of the mesh and `pre_move`'s positions, kept for their allocations.
-    spare: Option<(MeshCopy, Vec<Vec2>)>,
+    /// The last undo copy of the mesh, kept for its allocations.
+    spare: Option<MeshCopy>,
     /// The copy of the mesh taken at the start of the last `run_steps`, kept likewise.
     run_start: Option<MeshCopy>,
     /// Moves rejected since the last accepted one.
@@ -1066,7 +1069,7 @@ impl Simulation {
         merge_scans(scans)
     }
 
-    /// One Euler move fused with the cell pass at the moved positions, one [`Part`] per worker:
+    /// One Euler move fused with the cell pass at the moved positions, one [`Part`] per thread:
     /// new positions into `k.trial`, corner forces in place into `k.corner`. Returns the first
     /// vertex with a non-finite position, and the scan.
     fn fused_euler<S: Space>(
@@ -1104,7 +1107,9 @@ impl Simulation {
         let (amp, clamped, seam_idx, seam_f) = (&k.amp, &k.clamped, &k.seam_idx, &seam_force);
         let (vtx_off, vtx_len, vtx_corner, ext) = (&k.vtx_off, &k.vtx_len, &k.vtx_corner, &k.external);
         let (cell_off, cell_len, cell_vtx, cell_bnd, cell_loc) = (&k.cell_off, &k.cell_len, &k.cell_vtx, &k.cell_bnd, &k.cell_loc);
-        let work = |part: &mut Part, own: &mut [Vec2], out: &mut [Vec2]| {
+        // The move of a part's own vertices and its halo's (into `part.halo_pos`), with the
+        // corner forces `out` from before it; the first vertex with a non-finite position.
+        let move_part = |part: &mut Part, own: &mut [Vec2], out: &[Vec2]| {
             let base = cell_off[part.cells.0];
             let (v0, n) = (part.verts.0, own.len());
             let (pos_p, seam_p, off_p, len_p) = (&pos[v0..v0 + n], &seam_idx[v0..v0 + n], &vtx_off[v0..v0 + n], &vtx_len[v0..v0 + n]);
@@ -1148,53 +1153,65 @@ impl Simulation {
             } else {
                 own.iter().position(|r| !(r.x.is_finite() && r.y.is_finite())).map(|i| v0 + i)
             };
-            let mut halo_pos = std::mem::take(&mut part.halo_pos);
-            halo_pos.clear();
-            halo_pos.extend(part.halo.iter().map(|&h| {
+            part.halo_pos.clear();
+            part.halo_pos.extend(part.halo.iter().map(|&h| {
                 let v = h as usize;
                 ctx.advance(space, pos[v], seam_f[seam_idx[v] as usize], v, amp, clamped)
             }));
-            // One scan per chunk of CELL_CHUNK cells, merged in order: the same grouping of
-            // the area sum as `cell_pass` (so the tiling guard does not depend on the threads).
-            let (mut scans, mut scan) = (Vec::new(), CellScan::default());
-            if bad.is_none() {
-                let mut ring = Vec::with_capacity(16);
-                let n_own = own.len();
-                for c in part.cells.0..part.cells.1 {
-                    if c % CELL_CHUNK == 0 && c != part.cells.0 {
-                        scans.push(std::mem::take(&mut scan));
-                    }
-                    let (s, n) = (cell_off[c], cell_len[c] as usize);
-                    let o = s - base;
-                    let at = |i: u32| if (i as usize) < n_own { own[i as usize] } else { halo_pos[i as usize - n_own] };
-                    scan_cell_at(
-                        cell_bnd[c],
-                        space,
-                        model,
-                        &cell_vtx[s..s + n],
-                        &cell_loc[s..s + n],
-                        at,
-                        &mut ring,
-                        &mut out[o..o + n],
-                        c,
-                        t1,
-                        t2,
-                        &mut scan,
-                    );
-                }
+            bad
+        };
+        // The cell pass over cells `cells` (a chunk) at the moved positions of their part
+        // (own, then halo), with corner forces into `out` (the chunk's).
+        let scan_chunk = |cells: (usize, usize), own: &[Vec2], halo: &[Vec2], out: &mut [Vec2]| {
+            let (mut scan, mut ring) = (CellScan::default(), Vec::with_capacity(16));
+            let (base, n_own) = (cell_off[cells.0], own.len());
+            let at = |i: u32| if (i as usize) < n_own { own[i as usize] } else { halo[i as usize - n_own] };
+            for c in cells.0..cells.1 {
+                let (s, n) = (cell_off[c], cell_len[c] as usize);
+                let o = s - base;
+                scan_cell_at(
+                    cell_bnd[c],
+                    space,
+                    model,
+                    &cell_vtx[s..s + n],
+                    &cell_loc[s..s + n],
+                    at,
+                    &mut ring,
+                    &mut out[o..o + n],
+                    c,
+                    t1,
+                    t2,
+                    &mut scan,
+                );
             }
-            part.halo_pos = halo_pos;
-            scans.push(scan);
-            (bad, scans)
+            scan
         };
-        let results: Vec<(Option<usize>, Vec<CellScan>)> = if parts.len() == 1 {
-            let (own, out) = (trial_parts.pop().unwrap_or_default(), corner_parts.pop().unwrap_or_default());
-            vec![work(&mut parts[0], own, out)]
+        let jobs: Vec<PartJob<'_>> =
+            parts.iter_mut().zip(trial_parts).zip(corner_parts).map(|((p, own), out)| PartJob::new(p, own, out)).collect();
+        let cell_off = &k.cell_off;
+        let work = |first: usize| share_parts(&jobs, first, cell_off, &move_part, &scan_chunk);
+        if jobs.len() == 1 {
+            work(0);
         } else {
-            join_parts(&mut parts, trial_parts, corner_parts, &work, spin)
-        };
-        let bad = results.iter().filter_map(|r| r.0).min();
-        let scan = merge_scans(results.into_iter().flat_map(|r| r.1));
+            let remaining = || jobs.iter().any(|j| !j.done());
+            rayon::scope(|s| {
+                for p in 1..jobs.len() {
+                    let work = &work;
+                    s.spawn(move |_| work(p));
+                }
+                work(0);
+                // Wait awake for the chunks that others still scan: rayon's own wait would put
+                // this thread to sleep after about 30 µs, and waking it costs as much again (a
+                // tenth of a 4096-cell step on two threads).
+                if spin {
+                    wait_awake(|| !remaining());
+                }
+            });
+        }
+        // Each chunk's scan in cell order: the same grouping of the area sum for any number
+        // of threads (so the tiling guard does not depend on them).
+        let bad = jobs.iter().filter_map(PartJob::bad).min();
+        let scan = merge_scans(jobs.into_iter().flat_map(PartJob::into_scans));
         k.trial = trial;
         k.parts = parts;
         k.seam_force = seam_force;
@@ -1525,27 +1542,24 @@ impl Simulation {
             applied(self);
             return Ok(());
         }
-        // Folds can fail to resolve (and a retaken step must be undoable): keep what is needed
-        // to undo this move, and the positions before it by vertex id (for the fold guard).
-        let (spare, mut pos) = self.spare.take().map_or((None, Vec::new()), |(m, p)| (Some(m), p));
-        let mut copy = MeshCopy::of(&self.mesh, spare);
+        // Folds can fail to resolve (and a retaken step must be undoable): keep the mesh as
+        // before this move, to undo it; its positions (by slot) are also the fold guard's.
+        let nv = self.mesh.n_vertices();
+        let mut copy = MeshCopy::with_positions(&self.mesh, self.spare.take(), &mut self.kernel.trial);
+        self.kernel.trial.resize(nv, Vec2::zeros()); // the next move's output
         let (counters, n_events) = (self.counters, self.events.len());
-        pos.clone_from(&self.kernel.trial);
-        self.pre_move = Some((copy.lend_ids(), pos));
+        self.pre_move = Some(copy.lend());
         let settled = self.settle(space, scan);
-        let (ids, pos) = self.pre_move.take().unwrap_or_default();
-        copy.return_ids(ids);
+        copy.give_back(self.pre_move.take().unwrap_or_default());
         match settled {
             Ok(()) => {
-                self.spare = Some((copy, pos));
+                self.spare = Some(copy);
                 applied(self);
                 Ok(())
             }
             Err(e) => {
-                let before_move = std::mem::take(&mut self.kernel.trial);
                 let after = std::mem::replace(&mut self.mesh, copy.into_mesh());
-                self.spare = Some((MeshCopy::from_mesh(after), pos));
-                self.mesh.pos = before_move;
+                self.spare = Some(MeshCopy::from_mesh(after));
                 self.mesh.space = box_before;
                 let c = self.counters;
                 // The cost of the failed attempt stays counted.
@@ -2233,41 +2247,107 @@ impl<'a> Gather<'a> {
     }
 }
 
-/// `work` on every part, the first on this thread and the others on the pool's workers; the
-/// results in part order. With `spin`, this thread waits for the others awake ([`wait_awake`])
-/// while they run: rayon's own wait would put it to sleep after about 30 µs,
-/// and waking it costs as much again (a tenth of a 4096-cell step on two threads).
-fn join_parts<'a, R: Send>(
-    parts: &'a mut [Part],
-    own: Vec<&'a mut [Vec2]>,
-    out: Vec<&'a mut [Vec2]>,
-    work: &(impl Fn(&mut Part, &mut [Vec2], &mut [Vec2]) -> R + Sync),
-    spin: bool,
-) -> Vec<R> {
-    let n = parts.len();
-    let mut results: Vec<Option<R>> = (0..n).map(|_| None).collect();
-    let (started, finished) = (AtomicUsize::new(0), AtomicUsize::new(0));
-    let mut jobs = parts.iter_mut().zip(own).zip(out).zip(results.iter_mut());
-    let first = jobs.next();
-    rayon::scope(|s| {
-        for (((part, own), out), slot) in jobs {
-            let (started, finished) = (&started, &finished);
-            s.spawn(move |_| {
-                started.fetch_add(1, Ordering::AcqRel);
-                *slot = Some(work(part, own, out));
-                finished.fetch_add(1, Ordering::AcqRel);
-            });
+/// One part of a fused move, shared by the threads: one takes its move, then any free one
+/// scans its cells, a chunk of [`CELL_CHUNK`] cells at a time, so a part that runs late (its
+/// thread started late, or shares its core with another process) is finished by the others.
+struct PartJob<'a> {
+    /// The part, its own new positions and its corner forces, until a thread takes its move.
+    todo: Mutex<Option<PartSlices<'a>>>,
+    /// What its move left, set by the thread that made it.
+    moved: OnceLock<Moved<'a>>,
+    /// The next chunk to claim.
+    next: AtomicUsize,
+}
+
+/// A part, the new positions of its own vertices and its cells' corner forces.
+type PartSlices<'a> = (&'a mut Part, &'a mut [Vec2], &'a mut [Vec2]);
+
+/// A part after its move: its own and halo positions, the first vertex with a non-finite
+/// position, and (if none) its chunks to scan.
+struct Moved<'a> {
+    own: &'a [Vec2],
+    halo: &'a [Vec2],
+    bad: Option<usize>,
+    chunks: Vec<Chunk<'a>>,
+}
+
+/// A chunk of a part's cells: their range, their corner forces (until a thread claims them)
+/// and their scan.
+struct Chunk<'a> {
+    cells: (usize, usize),
+    out: Mutex<Option<&'a mut [Vec2]>>,
+    scan: OnceLock<CellScan>,
+}
+
+impl<'a> PartJob<'a> {
+    fn new(part: &'a mut Part, own: &'a mut [Vec2], out: &'a mut [Vec2]) -> Self {
+        Self { todo: Mutex::new(Some((part, own, out))), moved: OnceLock::new(), next: AtomicUsize::new(0) }
+    }
+
+    /// Whether its move and every chunk's scan are done.
+    fn done(&self) -> bool {
+        self.moved.get().is_some_and(|m| m.chunks.iter().all(|c| c.scan.get().is_some()))
+    }
+
+    fn bad(&self) -> Option<usize> {
+        self.moved.get().and_then(|m| m.bad)
+    }
+
+    /// The chunks' scans, in cell order.
+    fn into_scans(self) -> impl Iterator<Item = CellScan> {
+        self.moved.into_inner().into_iter().flat_map(|m| m.chunks.into_iter().filter_map(|c| c.scan.into_inner()))
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// One thread's share of the parts' jobs, from part `first` round the others: take a part's
+/// move if no thread has (wait for it if one has), then scan its chunks that no thread has
+/// claimed. Every thread of the move runs this; when all have returned, all is done. Which
+/// thread does what changes no result: each move and each chunk's scan depends only on the
+/// positions before the move.
+fn share_parts<'a>(
+    jobs: &[PartJob<'a>],
+    first: usize,
+    cell_off: &[usize],
+    move_part: &(impl Fn(&mut Part, &mut [Vec2], &[Vec2]) -> Option<usize> + Sync),
+    scan_chunk: &(impl Fn((usize, usize), &[Vec2], &[Vec2], &mut [Vec2]) -> CellScan + Sync),
+) {
+    let n = jobs.len();
+    for job in (0..n).map(|i| &jobs[(first + i) % n]) {
+        let todo = lock(&job.todo).take();
+        if let Some((part, own, out)) = todo {
+            let bad = move_part(part, own, out);
+            let mut chunks = Vec::new();
+            if bad.is_none() {
+                let (c0, c1) = part.cells;
+                let mut rest = out;
+                let mut c = c0;
+                while c < c1 {
+                    let e = ((c / CELL_CHUNK + 1) * CELL_CHUNK).min(c1);
+                    let (head, tail) = std::mem::take(&mut rest).split_at_mut(cell_off[e] - cell_off[c]);
+                    chunks.push(Chunk { cells: (c, e), out: Mutex::new(Some(head)), scan: OnceLock::new() });
+                    rest = tail;
+                    c = e;
+                }
+            }
+            let part: &'a Part = part;
+            let _ = job.moved.set(Moved { own, halo: &part.halo_pos, bad, chunks });
         }
-        if let Some((((part, own), out), slot)) = first {
-            *slot = Some(work(part, own, out));
+        let moved = loop {
+            match job.moved.get() {
+                Some(m) => break m,
+                None => std::thread::yield_now(), // another thread is moving it
+            }
+        };
+        while let Some(chunk) = moved.chunks.get(job.next.fetch_add(1, Ordering::AcqRel)) {
+            if let Some(out) = lock(&chunk.out).take() {
+                let _ = chunk.scan.set(scan_chunk(chunk.cells, moved.own, moved.halo, out));
+            }
         }
-        // Wait awake only while every other part is running elsewhere: one not yet begun is
-        // left to the scope, which runs it here.
-        if spin {
-            wait_awake(|| finished.load(Ordering::Acquire) == n - 1 || started.load(Ordering::Acquire) < n - 1);
-        }
-    });
-    results.into_iter().flatten().collect()
+    }
 }
 
 /// How long a thread waits awake at most ([`wait_awake`]).
@@ -2543,7 +2623,7 @@ mod tests {
             let (mesh, m, t1, steps) = if periodic {
                 (Mesh::hexagonal(64, 64, true).unwrap(), 0.01, 0.04, 1500)
             } else {
-                (Mesh::hexagonal(40, 40, false).unwrap(), 0.04, 0.08, 3000) // 3 parts on 3 threads
+                (Mesh::hexagonal(40, 40, false).unwrap(), 0.04, 0.08, 3000) // 3 parts on 3 or 4 threads
             };
             let cfg = SimConfig { motility: Field::Uniform(m), t1_length: t1, threads: Some(threads), seed: 5, ..SimConfig::default() };
             let mut sim = Simulation::new(mesh, model, cfg).unwrap();
@@ -2554,7 +2634,7 @@ mod tests {
         for periodic in [true, false] {
             let one = run(periodic, 1);
             assert!(one.3.t1 > 10 && (periodic || one.3.t1_boundary > 0), "{:?}", one.3);
-            for threads in [2, 3] {
+            for threads in [2, 3, 4] {
                 assert!(run(periodic, threads) == one, "periodic {periodic}: {threads} threads differ from 1");
             }
         }

@@ -95,32 +95,51 @@ fn junction_sides(mesh: &Mesh, a: u32, b: u32, l: Option<u32>, r: Option<u32>) -
 /// Whether an edge at `moved` vertices crosses another edge of the cells around them
 /// (the cells containing the moved vertices or their neighbours).
 pub(crate) fn star_edges_cross(mesh: &Mesh, moved: &[u32]) -> bool {
+    fn push_new<A: smallvec::Array<Item = u32>>(v: &mut SmallVec<A>, x: u32) {
+        if !v.contains(&x) {
+            v.push(x);
+        }
+    }
     let origin = mesh.pos[moved[0] as usize];
-    let at = |v: u32| origin + mesh.delta_to(origin, v as usize);
-    let mut near: Vec<u32> = moved.iter().flat_map(|&v| mesh.neighbours(v)).chain(moved.iter().copied()).collect();
-    near.sort_unstable();
-    near.dedup();
-    let mut cells: Vec<u32> = near.iter().flat_map(|&v| mesh.vcells[v as usize].iter().copied()).collect();
-    cells.sort_unstable();
-    cells.dedup();
-    let mut edges: Vec<(u32, u32)> = cells
-        .iter()
-        .flat_map(|&c| {
-            let ring = &mesh.cells[c as usize];
-            (0..ring.len()).map(move |i| (ring[i], ring[(i + 1) % ring.len()]))
-        })
-        .map(|(p, q)| (p.min(q), p.max(q)))
-        .collect();
-    edges.sort_unstable();
-    edges.dedup();
-    // Each edge's segment once, unwrapped about `origin` (from its first end).
-    let segment = |(p, q): (u32, u32)| {
-        let p0 = at(p);
+    // An edge's segment, unwrapped about `origin` from its smaller end.
+    let segment = |p: u32, q: u32| {
+        let (p, q) = (p.min(q), p.max(q));
+        let p0 = origin + mesh.delta_to(origin, p as usize);
         (p, q, p0, p0 + mesh.delta(p as usize, q as usize))
     };
-    let segments: Vec<(u32, u32, Vec2, Vec2)> = edges.into_iter().map(segment).collect();
-    segments.iter().filter(|(p, q, ..)| moved.contains(p) || moved.contains(q)).any(|&(p, q, p0, p1)| {
-        segments.iter().any(|&(s, t, s0, s1)| s != p && s != q && t != p && t != q && segments_intersect(p0, p1, s0, s1))
+    // The moved vertices' own edges, each once, and the cells around the moved vertices and
+    // their neighbours, each once.
+    let mut mine: SmallVec<[(u32, u32, Vec2, Vec2); 8]> = SmallVec::new();
+    let (mut near, mut cells): (SmallVec<[u32; 16]>, SmallVec<[u32; 32]>) = (SmallVec::new(), SmallVec::new());
+    for &v in moved {
+        push_new(&mut near, v);
+        for &c in &mesh.vcells[v as usize] {
+            let ring = &mesh.cells[c as usize];
+            let n = ring.len();
+            let Some(i) = ring.iter().position(|&x| x == v) else { continue };
+            for u in [ring[(i + 1) % n], ring[(i + n - 1) % n]] {
+                push_new(&mut near, u);
+                let (p, q) = (v.min(u), v.max(u));
+                if !mine.iter().any(|e| (e.0, e.1) == (p, q)) {
+                    mine.push(segment(p, q));
+                }
+            }
+        }
+    }
+    for &v in &near {
+        for &c in &mesh.vcells[v as usize] {
+            push_new(&mut cells, c);
+        }
+    }
+    // Every edge of those cells (an edge between two of them comes twice) against the moved
+    // vertices' edges that share no end with it.
+    cells.iter().any(|&c| {
+        let ring = &mesh.cells[c as usize];
+        let n = ring.len();
+        (0..n).any(|i| {
+            let (s, t, s0, s1) = segment(ring[i], ring[(i + 1) % n]);
+            mine.iter().any(|&(p, q, p0, p1)| s != p && s != q && t != p && t != q && segments_intersect(p0, p1, s0, s1))
+        })
     })
 }
 
