@@ -1066,7 +1066,7 @@ impl Simulation {
                 scan
             })
             .collect();
-        merge_scans(scans)
+        merge_scans(&scans)
     }
 
     /// One Euler move fused with the cell pass at the moved positions, one [`Part`] per thread:
@@ -1211,7 +1211,7 @@ impl Simulation {
         // Each chunk's scan in cell order: the same grouping of the area sum for any number
         // of threads (so the tiling guard does not depend on them).
         let bad = jobs.iter().filter_map(PartJob::bad).min();
-        let scan = merge_scans(jobs.into_iter().flat_map(PartJob::into_scans));
+        let scan = merge_scans(jobs.iter().flat_map(PartJob::scans));
         k.trial = trial;
         k.parts = parts;
         k.seam_force = seam_force;
@@ -2117,14 +2117,14 @@ fn scan_ring(
 }
 
 /// The scans of consecutive cell ranges as one (in cell order).
-fn merge_scans(scans: impl IntoIterator<Item = CellScan>) -> CellScan {
+fn merge_scans<'s>(scans: impl IntoIterator<Item = &'s CellScan>) -> CellScan {
     let mut all = CellScan::default();
     for s in scans {
         all.inverted = all.inverted.or(s.inverted);
-        all.t1.extend(s.t1);
-        all.t2.extend(s.t2);
-        all.folded.extend(s.folded);
-        all.fold_spans.extend(s.fold_spans);
+        all.t1.extend_from_slice(&s.t1);
+        all.t2.extend_from_slice(&s.t2);
+        all.folded.extend_from_slice(&s.folded);
+        all.fold_spans.extend(s.fold_spans.iter().cloned());
         all.crossed = all.crossed.or(s.crossed);
         all.area_sum += s.area_sum;
     }
@@ -2294,8 +2294,8 @@ impl<'a> PartJob<'a> {
     }
 
     /// The chunks' scans, in cell order.
-    fn into_scans(self) -> impl Iterator<Item = CellScan> {
-        self.moved.into_inner().into_iter().flat_map(|m| m.chunks.into_iter().filter_map(|c| c.scan.into_inner()))
+    fn scans(&self) -> impl Iterator<Item = &CellScan> {
+        self.moved.get().into_iter().flat_map(|m| m.chunks.iter().filter_map(|c| c.scan.get()))
     }
 }
 

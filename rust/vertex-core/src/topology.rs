@@ -131,14 +131,22 @@ pub(crate) fn star_edges_cross(mesh: &Mesh, moved: &[u32]) -> bool {
             push_new(&mut cells, c);
         }
     }
-    // Every edge of those cells (an edge between two of them comes twice) against the moved
-    // vertices' edges that share no end with it.
+    // Every edge of those cells (an edge between two of them comes twice) that reaches the
+    // moved vertices' edges' bounding box, against those of them that share no end with it.
+    let (lo, hi) = mine.iter().fold((Vec2::repeat(f64::INFINITY), Vec2::repeat(f64::NEG_INFINITY)), |(lo, hi), e| {
+        (lo.inf(&e.2).inf(&e.3), hi.sup(&e.2).sup(&e.3))
+    });
     cells.iter().any(|&c| {
         let ring = &mesh.cells[c as usize];
         let n = ring.len();
         (0..n).any(|i| {
             let (s, t, s0, s1) = segment(ring[i], ring[(i + 1) % n]);
-            mine.iter().any(|&(p, q, p0, p1)| s != p && s != q && t != p && t != q && segments_intersect(p0, p1, s0, s1))
+            let (s_lo, s_hi) = (s0.inf(&s1), s0.sup(&s1));
+            s_lo.x <= hi.x
+                && s_lo.y <= hi.y
+                && s_hi.x >= lo.x
+                && s_hi.y >= lo.y
+                && mine.iter().any(|&(p, q, p0, p1)| s != p && s != q && t != p && t != q && segments_intersect(p0, p1, s0, s1))
         })
     })
 }
@@ -446,6 +454,56 @@ mod tests {
         let s: Vec<u32> = mesh.cells()[c1].iter().copied().filter(|v| mesh.cells()[c2].contains(v)).collect();
         assert_eq!(s.len(), 2);
         (s[0], s[1])
+    }
+
+    /// `star_edges_cross` against its definition, enumerated plainly: an edge at a moved
+    /// vertex crosses an edge (sharing no end with it) of a cell that holds a moved vertex or
+    /// a neighbour of one. Honeycombs (free and periodic) with their vertices jittered so
+    /// that some edges cross; moved sets of one vertex and of an edge's two.
+    #[test]
+    fn star_edges_cross_matches_its_definition() {
+        let mut seed = 12345_u64;
+        let mut uniform = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (mut crossing, mut clear) = (0, 0);
+        for periodic in [false, true] {
+            for trial in 0..40_u32 {
+                let mut m = Mesh::hexagonal(6, 6, periodic).unwrap();
+                let jitter = 0.4 + 0.03 * f64::from(trial);
+                for v in 0..m.n_vertices() {
+                    let p = m.pos[v] + Vec2::new(uniform(), uniform()) * jitter;
+                    m.pos[v] = m.wrap(p);
+                }
+                let a = (trial as usize * 7 % m.n_vertices()) as u32;
+                let b = m.neighbours(a)[0];
+                for moved in [vec![a], vec![a, b]] {
+                    let origin = m.pos[moved[0] as usize];
+                    let seg = |p: u32, q: u32| {
+                        let (p, q) = (p.min(q), p.max(q));
+                        let p0 = origin + m.delta_to(origin, p as usize);
+                        (p0, p0 + m.delta(p as usize, q as usize))
+                    };
+                    let near: Vec<u32> = moved.iter().flat_map(|&v| m.neighbours(v)).chain(moved.iter().copied()).collect();
+                    let mut edges = Vec::new();
+                    for ring in m.cells() {
+                        if ring.iter().any(|v| near.contains(v)) {
+                            edges.extend((0..ring.len()).map(|i| (ring[i], ring[(i + 1) % ring.len()])));
+                        }
+                    }
+                    let expected = edges.iter().filter(|(p, q)| moved.contains(p) || moved.contains(q)).any(|&(p, q)| {
+                        edges.iter().any(|&(s, t)| {
+                            let ((p0, p1), (s0, s1)) = (seg(p, q), seg(s, t));
+                            ![s, t].iter().any(|x| *x == p || *x == q) && segments_intersect(p0, p1, s0, s1)
+                        })
+                    });
+                    assert_eq!(star_edges_cross(&m, &moved), expected, "periodic {periodic}, trial {trial}, moved {moved:?}");
+                    if expected { crossing += 1 } else { clear += 1 }
+                }
+            }
+        }
+        assert!(crossing > 10 && clear > 10, "{crossing} crossing and {clear} clear cases");
     }
 
     #[test]
