@@ -691,8 +691,8 @@ impl Mesh {
 
     /// Neighbouring vertex slots of `v`, sorted.
     #[must_use]
-    pub fn neighbours(&self, v: u32) -> Vec<u32> {
-        let mut out = Vec::with_capacity(4);
+    pub fn neighbours(&self, v: u32) -> SmallVec<[u32; 8]> {
+        let mut out = SmallVec::new();
         for &c in &self.vcells[v as usize] {
             let ring = &self.cells[c as usize];
             let n = ring.len();

@@ -136,11 +136,15 @@ pub(crate) fn star_edges_cross(mesh: &Mesh, moved: &[u32]) -> bool {
     let (lo, hi) = mine.iter().fold((Vec2::repeat(f64::INFINITY), Vec2::repeat(f64::NEG_INFINITY)), |(lo, hi), e| {
         (lo.inf(&e.2).inf(&e.3), hi.sup(&e.2).sup(&e.3))
     });
+    // Each ring is unwrapped once about `origin`, corner to corner.
     cells.iter().any(|&c| {
         let ring = &mesh.cells[c as usize];
         let n = ring.len();
+        let mut s1 = origin + mesh.delta_to(origin, ring[0] as usize);
         (0..n).any(|i| {
-            let (s, t, s0, s1) = segment(ring[i], ring[(i + 1) % n]);
+            let (s, t) = (ring[i], ring[(i + 1) % n]);
+            let s0 = s1;
+            s1 = s0 + mesh.delta(s as usize, t as usize);
             let (s_lo, s_hi) = (s0.inf(&s1), s0.sup(&s1));
             s_lo.x <= hi.x
                 && s_lo.y <= hi.y
