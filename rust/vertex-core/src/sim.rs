@@ -1161,9 +1161,9 @@ impl Simulation {
             bad
         };
         // The cell pass over cells `cells` (a chunk) at the moved positions of their part
-        // (own, then halo), with corner forces into `out` (the chunk's).
-        let scan_chunk = |cells: (usize, usize), own: &[Vec2], halo: &[Vec2], out: &mut [Vec2]| {
-            let (mut scan, mut ring) = (CellScan::default(), Vec::with_capacity(16));
+        // (own, then halo), with corner forces into `out` (the chunk's); `ring` is scratch.
+        let scan_chunk = |cells: (usize, usize), own: &[Vec2], halo: &[Vec2], out: &mut [Vec2], ring: &mut Vec<Vec2>| {
+            let mut scan = CellScan::default();
             let (base, n_own) = (cell_off[cells.0], own.len());
             let at = |i: u32| if (i as usize) < n_own { own[i as usize] } else { halo[i as usize - n_own] };
             for c in cells.0..cells.1 {
@@ -1176,7 +1176,7 @@ impl Simulation {
                     &cell_vtx[s..s + n],
                     &cell_loc[s..s + n],
                     at,
-                    &mut ring,
+                    ring,
                     &mut out[o..o + n],
                     c,
                     t1,
@@ -2313,9 +2313,10 @@ fn share_parts<'a>(
     first: usize,
     cell_off: &[usize],
     move_part: &(impl Fn(&mut Part, &mut [Vec2], &[Vec2]) -> Option<usize> + Sync),
-    scan_chunk: &(impl Fn((usize, usize), &[Vec2], &[Vec2], &mut [Vec2]) -> CellScan + Sync),
+    scan_chunk: &(impl Fn((usize, usize), &[Vec2], &[Vec2], &mut [Vec2], &mut Vec<Vec2>) -> CellScan + Sync),
 ) {
     let n = jobs.len();
+    let mut ring = Vec::with_capacity(16);
     for job in (0..n).map(|i| &jobs[(first + i) % n]) {
         let todo = lock(&job.todo).take();
         if let Some((part, own, out)) = todo {
@@ -2344,7 +2345,7 @@ fn share_parts<'a>(
         };
         while let Some(chunk) = moved.chunks.get(job.next.fetch_add(1, Ordering::AcqRel)) {
             if let Some(out) = lock(&chunk.out).take() {
-                let _ = chunk.scan.set(scan_chunk(chunk.cells, moved.own, moved.halo, out));
+                let _ = chunk.scan.set(scan_chunk(chunk.cells, moved.own, moved.halo, out, &mut ring));
             }
         }
     }
