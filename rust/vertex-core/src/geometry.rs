@@ -177,6 +177,30 @@ pub fn segments_intersect(p1: Vec2, p2: Vec2, q1: Vec2, q2: Vec2) -> bool {
     on(p1, p2, q1, d1) || on(p1, p2, q2, d2) || on(q1, q2, p1, d3) || on(q1, q2, p2, d4)
 }
 
+/// Whether ring `r` (`n ≥ 3`) is star-shaped from its vertex mean `c`, with margin: every
+/// edge sees `c` on its left, `(r_i − c) × (r_{i+1} − c) > 10⁻¹² (|r_i − c|² + |r_{i+1} − c|²)`,
+/// and the angle of `r_i` about `c` winds once. Each edge then sweeps its own wedge about `c`
+/// (the angles increase by less than π per edge and by 2π in all), so no two edges meet but
+/// neighbours at their shared corner: a sufficient test of a simple polygon in O(n), which
+/// spares the O(n²) test of all edge pairs for nearly every non-convex cell of a tissue. The winding counts
+/// the passes of angle 0 from below (`y_i < 0 ≤ y_{i+1}` relative to `c`), exact when every
+/// step turns left by less than π.
+#[inline]
+pub(crate) fn star_shaped(r: &[Vec2]) -> bool {
+    let n = r.len();
+    let c = r.iter().fold(Vec2::zeros(), |s, p| s + p) / n as f64;
+    let mut prev = r[n - 1] - c;
+    let mut winds = 0u32;
+    let mut left = true;
+    for p in r {
+        let next = p - c;
+        left &= prev.perp(&next) > 1e-12 * (prev.norm_squared() + next.norm_squared());
+        winds += u32::from(prev.y < 0.0 && next.y >= 0.0);
+        prev = next;
+    }
+    left && winds == 1
+}
+
 /// Whether a closed polygon is simple (no two non-adjacent edges meet). O(n²).
 #[must_use]
 pub fn is_simple(ring: &[Vec2]) -> bool {

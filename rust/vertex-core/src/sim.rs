@@ -32,7 +32,7 @@ use std::sync::{Arc, Mutex, MutexGuard, OnceLock, PoisonError};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result, check, invalid};
-use crate::geometry::{PeriodicBox, Plane, Space, Vec2, segments_intersect};
+use crate::geometry::{PeriodicBox, Plane, Space, Vec2, segments_intersect, star_shaped};
 use crate::mesh::{Mesh, MeshCopy};
 use crate::model::{CellGeometry, Model, add_boundary_tension, cell_corner_forces, corner_forces_of};
 use crate::motility::{Field, Frame};
@@ -441,30 +441,6 @@ struct CellScan {
     crossed: Option<(usize, usize, usize)>,
     /// Sum of the cells' signed areas (whole passes only; the overlap guard of a box).
     area_sum: f64,
-}
-
-/// Whether ring `r` (`n ≥ 3`) is star-shaped from its vertex mean `c`, with margin: every
-/// edge sees `c` on its left, `(r_i − c) × (r_{i+1} − c) > 10⁻¹² (|r_i − c|² + |r_{i+1} − c|²)`,
-/// and the angle of `r_i` about `c` winds once. Each edge then sweeps its own wedge about `c`
-/// (the angles increase by less than π per edge and by 2π in all), so no two edges meet but
-/// neighbours at their shared corner: a sufficient test of a simple polygon in O(n), which
-/// spares [`ring_crossing`] for nearly every non-convex cell of a tissue. The winding counts
-/// the passes of angle 0 from below (`y_i < 0 ≤ y_{i+1}` relative to `c`), exact when every
-/// step turns left by less than π.
-#[inline]
-fn star_shaped(r: &[Vec2]) -> bool {
-    let n = r.len();
-    let c = r.iter().fold(Vec2::zeros(), |s, p| s + p) / n as f64;
-    let mut prev = r[n - 1] - c;
-    let mut winds = 0u32;
-    let mut left = true;
-    for p in r {
-        let next = p - c;
-        left &= prev.perp(&next) > 1e-12 * (prev.norm_squared() + next.norm_squared());
-        winds += u32::from(prev.y < 0.0 && next.y >= 0.0);
-        prev = next;
-    }
-    left && winds == 1
 }
 
 /// Two non-adjacent edges `(i, j)` (edge `i` is `r[i] → r[i+1]`) of ring `r` that meet, if any.
@@ -1309,12 +1285,15 @@ impl Simulation {
             let mut cells = std::mem::take(&mut self.touched);
             cells.sort_unstable();
             cells.dedup();
-            if std::mem::take(&mut self.slots_shifted) || !self.patch(&cells) {
+            let rescanned = if std::mem::take(&mut self.slots_shifted) || !self.patch(&cells) {
                 self.compile();
-                scan = self.scan(space)?;
+                self.scan(space)
             } else {
-                scan = self.scan_cells(space, &cells)?;
-            }
+                self.scan_cells(space, &cells)
+            };
+            cells.clear();
+            self.touched = cells; // kept for its allocation
+            scan = rescanned?;
             if scan.folded.is_empty() {
                 return Ok(());
             }

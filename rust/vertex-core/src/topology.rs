@@ -6,7 +6,7 @@
 
 use smallvec::SmallVec;
 
-use crate::geometry::{Vec2, is_simple, segments_intersect, signed_area};
+use crate::geometry::{Vec2, is_simple, segments_intersect, signed_area, star_shaped};
 use crate::mesh::{Mesh, Ring};
 
 /// Why a topology change was not applied.
@@ -218,7 +218,7 @@ pub(crate) fn locally_valid(mesh: &Mesh, cells: &[u32], verts: &[u32]) -> bool {
         let ring = &mesh.cells[c as usize];
         let closes = mesh.periodic_box().is_none()
             || (r[r.len() - 1] + mesh.delta(ring[ring.len() - 1] as usize, ring[0] as usize) - r[0]).norm() < 1e-9;
-        closes && signed_area(&r) > 0.0 && is_simple(&r)
+        closes && signed_area(&r) > 0.0 && (star_shaped(&r) || is_simple(&r))
     }) && verts.iter().all(|&v| vertex_is_manifold(mesh, v))
 }
 
@@ -245,7 +245,8 @@ pub fn apply_t1_at(mesh: &mut Mesh, a: u32, b: u32, new_length: f64, centre_on_n
     if mesh.neighbours(a).len() != 3 || mesh.neighbours(b).len() != 3 {
         return Err(Rejected::Valence);
     }
-    let third = |v: u32| -> Vec<u32> { mesh.vcells[v as usize].iter().copied().filter(|&c| Some(c) != l && Some(c) != r).collect() };
+    let third =
+        |v: u32| -> SmallVec<[u32; 4]> { mesh.vcells[v as usize].iter().copied().filter(|&c| Some(c) != l && Some(c) != r).collect() };
     let (ta, tb) = (third(a), third(b));
     if ta.len() > 1 || tb.len() > 1 {
         return Err(Rejected::Valence);
@@ -260,8 +261,8 @@ pub fn apply_t1_at(mesh: &mut Mesh, a: u32, b: u32, new_length: f64, centre_on_n
         }
     }
     let Some(sides) = junction_sides(mesh, a, b, l, r) else { return Err(Rejected::Degenerate) };
-    let touched: Vec<u32> = [l, r, ca, cb].into_iter().flatten().collect();
-    let saved_rings: Vec<Ring> = touched.iter().map(|&c| mesh.cells[c as usize].clone()).collect();
+    let touched: SmallVec<[u32; 4]> = [l, r, ca, cb].into_iter().flatten().collect();
+    let saved_rings: SmallVec<[Ring; 4]> = touched.iter().map(|&c| mesh.cells[c as usize].clone()).collect();
     let saved = (mesh.pos[a as usize], mesh.pos[b as usize], mesh.vcells[a as usize].clone(), mesh.vcells[b as usize].clone());
 
     if let Some(c) = l {
