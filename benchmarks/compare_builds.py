@@ -14,22 +14,15 @@ Build an older version beside this one, then compare (the first build is the ref
 from __future__ import annotations
 
 import argparse
-import os
-import re
 import statistics
-import subprocess
+from pathlib import Path
 
-RATE = re.compile(r"noise \(\d+ threads\): ([0-9.e+]+) vertex-steps/s wall")
+from scaling import run  # this folder's runner of profile_step
 
 
 def rate(binary: str, threads: int, warmup: int, steps: int) -> float:
     """Wall rate (vertex-steps/s) of one `profile_step` run with noise only."""
-    env = dict(os.environ, WARMUP=str(warmup), STEPS=str(steps), NOISE_ONLY="1", THREADS=str(threads))
-    proc = subprocess.run([binary], env=env, capture_output=True, text=True)
-    m = RATE.search(proc.stderr)
-    if proc.returncode != 0 or m is None:
-        raise RuntimeError(f"{binary} failed (exit {proc.returncode}):\n{proc.stderr}")
-    return float(m.group(1))
+    return run(Path(binary), threads, warmup, steps)[0][0]
 
 
 def main() -> None:
@@ -40,6 +33,8 @@ def main() -> None:
     p.add_argument("--warmup", type=int, default=2000)
     p.add_argument("--steps", type=int, default=2000)
     a = p.parse_args()
+    if len(set(a.builds)) != len(a.builds):
+        p.error("builds: each binary once (copy a binary to compare it with itself)")
     rates: dict[str, list[float]] = {b: [] for b in a.builds}
     for r in range(a.rounds):
         for b in a.builds if r % 2 == 0 else a.builds[::-1]:

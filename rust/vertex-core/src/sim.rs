@@ -368,9 +368,10 @@ struct Kernel {
 /// another part, recomputed — the update is a pure function of the old state, so bitwise the
 /// same); then the cell pass of its cells `cells` runs on those positions, writing their
 /// corner forces in place, in chunks that any free thread takes ([`PartJob`]). One parallel
-/// region per move instead of two (vertex pass, then cell pass), for any split the same result. A vertex whose cells all lie in its part gathers its force
-/// from the part's own corners (before the part overwrites them); the others' forces are
-/// gathered before the region.
+/// region per move instead of two (vertex pass, then cell pass), for any split the same
+/// result. A vertex whose cells all lie in its part gathers its force from the part's own
+/// corners (before the part overwrites them); the others' forces are gathered before the
+/// region.
 #[derive(Debug, Default, Clone)]
 struct Part {
     cells: (usize, usize),
