@@ -155,6 +155,9 @@ SQUARE = [[0, 0], [1, 0], [1, 1], [0, 1]]
     (dict(vertices=SQUARE, cells=[[0, 1, 9]]), "vertex 9"),
     (dict(vertices=SQUARE + [[2, 0]], cells=[[0, 1, 2, 3]]), "no cell"),
     (dict(vertices=SQUARE, cells=[[0, 1, 2, 3]], box=(0.0, 1.0)), "Lx"),
+    # A 65-gon: more corners than a cell may have.
+    (dict(vertices=[[np.cos(t), np.sin(t)] for t in np.linspace(0, 2 * np.pi, 65, endpoint=False)],
+          cells=[list(range(65))]), "at most 64"),
     # Two squares meeting at one corner only: a non-manifold vertex.
     (dict(vertices=SQUARE + [[2, 1], [2, 2], [1, 2]], cells=[[0, 1, 2, 3], [2, 4, 5, 6]]), "manifold"),
 ])

@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 from activevertex.protocols import explant
 from activevertex.protocols._runner import RecordedRun
+from activevertex.protocols._stats import mean_err
+from scipy import stats
 
 
 def roundtrip(result):
@@ -23,6 +25,26 @@ def roundtrip(result):
 def plotted(fig):
     assert isinstance(fig, matplotlib.figure.Figure)
     plt.close(fig)
+
+
+def test_ensemble_mean_err_is_the_mean_and_sem_of_the_finite_members():
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(7, 4))
+    mean, err = mean_err(x)
+    np.testing.assert_allclose(mean, x.mean(axis=0), rtol=1e-14)
+    np.testing.assert_allclose(err, stats.sem(x, axis=0), rtol=1e-12)
+    # A failed member (NaN or inf) is left out of its column only.
+    y = x.copy()
+    y[2, 1], y[5, 3] = np.nan, np.inf
+    mean, err = mean_err(y)
+    np.testing.assert_allclose(mean[1], np.delete(x[:, 1], 2).mean(), rtol=1e-14)
+    np.testing.assert_allclose(err[3], stats.sem(np.delete(x[:, 3], 5)), rtol=1e-12)
+    np.testing.assert_allclose(mean[[0, 2]], x.mean(axis=0)[[0, 2]], rtol=1e-14)
+    # Along another axis; one member gives no error, none gives no mean.
+    mean, err = mean_err(x.T, axis=1)
+    np.testing.assert_allclose(err, stats.sem(x, axis=0), rtol=1e-12)
+    mean, err = mean_err(np.array([[1.0, np.nan], [np.nan, np.nan]]))
+    assert mean[0] == 1.0 and np.isnan(err[0]) and np.isnan(mean[1]) and np.isnan(err[1])
 
 
 @pytest.fixture(scope="module")

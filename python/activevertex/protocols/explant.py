@@ -129,7 +129,6 @@ cells lost for every member.
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any, cast
@@ -141,6 +140,7 @@ from activevertex._json import jsonable
 from activevertex.model import Model
 from activevertex.motility import ExponentialGradient
 from activevertex.protocols._runner import RecordedRun
+from activevertex.protocols._stats import mean_err
 from activevertex.tissue import Tissue
 
 __all__ = [
@@ -232,18 +232,6 @@ def _steps(duration: float, dt: float, name: str) -> int:
     if n < 1 or abs(n * dt - duration) > 1e-9 * max(1.0, duration):
         raise ValueError(f"{name} = {duration} must be a positive whole number of steps dt = {dt}")
     return int(n)
-
-
-def _mean_err(x: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Mean over members and its standard error (NaN for a single member); NaN-aware."""
-    x = np.asarray(x, dtype=float)
-    with warnings.catch_warnings(), np.errstate(invalid="ignore", divide="ignore"):
-        warnings.simplefilter("ignore", RuntimeWarning)
-        mean = np.nanmean(x, axis=axis)
-        n = np.sum(np.isfinite(x), axis=axis)
-        sd = np.nanstd(x, axis=axis, ddof=1)
-        err = np.where(n > 1, sd / np.sqrt(np.maximum(n, 1)), np.nan)
-    return mean, err
 
 
 def all_fields(obj: Any) -> dict[str, Any]:
@@ -552,12 +540,12 @@ def bulging(
         ratios_l.append(L[-1][last] / L[-1][0])
         ratios_w.append(Wp[-1][last] / Wa[-1][last])
         runs.append(run.log.to_dict())
-    lm, le = _mean_err(np.array(L))
-    pm, pe = _mean_err(np.array(Wp))
-    am, ae = _mean_err(np.array(Wa))
-    rl, rle = _mean_err(np.array(ratios_l))
-    rw, rwe = _mean_err(np.array(ratios_w))
-    rot_m, rot_e = _mean_err(np.abs(np.array(angles)))
+    lm, le = mean_err(np.array(L))
+    pm, pe = mean_err(np.array(Wp))
+    am, ae = mean_err(np.array(Wa))
+    rl, rle = mean_err(np.array(ratios_l))
+    rw, rwe = mean_err(np.array(ratios_w))
+    rot_m, rot_e = mean_err(np.abs(np.array(angles)))
     params = {
         **s,
         "scale": scale,
@@ -799,14 +787,14 @@ def rounding(
             runs.append(run.log.to_dict())
             if j == 0:
                 snaps.append(Snapshot.of(run))
-    cm, ce = _mean_err(circ, axis=1)
-    t1m, t1e = _mean_err(t1, axis=1)
-    ncm, _ = _mean_err(ncell, axis=1)
+    cm, ce = mean_err(circ, axis=1)
+    t1m, t1e = mean_err(t1, axis=1)
+    ncm, _ = mean_err(ncell, axis=1)
     ttc, ttc_err = [], []
     for i in range(len(mot)):
         ttc.append(_crossing(times, _smooth(cm[i], smooth), threshold))
         own = np.array([_crossing(times, _smooth(circ[i, j], smooth), threshold) for j in range(len(seeds_))])
-        ttc_err.append(float(_mean_err(own)[1]) if np.all(np.isfinite(own)) else math.nan)
+        ttc_err.append(float(mean_err(own)[1]) if np.all(np.isfinite(own)) else math.nan)
     params = {
         **s,
         "scale": scale,
@@ -1114,8 +1102,8 @@ def overlap(
     for P in rec.positions:
         q = np.array([analysis.overlap_function(p, a=a, origins=stride, remove_drift=True) for p in P])
         msd = np.array([analysis.mean_square_displacement(p, origins=stride, remove_drift=True) for p in P])
-        qm, qe = _mean_err(q)
-        mm, me = _mean_err(msd)
+        qm, qe = mean_err(q)
+        mm, me = mean_err(msd)
         ok = np.isfinite(qm)
         tau.append(analysis.tau_alpha(lag[ok], qm[ok]) if ok.sum() >= 2 else math.nan)
         own = []
@@ -1123,7 +1111,7 @@ def overlap(
             good = np.isfinite(row)
             own.append(analysis.tau_alpha(lag[good], row[good]) if good.sum() >= 2 else math.nan)
         own_arr = np.array(own)
-        tau_e.append(float(_mean_err(own_arr)[1]) if np.all(np.isfinite(own_arr)) else math.nan)
+        tau_e.append(float(mean_err(own_arr)[1]) if np.all(np.isfinite(own_arr)) else math.nan)
         Qs.append(qm)
         Qe.append(qe)
         Ms.append(mm)

@@ -147,7 +147,8 @@ from activevertex._json import jsonable
 from activevertex.model import Model
 from activevertex.motility import Hotspots, evaluate
 from activevertex.protocols._runner import RecordedRun
-from activevertex.protocols.explant import EXPLANT_MODEL, T1_LENGTH, Snapshot, _mean_err, _seed_list
+from activevertex.protocols._stats import mean_err
+from activevertex.protocols.explant import EXPLANT_MODEL, T1_LENGTH, Snapshot, _seed_list
 from activevertex.tissue import Tissue
 
 __all__ = ["LimbBudResult", "detect_protrusions", "limb_bud", "limb_sheet"]
@@ -634,18 +635,18 @@ def limb_bud(
     A_, Ac_ = np.array(A), np.array(Ac)  # (members, n_t, n_h)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        amp_t, amp_t_e = _mean_err(np.nanmean(A_, axis=2))
-        amp_tc, amp_tc_e = _mean_err(np.nanmean(Ac_, axis=2))
+        amp_t, amp_t_e = mean_err(np.nanmean(A_, axis=2))
+        amp_tc, amp_tc_e = mean_err(np.nanmean(Ac_, axis=2))
         per_member = np.nanmean(np.array(Pk), axis=1)
         per_member_c = np.nanmean(np.array(Pkc), axis=1)
         prot = np.nanmean(np.array(Pk), axis=0)
         prot_c = np.nanmean(np.array(Pkc), axis=0)
-        hm, _ = _mean_err(np.array(Hh))
-        hcm, _ = _mean_err(np.array(Hc))
-    ph, phe = _mean_err(per_member)
-    pc, pce = _mean_err(per_member_c)
-    nh, nhe = _mean_err(np.array(n_hot, dtype=float))
-    nc, nce = _mean_err(np.array(n_ctl, dtype=float))
+        hm, _ = mean_err(np.array(Hh))
+        hcm, _ = mean_err(np.array(Hc))
+    ph, phe = mean_err(per_member)
+    pc, pce = mean_err(per_member_c)
+    nh, nhe = mean_err(np.array(n_hot, dtype=float))
+    nc, nce = mean_err(np.array(n_ctl, dtype=float))
     mmax = amplitude + background  # the field's peak (a hotspot centre)
     shapes: dict[str, Any] = {}
     if len(snaps) >= 2:

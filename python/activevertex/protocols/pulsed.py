@@ -59,6 +59,7 @@ from activevertex._json import jsonable
 from activevertex._tasks import map_tasks
 from activevertex.exceptions import SimulationDivergedError
 from activevertex.model import Model
+from activevertex.protocols._stats import mean_err
 from activevertex.simulation import Simulation
 from activevertex.tissue import Tissue
 
@@ -177,18 +178,6 @@ def _run_one(tissue: Tissue, model: Model, motility: float, seed: int, k0: float
 # ------------------------------------------------------------------------------------------
 # result
 # ------------------------------------------------------------------------------------------
-
-
-def _mean_err(x: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Mean over ``axis`` ignoring NaN, and its standard error (NaN with fewer than two values)."""
-    x = np.asarray(x, dtype=float)
-    ok = np.isfinite(x)
-    n = ok.sum(axis=axis)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = np.where(n > 0, np.where(ok, x, 0.0).sum(axis=axis) / n, np.nan)
-        dev = np.where(ok, x - np.expand_dims(mean, axis), 0.0)
-        err = np.where(n > 1, np.sqrt((dev**2).sum(axis=axis) / np.maximum(n - 1, 1) / np.maximum(n, 1)), np.nan)
-    return mean, err
 
 
 def _fit_line(x: np.ndarray, y: np.ndarray) -> dict[str, float]:
@@ -515,11 +504,11 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
                 snaps[f"{j}_{int(mode_arr[i] == short_mode)}"] = _snapshot(
                     r, f"M={mot[j]:g}, $\\lambda=L_y/{mode_arr[i]}$")
 
-    amp_cyc, amp_cyc_err = _mean_err(cyc, axis=1)
+    amp_cyc, amp_cyc_err = mean_err(cyc, axis=1)
     amp, amp_err = amp_cyc[..., -1], amp_cyc_err[..., -1]
     amp_end, amp_end_err = amp_cyc[..., n_cyc], amp_cyc_err[..., n_cyc]
-    control, control_err = _mean_err(ctrl, axis=1)
-    tau_a = _mean_err(q_tau, axis=1)[0]
+    control, control_err = mean_err(ctrl, axis=1)
+    tau_a = mean_err(q_tau, axis=1)[0]
     zeta = model.eta * vdens  # friction per area; force density vdens·f0; η1 = 2 η_s
 
     def drift(eta_s: float) -> np.ndarray:

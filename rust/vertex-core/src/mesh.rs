@@ -16,6 +16,10 @@ use crate::geometry::{PeriodicBox, Plane, Space, Vec2, is_simple, segments_inter
 /// allocation; most cells of a tissue have 5 to 7).
 pub type Ring = SmallVec<[u32; 8]>;
 
+/// Most corners a cell may have: the step keeps per-cell bit masks of free-boundary edges
+/// (64 bits). Far beyond any cell of a tissue; a T1 that would exceed it is refused.
+pub const MAX_CORNERS: usize = 64;
+
 /// The cell slots around a vertex, ascending: up to 4 stored inline (a vertex usually has 1
 /// to 3).
 pub type VertexCells = SmallVec<[u32; 4]>;
@@ -148,6 +152,12 @@ impl Mesh {
         for (c, ring) in cells.iter().enumerate() {
             if ring.len() < 3 {
                 return Err(invalid("cells", format!("cell {c} has {} vertices; a cell needs at least 3", ring.len())));
+            }
+            if ring.len() > MAX_CORNERS {
+                return Err(invalid(
+                    "cells",
+                    format!("cell {c} has {} vertices; at most {MAX_CORNERS} are supported (split it)", ring.len()),
+                ));
             }
             if let Some(&v) = ring.iter().find(|&&v| v as usize >= nv) {
                 return Err(invalid("cells", format!("cell {c} refers to vertex {v}, but there are only {nv} vertices")));
@@ -518,8 +528,8 @@ impl Mesh {
         for (c, ring) in self.cells.iter().enumerate() {
             let id = self.cell_ids[c];
             let n = ring.len();
-            if n < 3 {
-                return Err(mesh_err(format!("cell {id} has {n} vertices")));
+            if !(3..=MAX_CORNERS).contains(&n) {
+                return Err(mesh_err(format!("cell {id} has {n} vertices (3 to {MAX_CORNERS} are allowed)")));
             }
             let mut sorted = ring.clone();
             sorted.sort_unstable();

@@ -29,9 +29,10 @@ pub struct CellGeometry {
     pub perimeter: f64,
     /// Shortest edge length.
     pub min_edge: f64,
-    /// Corners where the boundary turns back (`û_{i−1} · û_i < 0`), bit `i` for corner
-    /// `i` (corners from 63 on share bit 63): the precondition of a folded edge. Like the fold
-    /// masks, 0 for a ring that is a convex polygon (`maybe_not_simple` false): it cannot fold.
+    /// Corners where the boundary turns back (`û_{i−1} · û_i < 0`), bit `i` for corner `i`
+    /// (a ring has at most [`crate::mesh::MAX_CORNERS`] = 64): the precondition of a folded
+    /// edge. Like the fold masks, 0 for a ring that is a convex polygon (`maybe_not_simple`
+    /// false): it cannot fold.
     pub sharp: u64,
     /// Edges `i → i+1` that can have folded (bit `i`): their neighbours `i−1` and `i+1` can
     /// cross only if the turns at corners `i` and `i+1` add up to at least π (the crossing

@@ -7,7 +7,7 @@
 use smallvec::SmallVec;
 
 use crate::geometry::{Vec2, is_simple, segments_intersect, signed_area, star_shaped};
-use crate::mesh::{Mesh, Ring};
+use crate::mesh::{MAX_CORNERS, Mesh, Ring};
 
 /// Why a topology change was not applied.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -18,6 +18,8 @@ pub enum Rejected {
     Valence,
     /// A cell would drop below three vertices.
     TooFewSides,
+    /// A cell would have more than [`MAX_CORNERS`] vertices.
+    TooManySides,
     /// The exchange would create an edge in no cell, or join a cell to itself.
     Degenerate,
     /// The result would have an inverted or self-crossing cell, or a pinched vertex.
@@ -259,6 +261,9 @@ pub fn apply_t1_at(mesh: &mut Mesh, a: u32, b: u32, new_length: f64, centre_on_n
         if mesh.cells[c as usize].len() < 4 {
             return Err(Rejected::TooFewSides);
         }
+    }
+    if [ca, cb].into_iter().flatten().any(|c| mesh.cells[c as usize].len() >= MAX_CORNERS) {
+        return Err(Rejected::TooManySides);
     }
     let Some(sides) = junction_sides(mesh, a, b, l, r) else { return Err(Rejected::Degenerate) };
     let touched: SmallVec<[u32; 4]> = [l, r, ca, cb].into_iter().flatten().collect();
@@ -509,6 +514,37 @@ mod tests {
             }
         }
         assert!(crossing > 10 && clear > 10, "{crossing} crossing and {clear} clear cases");
+    }
+
+    /// A cell with `n` corners (a regular polygon) in a ring of quads, free boundary outside.
+    fn polygon_in_quads(n: u32) -> Mesh {
+        let at = |i: u32, r: f64| {
+            let t = std::f64::consts::TAU * f64::from(i) / f64::from(n);
+            Vec2::new(r * t.cos(), r * t.sin())
+        };
+        let pos: Vec<Vec2> = (0..n).map(|i| at(i, 10.0)).chain((0..n).map(|i| at(i, 10.6))).collect();
+        let mut cells = vec![(0..n).collect::<Vec<u32>>()];
+        cells.extend((0..n).map(|i| vec![(i + 1) % n, i, n + i, n + (i + 1) % n]));
+        Mesh::from_parts(pos, cells, None).expect("mesh")
+    }
+
+    #[test]
+    fn no_t1_grows_a_cell_past_the_corner_limit() {
+        // The T1 of spoke 0 gives the polygon one more corner: allowed up to MAX_CORNERS.
+        let n = MAX_CORNERS as u32;
+        let mut below = polygon_in_quads(n - 1);
+        apply_t1(&mut below, 0, n - 1, 0.2).expect("a T1 to the limit");
+        assert_eq!(below.cells()[0].len(), MAX_CORNERS);
+        below.validate().expect("valid");
+        let mut at_limit = polygon_in_quads(n);
+        let before = at_limit.clone();
+        assert_eq!(apply_t1(&mut at_limit, 0, n, 0.2), Err(Rejected::TooManySides));
+        assert_eq!(at_limit.cells(), before.cells());
+        // A mesh with a longer ring is refused, naming the limit.
+        let cells = vec![(0..=n).collect::<Vec<u32>>()];
+        let pos = (0..=n).map(|i| Vec2::new(f64::from(i).cos(), f64::from(i).sin())).collect();
+        let err = Mesh::from_parts(pos, cells, None).expect_err("too long").to_string();
+        assert!(err.contains(&format!("at most {MAX_CORNERS}")), "{err}");
     }
 
     #[test]
