@@ -327,6 +327,8 @@ struct Kernel {
     cell_bnd: Vec<u64>,
     corner: Vec<Vec2>,
     chunks: Vec<(usize, usize)>,
+    /// The fused move's scan of each chunk, kept from step to step for its allocations.
+    chunk_scans: Vec<Mutex<CellScan>>,
     /// Noise amplitude sqrt(2 M dt / η) per vertex (empty: no noise, or lab frame).
     amp: Vec<f64>,
     clamped: Vec<bool>,
@@ -442,6 +444,24 @@ struct CellScan {
     crossed: Option<(usize, usize, usize)>,
     /// Sum of the cells' signed areas (whole passes only; the overlap guard of a box).
     area_sum: f64,
+}
+
+impl CellScan {
+    /// Whether it flags nothing (only its area sum counts).
+    fn is_quiet(&self) -> bool {
+        self.inverted.is_none() && self.crossed.is_none() && self.t1.is_empty() && self.t2.is_empty() && self.folded.is_empty()
+    }
+
+    /// Empty again, keeping its allocations.
+    fn clear(&mut self) {
+        self.inverted = None;
+        self.t1.clear();
+        self.t2.clear();
+        self.folded.clear();
+        self.fold_spans.clear();
+        self.crossed = None;
+        self.area_sum = 0.0;
+    }
 }
 
 /// Two non-adjacent edges `(i, j)` (edge `i` is `r[i] → r[i+1]`) of ring `r` that meet, if any.
@@ -904,6 +924,7 @@ impl Simulation {
         }
         k.corner = vec![Vec2::zeros(); k.cell_vtx.len()];
         k.chunks = (0..m.n_cells()).step_by(CELL_CHUNK).map(|s| (s, (s + CELL_CHUNK).min(m.n_cells()))).collect();
+        k.chunk_scans.resize_with(k.chunks.len(), Mutex::default);
         k.slot_of = SlotIndex::new(m.vertex_ids(), m.next_vertex_id());
         k.on_boundary = if m.periodic_box().is_none() { (0..nv as u32).map(|v| m.is_boundary_vertex(v)).collect() } else { Vec::new() };
         k.boundary_loops = m.boundary_loops_from(&k.on_boundary);
@@ -1139,34 +1160,35 @@ impl Simulation {
         };
         // The cell pass over cells `cells` (a chunk) at the moved positions of their part
         // (own, then halo), with corner forces into `out` (the chunk's); `ring` is scratch.
-        let scan_chunk = |cells: (usize, usize), own: &[Vec2], halo: &[Vec2], out: &mut [Vec2], ring: &mut Vec<Vec2>| {
-            let mut scan = CellScan::default();
-            let (base, n_own) = (cell_off[cells.0], own.len());
-            let at = |i: u32| if (i as usize) < n_own { own[i as usize] } else { halo[i as usize - n_own] };
-            for c in cells.0..cells.1 {
-                let (s, n) = (cell_off[c], cell_len[c] as usize);
-                let o = s - base;
-                scan_cell_at(
-                    cell_bnd[c],
-                    space,
-                    model,
-                    &cell_vtx[s..s + n],
-                    &cell_loc[s..s + n],
-                    at,
-                    ring,
-                    &mut out[o..o + n],
-                    c,
-                    t1,
-                    t2,
-                    &mut scan,
-                );
-            }
-            scan
-        };
+        // `scan` is a cleared scan, for its allocations.
+        let scan_chunk =
+            |cells: (usize, usize), own: &[Vec2], halo: &[Vec2], out: &mut [Vec2], ring: &mut Vec<Vec2>, mut scan: CellScan| {
+                let (base, n_own) = (cell_off[cells.0], own.len());
+                let at = |i: u32| if (i as usize) < n_own { own[i as usize] } else { halo[i as usize - n_own] };
+                for c in cells.0..cells.1 {
+                    let (s, n) = (cell_off[c], cell_len[c] as usize);
+                    let o = s - base;
+                    scan_cell_at(
+                        cell_bnd[c],
+                        space,
+                        model,
+                        &cell_vtx[s..s + n],
+                        &cell_loc[s..s + n],
+                        at,
+                        ring,
+                        &mut out[o..o + n],
+                        c,
+                        t1,
+                        t2,
+                        &mut scan,
+                    );
+                }
+                scan
+            };
         let jobs: Vec<PartJob<'_>> =
             parts.iter_mut().zip(trial_parts).zip(corner_parts).map(|((p, own), out)| PartJob::new(p, own, out)).collect();
-        let cell_off = &k.cell_off;
-        let work = |first: usize| share_parts(&jobs, first, cell_off, &move_part, &scan_chunk);
+        let (cell_off, scans) = (&k.cell_off, &k.chunk_scans);
+        let work = |first: usize| share_parts(&jobs, first, cell_off, scans, &move_part, &scan_chunk);
         if jobs.len() == 1 {
             work(0);
         } else {
@@ -1188,7 +1210,13 @@ impl Simulation {
         // Each chunk's scan in cell order: the same grouping of the area sum for any number
         // of threads (so the tiling guard does not depend on them).
         let bad = jobs.iter().filter_map(PartJob::bad).min();
-        let scan = merge_scans(jobs.iter().flat_map(PartJob::scans));
+        drop(jobs);
+        // (Scans of a part whose move failed are stale, but then the move fails.)
+        let scan = if bad.is_none() {
+            merge_scans(k.chunk_scans.iter_mut().map(|m| m.get_mut().unwrap_or_else(PoisonError::into_inner)))
+        } else {
+            CellScan::default()
+        };
         k.trial = trial;
         k.parts = parts;
         k.seam_force = seam_force;
@@ -2097,9 +2125,13 @@ fn scan_ring(
 }
 
 /// The scans of consecutive cell ranges as one (in cell order).
-fn merge_scans<'s>(scans: impl IntoIterator<Item = &'s CellScan>) -> CellScan {
+fn merge_scans(scans: impl IntoIterator<Item = impl std::ops::Deref<Target = CellScan>>) -> CellScan {
     let mut all = CellScan::default();
     for s in scans {
+        if s.is_quiet() {
+            all.area_sum += s.area_sum; // the common case
+            continue;
+        }
         all.inverted = all.inverted.or(s.inverted);
         all.t1.extend_from_slice(&s.t1);
         all.t2.extend_from_slice(&s.t2);
@@ -2237,6 +2269,8 @@ struct PartJob<'a> {
     moved: OnceLock<Moved<'a>>,
     /// The next chunk to claim.
     next: AtomicUsize,
+    /// How many chunks are scanned.
+    scanned: AtomicUsize,
 }
 
 /// A part, the new positions of its own vertices and its cells' corner forces.
@@ -2251,31 +2285,26 @@ struct Moved<'a> {
     chunks: Vec<Chunk<'a>>,
 }
 
-/// A chunk of a part's cells: their range, their corner forces (until a thread claims them)
-/// and their scan.
+/// A chunk of a part's cells: their range (from a multiple of [`CELL_CHUNK`]: its scan is
+/// `Kernel::chunk_scans[cells.0 / CELL_CHUNK]`) and their corner forces (until a thread
+/// claims them).
 struct Chunk<'a> {
     cells: (usize, usize),
     out: Mutex<Option<&'a mut [Vec2]>>,
-    scan: OnceLock<CellScan>,
 }
 
 impl<'a> PartJob<'a> {
     fn new(part: &'a mut Part, own: &'a mut [Vec2], out: &'a mut [Vec2]) -> Self {
-        Self { todo: Mutex::new(Some((part, own, out))), moved: OnceLock::new(), next: AtomicUsize::new(0) }
+        Self { todo: Mutex::new(Some((part, own, out))), moved: OnceLock::new(), next: AtomicUsize::new(0), scanned: AtomicUsize::new(0) }
     }
 
     /// Whether its move and every chunk's scan are done.
     fn done(&self) -> bool {
-        self.moved.get().is_some_and(|m| m.chunks.iter().all(|c| c.scan.get().is_some()))
+        self.moved.get().is_some_and(|m| self.scanned.load(Ordering::Acquire) == m.chunks.len())
     }
 
     fn bad(&self) -> Option<usize> {
         self.moved.get().and_then(|m| m.bad)
-    }
-
-    /// The chunks' scans, in cell order.
-    fn scans(&self) -> impl Iterator<Item = &CellScan> {
-        self.moved.get().into_iter().flat_map(|m| m.chunks.iter().filter_map(|c| c.scan.get()))
     }
 }
 
@@ -2292,8 +2321,9 @@ fn share_parts<'a>(
     jobs: &[PartJob<'a>],
     first: usize,
     cell_off: &[usize],
+    scans: &[Mutex<CellScan>],
     move_part: &(impl Fn(&mut Part, &mut [Vec2], &[Vec2]) -> Option<usize> + Sync),
-    scan_chunk: &(impl Fn((usize, usize), &[Vec2], &[Vec2], &mut [Vec2], &mut Vec<Vec2>) -> CellScan + Sync),
+    scan_chunk: &(impl Fn((usize, usize), &[Vec2], &[Vec2], &mut [Vec2], &mut Vec<Vec2>, CellScan) -> CellScan + Sync),
 ) {
     let n = jobs.len();
     let mut ring = Vec::with_capacity(16);
@@ -2309,7 +2339,7 @@ fn share_parts<'a>(
                 while c < c1 {
                     let e = ((c / CELL_CHUNK + 1) * CELL_CHUNK).min(c1);
                     let (head, tail) = std::mem::take(&mut rest).split_at_mut(cell_off[e] - cell_off[c]);
-                    chunks.push(Chunk { cells: (c, e), out: Mutex::new(Some(head)), scan: OnceLock::new() });
+                    chunks.push(Chunk { cells: (c, e), out: Mutex::new(Some(head)) });
                     rest = tail;
                     c = e;
                 }
@@ -2325,7 +2355,12 @@ fn share_parts<'a>(
         };
         while let Some(chunk) = moved.chunks.get(job.next.fetch_add(1, Ordering::AcqRel)) {
             if let Some(out) = lock(&chunk.out).take() {
-                let _ = chunk.scan.set(scan_chunk(chunk.cells, moved.own, moved.halo, out, &mut ring));
+                let mut slot = lock(&scans[chunk.cells.0 / CELL_CHUNK]);
+                let mut scan = std::mem::take(&mut *slot);
+                scan.clear();
+                *slot = scan_chunk(chunk.cells, moved.own, moved.halo, out, &mut ring, scan);
+                drop(slot);
+                job.scanned.fetch_add(1, Ordering::Release);
             }
         }
     }
