@@ -60,17 +60,6 @@ impl MeshCopy {
         copy
     }
 
-    /// A copy of `mesh` with the positions `before` in place of its own (a move's undo copy:
-    /// the topology now, the positions before the move, by slot); `before` gets the reused
-    /// copy's old position buffer back, to be overwritten.
-    pub(crate) fn with_positions(mesh: &Mesh, reuse: Option<MeshCopy>, before: &mut Vec<Vec2>) -> Self {
-        let mut copy = reuse.unwrap_or_else(Self::empty);
-        std::mem::swap(&mut copy.0.pos, before);
-        rayon::join(|| copy.0.vertex_ids.clone_from(&mesh.vertex_ids), || copy_rings(&mut copy.0.cells, &mesh.cells));
-        copy.copy_rest(mesh);
-        copy
-    }
-
     fn empty() -> Self {
         Self(Mesh {
             pos: Vec::new(),
@@ -103,18 +92,6 @@ impl MeshCopy {
         let mut mesh = self.0;
         mesh.rebuild_adjacency();
         mesh
-    }
-
-    /// The copy's vertex ids and positions by slot, lent out while the copy is kept (see
-    /// [`MeshCopy::give_back`]).
-    pub(crate) fn lend(&mut self) -> (Vec<u64>, Vec<Vec2>) {
-        (std::mem::take(&mut self.0.vertex_ids), std::mem::take(&mut self.0.pos))
-    }
-
-    /// Give back what [`MeshCopy::lend`] lent.
-    pub(crate) fn give_back(&mut self, (ids, pos): (Vec<u64>, Vec<Vec2>)) {
-        self.0.vertex_ids = ids;
-        self.0.pos = pos;
     }
 }
 

@@ -588,9 +588,8 @@ pub struct Simulation {
     touched: Vec<u32>,
     /// Whether slots shifted (T2, corner merge), so the kernel must be rebuilt whole.
     slots_shifted: bool,
-    /// Vertex ids and positions before the current move, while its folds are resolved (lent
-    /// by the undo copy).
-    pre_move: Option<(Vec<u64>, Vec<Vec2>)>,
+    /// What undoes the current move while its folds are resolved.
+    undo: Option<MoveUndo>,
     /// The last undo copy of the mesh, kept for its allocations.
     spare: Option<MeshCopy>,
     /// The copy of the mesh taken at the start of the last `run_steps`, kept likewise.
@@ -664,7 +663,7 @@ impl Simulation {
             pool,
             touched: Vec::new(),
             slots_shifted: false,
-            pre_move: None,
+            undo: None,
             spare: None,
             run_start: None,
             rejected_in_a_row: 0,
@@ -1385,7 +1384,7 @@ impl Simulation {
         self.rejected_in_a_row = s.rejected_in_a_row;
         self.touched.clear();
         self.slots_shifted = false;
-        self.pre_move = None;
+        self.undo = None;
         self.compile();
     }
 
@@ -1550,24 +1549,30 @@ impl Simulation {
             applied(self);
             return Ok(());
         }
-        // Folds can fail to resolve (and a retaken step must be undoable): keep the mesh as
-        // before this move, to undo it; its positions (by slot) are also the fold guard's.
-        let nv = self.mesh.n_vertices();
-        let mut copy = MeshCopy::with_positions(&self.mesh, self.spare.take(), &mut self.kernel.trial);
-        self.kernel.trial.resize(nv, Vec2::zeros()); // the next move's output
+        // Folds can fail to resolve (and a retaken step must be undoable): keep what undoes
+        // this move (the positions before it are also the fold guard's).
         let (counters, n_events) = (self.counters, self.events.len());
-        self.pre_move = Some(copy.lend());
+        self.undo = Some(MoveUndo { pos: std::mem::take(&mut self.kernel.trial), ids: None, log: Vec::new(), copy: None });
         let settled = self.settle(space, scan);
-        copy.give_back(self.pre_move.take().unwrap_or_default());
+        let mut undo = self.undo.take().expect("kept through settle");
         match settled {
             Ok(()) => {
-                self.spare = Some(copy);
+                self.kernel.trial = undo.pos; // the next move's output
+                self.kernel.trial.resize(self.mesh.n_vertices(), Vec2::zeros());
+                if let Some((copy, _)) = undo.copy {
+                    self.spare = Some(copy);
+                }
                 applied(self);
                 Ok(())
             }
             Err(e) => {
-                let after = std::mem::replace(&mut self.mesh, copy.into_mesh());
-                self.spare = Some(MeshCopy::from_mesh(after));
+                if let Some((copy, logged)) = undo.copy.take() {
+                    let after = std::mem::replace(&mut self.mesh, copy.into_mesh());
+                    self.spare = Some(MeshCopy::from_mesh(after));
+                    undo.log.truncate(logged);
+                }
+                undo.restore(&mut self.mesh);
+                self.kernel.trial = undo.pos;
                 self.mesh.space = box_before;
                 let c = self.counters;
                 // The cost of the failed attempt stays counted.
@@ -1605,6 +1610,7 @@ impl Simulation {
             .into_iter()
             .find(|&(p, _)| self.mesh.vertex_cells(p as usize).len() == 1 && self.mesh.neighbours(p).len() == 2);
         let result = if let Some((p, q)) = corner {
+            self.before_slots_shift();
             let (removed, into) = (self.mesh.vertex_ids()[p as usize], self.mesh.vertex_ids()[q as usize]);
             merge_corner(&mut self.mesh, p, q).map(|()| {
                 self.slots_shifted = true;
@@ -1612,6 +1618,7 @@ impl Simulation {
                 self.events.push(Event::Merge { step: self.step, removed, into });
             })
         } else {
+            self.log_topology_at(a, b);
             let new_length = self.cfg.t1_length * self.cfg.t1_reset_factor;
             let attempts: &[(bool, f64)] = if is_fold { &[(false, 1.0), (true, 1.0), (true, 0.5), (true, 0.25)] } else { &[(false, 1.0)] };
             let mut r = Err(Rejected::Geometry);
@@ -1671,16 +1678,20 @@ impl Simulation {
     }
 
     /// Put vertices (stable ids) back where they were before this step's move, if that leaves
-    /// their neighbourhood valid (not available once slots shifted in this step).
+    /// their neighbourhood valid (only while the move can be undone).
     fn revert_move(&mut self, ids: &[u64]) -> bool {
-        let Some((pre_ids, pre_pos)) = self.pre_move.take() else { return false };
-        let done = self.revert_to(ids, &pre_ids, &pre_pos);
-        self.pre_move = Some((pre_ids, pre_pos));
+        let Some(undo) = self.undo.take() else { return false };
+        let done = self.revert_to(ids, &undo);
+        self.undo = Some(undo);
         done
     }
 
-    fn revert_to(&mut self, ids: &[u64], pre_ids: &[u64], pre_pos: &[Vec2]) -> bool {
-        let before = |id: u64| pre_ids.iter().position(|&x| x == id).map(|s| pre_pos[s]);
+    fn revert_to(&mut self, ids: &[u64], undo: &MoveUndo) -> bool {
+        // The position of slot `s` (vertex `id`) before the move.
+        let before = |s: u32, id: u64| match &undo.ids {
+            Some(pre_ids) => pre_ids.iter().position(|&x| x == id).map(|p| undo.pos[p]),
+            None => Some(undo.pos[s as usize]), // no slot has shifted
+        };
         let mut slots: Vec<u32> = ids.iter().filter_map(|&id| self.slot_of(id)).collect();
         if slots.len() != ids.len() {
             return false;
@@ -1689,7 +1700,7 @@ impl Simulation {
         for _ in 0..=REVERT_RINGS {
             slots.sort_unstable();
             slots.dedup();
-            let old: Option<Vec<Vec2>> = slots.iter().map(|&s| before(self.mesh.vertex_ids()[s as usize])).collect();
+            let old: Option<Vec<Vec2>> = slots.iter().map(|&s| before(s, self.mesh.vertex_ids()[s as usize])).collect();
             let Some(old) = old else { return false };
             let now: Vec<Vec2> = slots.iter().map(|&s| self.mesh.pos[s as usize]).collect();
             for (&s, p) in slots.iter().zip(old) {
@@ -1711,6 +1722,27 @@ impl Simulation {
         false
     }
 
+    /// While a move can be undone: log the rings of the cells at vertex slots `a` and `b`, and
+    /// their cell lists (all that a T1 of edge `a`–`b` can change but their positions).
+    fn log_topology_at(&mut self, a: u32, b: u32) {
+        let Some(undo) = self.undo.as_mut() else { return };
+        let m = &self.mesh;
+        for v in [a, b] {
+            undo.log.push(Undone::Cells(v, m.vcells[v as usize].clone()));
+            undo.log.extend(m.vcells[v as usize].iter().map(|&c| Undone::Ring(c, m.cells[c as usize].clone())));
+        }
+    }
+
+    /// While a move can be undone, before the first change this move that shifts slots: keep
+    /// the whole mesh and the vertex ids by slot (the log then covers only what came before).
+    fn before_slots_shift(&mut self) {
+        let Some(undo) = self.undo.as_mut() else { return };
+        if undo.copy.is_none() {
+            undo.ids = Some(self.mesh.vertex_ids().to_vec());
+            undo.copy = Some((MeshCopy::of(&self.mesh, self.spare.take()), undo.log.len()));
+        }
+    }
+
     /// Whether free-boundary cell slot `c` shares exactly one edge with other cells.
     fn hangs_on_one_edge(&self, c: usize) -> bool {
         let ring = &self.mesh.cells()[c];
@@ -1720,6 +1752,7 @@ impl Simulation {
 
     /// Detach cell slot `c` (see [`detach_cell`]), with its bookkeeping.
     fn detach_on(&mut self, c: usize) -> std::result::Result<(), Rejected> {
+        self.before_slots_shift();
         let id = self.mesh.cell_ids()[c];
         detach_cell(&mut self.mesh, c)?;
         self.slots_shifted = true;
@@ -1730,6 +1763,7 @@ impl Simulation {
 
     /// T2 on cell slot `c`, with its bookkeeping.
     fn t2_on(&mut self, c: usize) -> std::result::Result<(), Rejected> {
+        self.before_slots_shift();
         let id = self.mesh.cell_ids()[c];
         apply_t2(&mut self.mesh, c)?;
         self.slots_shifted = true;
@@ -1837,6 +1871,39 @@ impl Simulation {
 /// Relative tolerance of the overlap guard (tighter than `Mesh::validate`'s 1e-8; rounding
 /// of the area sum is far below it).
 const TILING_TOLERANCE: f64 = 1e-9;
+
+/// What undoes a move while its folds are resolved: the positions before it (by slot), the
+/// rings and vertex cell lists its topology changes overwrote (in order), and from the first
+/// change that shifts slots on, a copy of the whole mesh as it was then (with the length of
+/// the log at that point) and the vertex ids by slot before the move.
+#[derive(Debug)]
+struct MoveUndo {
+    pos: Vec<Vec2>,
+    ids: Option<Vec<u64>>,
+    log: Vec<Undone>,
+    copy: Option<(MeshCopy, usize)>,
+}
+
+/// An overwritten ring of a cell, or cell list of a vertex (slots).
+#[derive(Debug)]
+enum Undone {
+    Ring(u32, crate::mesh::Ring),
+    Cells(u32, crate::mesh::VertexCells),
+}
+
+impl MoveUndo {
+    /// Put back the logged rings and cell lists (latest first), and the positions before the
+    /// move (this keeps the positions the mesh had).
+    fn restore(&mut self, mesh: &mut Mesh) {
+        for entry in self.log.drain(..).rev() {
+            match entry {
+                Undone::Ring(c, ring) => mesh.cells[c as usize] = ring,
+                Undone::Cells(v, cells) => mesh.vcells[v as usize] = cells,
+            }
+        }
+        std::mem::swap(&mut mesh.pos, &mut self.pos);
+    }
+}
 
 /// The state before a step (the validation mode's roll-back).
 #[derive(Clone)]
