@@ -15,8 +15,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--cells", type=int, default=100_000)
     p.add_argument("--steps", type=int, default=50,
-                   help="steps to run (a few thousand reach the fluid state, where moves with folds "
-                        "keep an undo copy of the mesh)")
+                   help="steps to run (a few thousand reach the fluid state, with its T1s and folds)")
     a = p.parse_args()
     side = int(round(a.cells**0.5))
     side += side % 2
