@@ -1892,8 +1892,8 @@ enum Undone {
 }
 
 impl MoveUndo {
-    /// Put back the logged rings and cell lists (latest first), and the positions before the
-    /// move (this keeps the positions the mesh had).
+    /// Put back the logged rings and cell lists (latest first) and the positions before the
+    /// move; the mesh's positions take their place in `self.pos`.
     fn restore(&mut self, mesh: &mut Mesh) {
         for entry in self.log.drain(..).rev() {
             match entry {
