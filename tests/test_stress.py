@@ -39,19 +39,21 @@ def test_random_scene_ends_valid_or_diverges_clearly(index):
         f"reproduce: {rec['reproducer']}")
 
 
-def test_a_move_that_fails_after_its_t1s_is_retaken_not_kept():
+def test_a_move_whose_t1s_leave_a_fold_is_undone_in_place():
     """Scene 25 of seed 0 (free, 109 cells, p0 = 3.64, M = 0.064, dt = 2× default, Heun): at
-    step 4260 a move without a fold makes T1s that leave a fold that cannot be resolved. The
-    move cannot be undone in place, so the step is replayed and retaken with a copy of the mesh
-    before every move (with the previous noise stream, scene 259 did this at step 17285, and
-    before the retake rule its fold stayed and the mesh was invalid). Steps are taken one call
-    at a time here (the replay starts at the call's first step) and checked after each."""
+    step 4260 a move without a fold makes T1s that leave a fold no T1 can resolve. Every move
+    keeps an undo log, so the fold guard puts the crossing's vertices back where they were
+    before the move (with the previous noise stream, scene 259 did this at step 17285; before
+    the guard could undo such a move its fold stayed and the mesh was invalid; until the undo
+    log, the step was replayed from the call's start and retaken with a copy of the mesh).
+    Checked after each step."""
     sim = st.build(st.make_scene(0, 25), validate=False)
     sim.run_steps(4255)
+    reverted = sim.counters["folds_reverted"]
     for _ in range(10):
         sim.run_steps(1)
         sim.tissue.validate()
-    assert sim.counters["steps_retaken"] >= 1
+    assert sim.counters["folds_reverted"] > reverted
 
 
 def test_scene_generator_is_reproducible_and_spans_the_ranges():

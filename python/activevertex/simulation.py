@@ -196,10 +196,8 @@ class Simulation:
     @property
     def counters(self) -> dict[str, int]:
         """Event counts: T1/T2 applied (``t1``, of which ``t1_boundary``; ``t2``) and refused,
-        the guard's ``folds_reverted``, ``substeps``, ``moves_rejected`` and ``steps_retaken``
-        (a move failed after its topology changes, so the step was replayed and retaken with a
-        copy of the mesh before every move), and the implicit integrator's
-        ``newton_iterations`` and ``linear_iterations``."""
+        the guard's ``folds_reverted``, ``substeps`` and ``moves_rejected``, and the implicit
+        integrator's ``newton_iterations`` and ``linear_iterations``."""
         return dict(self._sim.counters)
 
     @property

@@ -293,9 +293,6 @@ pub struct Counters {
     pub moves_rejected: u64,
     /// Cells that detached from the free boundary (hanging on one vanished edge).
     pub detached: u64,
-    /// Steps retaken from a replay with a copy of the mesh before every move, because a move
-    /// failed after its topology changes (then only the copy can undo it).
-    pub steps_retaken: u64,
     /// T2 transitions applied.
     pub t2: u64,
     /// T2 attempts refused.
@@ -588,7 +585,7 @@ pub struct Simulation {
     touched: Vec<u32>,
     /// Whether slots shifted (T2, corner merge), so the kernel must be rebuilt whole.
     slots_shifted: bool,
-    /// What undoes the current move while its folds are resolved.
+    /// What undoes the current move while its topology changes are made.
     undo: Option<MoveUndo>,
     /// The last undo copy of the mesh, kept for its allocations.
     spare: Option<MeshCopy>,
@@ -596,12 +593,6 @@ pub struct Simulation {
     run_start: Option<MeshCopy>,
     /// Moves rejected since the last accepted one.
     rejected_in_a_row: u64,
-    /// Keep a copy of the mesh before every move, so that any failed move can be undone (set
-    /// while [`Self::run_steps`] retakes a step whose failure could not be undone in place).
-    undoable: bool,
-    /// The last move failed after it had changed the topology without a copy to undo it: the
-    /// state is no longer that before the move, so it cannot be retaken in halves in place.
-    undo_lost: bool,
 }
 
 impl Simulation {
@@ -667,8 +658,6 @@ impl Simulation {
             spare: None,
             run_start: None,
             rejected_in_a_row: 0,
-            undoable: false,
-            undo_lost: false,
         };
         sim.compile();
         Ok(sim)
@@ -978,10 +967,8 @@ impl Simulation {
 
     /// Advance `n` steps. On a divergence the state is that of the last valid step: the run
     /// goes back to the state at the start of this call and replays the steps that succeeded
-    /// (they are deterministic), so a step that failed half-way leaves nothing behind. A move
-    /// that failed after its topology changes cannot be retaken in halves in place (no copy
-    /// of the mesh is kept in the common case): its step is replayed and retaken with a copy
-    /// before every move ([`Counters::steps_retaken`]).
+    /// (they are deterministic), so a step that failed half-way (after some of its half-moves)
+    /// leaves nothing behind.
     pub fn run_steps(&mut self, n: u64) -> Result<()> {
         let pool = Arc::clone(&self.pool);
         pool.install(|| {
@@ -995,33 +982,15 @@ impl Simulation {
     /// [`Self::run_steps`] from the state `start` (taken at the call's start).
     fn run_from(&mut self, start: &Snapshot, n: u64) -> Result<()> {
         let step0 = self.step;
-        // Steps to take with a copy of the mesh before every move: a move of theirs failed
-        // after its topology changes, so it could not be retaken in halves in place.
-        let mut retake: Vec<u64> = Vec::new();
-        let step_at = |sim: &mut Self, retake: &[u64]| -> Result<()> {
-            sim.undoable = retake.contains(&sim.step);
-            let r = sim.step_any();
-            if r.is_ok() && sim.undoable {
-                sim.counters.steps_retaken += 1;
-            }
-            sim.undoable = false;
-            r
-        };
-        // Back to the start, then the steps that succeeded again (deterministic replay).
-        let replay = |sim: &mut Self, done: u64, retake: &[u64]| -> Result<()> {
-            sim.roll_back(start.clone());
-            sim.step = step0;
-            (0..done).try_for_each(|_| step_at(sim, retake))
-        };
         while self.step - step0 < n {
-            let Err(e) = step_at(self, &retake) else { continue };
-            let done = self.step - step0;
-            let lost = std::mem::take(&mut self.undo_lost);
-            replay(self, done, &retake)?;
-            if !lost || retake.contains(&self.step) {
+            if let Err(e) = self.step_any() {
+                // Back to the start, then the steps that succeeded again (deterministic replay).
+                let done = self.step - step0;
+                self.roll_back(start.clone());
+                self.step = step0;
+                (0..done).try_for_each(|_| self.step_any())?;
                 return Err(e);
             }
-            retake.push(self.step);
         }
         Ok(())
     }
@@ -1398,7 +1367,6 @@ impl Simulation {
                 self.rejected_in_a_row = 0;
                 Ok(())
             }
-            Err(e) if self.undo_lost => Err(e),
             Err(Error::Diverged { .. }) if iv.level < MAX_SUBSTEP_LEVEL => {
                 self.counters.substeps += 1;
                 self.advance_interval(space, iv.half(0))?;
@@ -1539,18 +1507,9 @@ impl Simulation {
                 s.applied = e;
             }
         };
-        if scan.folded.is_empty() && !self.undoable {
-            // No copy of the mesh (the common case, kept cheap): if the topology changes
-            // fail, the move cannot be undone here (see `undo_lost`).
-            if let Err(e) = self.settle(space, scan) {
-                self.undo_lost = true;
-                return Err(e);
-            }
-            applied(self);
-            return Ok(());
-        }
-        // Folds can fail to resolve (and a retaken step must be undoable): keep what undoes
-        // this move (the positions before it are also the fold guard's).
+        // The topology changes can fail (a fold that cannot be resolved, even one that the T1s
+        // of a move without folds create): keep what undoes this move, so that it can be
+        // retaken in halves (the positions before it are also the fold guard's).
         let (counters, n_events) = (self.counters, self.events.len());
         self.undo = Some(MoveUndo { pos: std::mem::take(&mut self.kernel.trial), ids: None, log: Vec::new(), copy: None });
         let settled = self.settle(space, scan);
@@ -1872,7 +1831,7 @@ impl Simulation {
 /// of the area sum is far below it).
 const TILING_TOLERANCE: f64 = 1e-9;
 
-/// What undoes a move while its folds are resolved: the positions before it (by slot), the
+/// What undoes a move while its topology changes are made: the positions before it (by slot), the
 /// rings and vertex cell lists its topology changes overwrote (in order), and from the first
 /// change that shifts slots on, a copy of the whole mesh as it was then (with the length of
 /// the log at that point) and the vertex ids by slot before the move.
