@@ -1502,11 +1502,6 @@ impl Simulation {
                 return Err(e);
             }
         };
-        let applied = |sim: &mut Self| {
-            if let (Some(s), Some(e)) = (sim.shear.as_mut(), strain_end) {
-                s.applied = e;
-            }
-        };
         // The topology changes can fail (a fold that cannot be resolved, even one that the T1s
         // of a move without folds create): keep what undoes this move, so that it can be
         // retaken in halves (the positions before it are also the fold guard's).
@@ -1521,7 +1516,9 @@ impl Simulation {
                 if let Some((copy, _)) = undo.copy {
                     self.spare = Some(copy);
                 }
-                applied(self);
+                if let (Some(s), Some(e)) = (self.shear.as_mut(), strain_end) {
+                    s.applied = e;
+                }
                 Ok(())
             }
             Err(e) => {
