@@ -87,6 +87,11 @@ impl MeshCopy {
         Self(mesh)
     }
 
+    /// The copy's vertex ids by slot.
+    pub(crate) fn vertex_ids(&self) -> &[u64] {
+        &self.0.vertex_ids
+    }
+
     /// The mesh again, with its adjacency rebuilt.
     pub(crate) fn into_mesh(self) -> Mesh {
         let mut mesh = self.0;

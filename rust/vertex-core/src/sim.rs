@@ -1506,7 +1506,7 @@ impl Simulation {
         // of a move without folds create): keep what undoes this move, so that it can be
         // retaken in halves (the positions before it are also the fold guard's).
         let (counters, n_events) = (self.counters, self.events.len());
-        self.undo = Some(MoveUndo { pos: std::mem::take(&mut self.kernel.trial), ids: None, log: Vec::new(), copy: None });
+        self.undo = Some(MoveUndo { pos: std::mem::take(&mut self.kernel.trial), log: Vec::new(), copy: None });
         let settled = self.settle(space, scan);
         let mut undo = self.undo.take().expect("kept through settle");
         match settled {
@@ -1644,9 +1644,10 @@ impl Simulation {
 
     fn revert_to(&mut self, ids: &[u64], undo: &MoveUndo) -> bool {
         // The position of slot `s` (vertex `id`) before the move.
-        let before = |s: u32, id: u64| match &undo.ids {
-            Some(pre_ids) => pre_ids.iter().position(|&x| x == id).map(|p| undo.pos[p]),
-            None => Some(undo.pos[s as usize]), // no slot has shifted
+        let before = |s: u32, id: u64| match &undo.copy {
+            // Slots shifted after the copy: the copy's slots are those of the move.
+            Some((copy, _)) => copy.vertex_ids().iter().position(|&x| x == id).map(|p| undo.pos[p]),
+            None => Some(undo.pos[s as usize]),
         };
         let mut slots: Vec<u32> = ids.iter().filter_map(|&id| self.slot_of(id)).collect();
         if slots.len() != ids.len() {
@@ -1690,11 +1691,10 @@ impl Simulation {
     }
 
     /// While a move can be undone, before the first change this move that shifts slots: keep
-    /// the whole mesh and the vertex ids by slot (the log then covers only what came before).
+    /// the whole mesh (the log then covers only what came before).
     fn before_slots_shift(&mut self) {
         let Some(undo) = self.undo.as_mut() else { return };
         if undo.copy.is_none() {
-            undo.ids = Some(self.mesh.vertex_ids().to_vec());
             undo.copy = Some((MeshCopy::of(&self.mesh, self.spare.take()), undo.log.len()));
         }
     }
@@ -1831,11 +1831,10 @@ const TILING_TOLERANCE: f64 = 1e-9;
 /// What undoes a move while its topology changes are made: the positions before it (by slot), the
 /// rings and vertex cell lists its topology changes overwrote (in order), and from the first
 /// change that shifts slots on, a copy of the whole mesh as it was then (with the length of
-/// the log at that point) and the vertex ids by slot before the move.
+/// the log at that point; its slots are still those of the move).
 #[derive(Debug)]
 struct MoveUndo {
     pos: Vec<Vec2>,
-    ids: Option<Vec<u64>>,
     log: Vec<Undone>,
     copy: Option<(MeshCopy, usize)>,
 }
