@@ -589,8 +589,10 @@ pub struct Simulation {
     undo: Option<MoveUndo>,
     /// The last undo copy of the mesh, kept for its allocations.
     spare: Option<MeshCopy>,
-    /// The copy of the mesh taken at the start of the last `run_steps`, kept likewise.
-    run_start: Option<MeshCopy>,
+    /// What returns the state to the start of the step in progress, if it fails.
+    step_start: Option<Snapshot>,
+    /// The last step-start copy of the mesh, kept likewise.
+    step_copy: Option<MeshCopy>,
     /// Moves rejected since the last accepted one.
     rejected_in_a_row: u64,
 }
@@ -656,7 +658,8 @@ impl Simulation {
             slots_shifted: false,
             undo: None,
             spare: None,
-            run_start: None,
+            step_start: None,
+            step_copy: None,
             rejected_in_a_row: 0,
         };
         sim.compile();
@@ -965,34 +968,11 @@ impl Simulation {
         build_parts(k, m.n_cells(), nv, n_parts);
     }
 
-    /// Advance `n` steps. On a divergence the state is that of the last valid step: the run
-    /// goes back to the state at the start of this call and replays the steps that succeeded
-    /// (they are deterministic), so a step that failed half-way (after some of its half-moves)
-    /// leaves nothing behind.
+    /// Advance `n` steps. On a divergence the state is that of the last valid step, even when
+    /// the failed step had already made some of its half-moves.
     pub fn run_steps(&mut self, n: u64) -> Result<()> {
         let pool = Arc::clone(&self.pool);
-        pool.install(|| {
-            let start = self.snapshot_reusing();
-            let result = self.run_from(&start, n);
-            self.run_start = Some(start.mesh);
-            result
-        })
-    }
-
-    /// [`Self::run_steps`] from the state `start` (taken at the call's start).
-    fn run_from(&mut self, start: &Snapshot, n: u64) -> Result<()> {
-        let step0 = self.step;
-        while self.step - step0 < n {
-            if let Err(e) = self.step_any() {
-                // Back to the start, then the steps that succeeded again (deterministic replay).
-                let done = self.step - step0;
-                self.roll_back(start.clone());
-                self.step = step0;
-                (0..done).try_for_each(|_| self.step_any())?;
-                return Err(e);
-            }
-        }
-        Ok(())
+        pool.install(|| (0..n).try_for_each(|_| self.step_any()))
     }
 
     fn step_any(&mut self) -> Result<()> {
@@ -1300,56 +1280,75 @@ impl Simulation {
         Err(self.diverged("folded edges remain after repeated T1s; reduce dt or the motility".into()))
     }
 
+    /// One step; if it fails, the state is as at its start. A failed move undoes itself, so
+    /// the mesh is copied only before what a move's undo does not cover: the settling of a
+    /// stale scan, and the half-moves of a split step (in debug mode, before every step).
     fn step_once<S: Space>(&mut self, space: S) -> Result<()> {
+        let copy = self.cfg.validate_every_step || !self.kernel.fresh;
+        let mesh = copy.then(|| MeshCopy::of(&self.mesh, self.step_copy.take()));
+        self.step_start = Some(self.snapshot_with(mesh));
+        let result = self.take_step(space);
+        let start = self.step_start.take().expect("kept through the step");
+        match result {
+            Ok(()) => {
+                self.step_copy = start.mesh.or(self.step_copy.take());
+                self.step += 1;
+                Ok(())
+            }
+            Err(e) => {
+                self.roll_back(start);
+                Err(e)
+            }
+        }
+    }
+
+    fn take_step<S: Space>(&mut self, space: S) -> Result<()> {
         if !self.kernel.fresh {
             let scan = self.scan(space)?;
             self.settle(space, scan)?;
         }
-        if !self.cfg.validate_every_step {
-            self.advance_interval(space, Interval::WHOLE)?;
-            self.step += 1;
-            return Ok(());
+        self.advance_interval(space, Interval::WHOLE)?;
+        // Debug mode: the step is committed (and counted) only if the mesh it leaves is valid.
+        if self.cfg.validate_every_step {
+            self.mesh.validate().map_err(|e| self.diverged(e.to_string()))?;
         }
-        // Debug mode: the step is committed (and counted) only if the mesh it leaves is valid;
-        // otherwise the state stays that of the last valid step.
-        let snapshot = self.snapshot();
-        let moved = self.advance_interval(space, Interval::WHOLE);
-        let checked = moved.and_then(|()| self.mesh.validate().map_err(|e| self.diverged(e.to_string())));
-        if let Err(e) = checked {
-            self.roll_back(snapshot);
-            return Err(e);
-        }
-        self.step += 1;
         Ok(())
     }
 
-    /// What [`Self::roll_back`] needs to return to the state before a step.
+    /// What [`Self::roll_back`] needs to return to the current state.
+    #[cfg(test)]
     fn snapshot(&self) -> Snapshot {
-        self.snapshot_with(MeshCopy::of(&self.mesh, None))
+        self.snapshot_with(Some(MeshCopy::of(&self.mesh, None)))
     }
 
-    /// [`Self::snapshot`] into the mesh copy of the last [`Self::run_steps`] call, whose
-    /// allocations it keeps (a copy per call, without allocating, in steady state).
-    fn snapshot_reusing(&mut self) -> Snapshot {
-        let mesh = MeshCopy::of(&self.mesh, self.run_start.take());
-        self.snapshot_with(mesh)
-    }
-
-    fn snapshot_with(&self, mesh: MeshCopy) -> Snapshot {
+    fn snapshot_with(&self, mesh: Option<MeshCopy>) -> Snapshot {
         Snapshot {
             mesh,
             counters: self.counters,
             n_events: self.events.len(),
-            shear: self.shear.clone(),
+            applied: self.shear.as_ref().map(|s| s.applied),
             rejected_in_a_row: self.rejected_in_a_row,
         }
     }
 
+    /// Before a step's first half-move: copy the mesh into the step's snapshot, if it has none
+    /// yet (the failed whole move has undone itself, so the mesh is the step's start).
+    fn keep_step_start(&mut self) {
+        if let Some(start) = self.step_start.as_mut().filter(|s| s.mesh.is_none()) {
+            start.mesh = Some(MeshCopy::of(&self.mesh, self.step_copy.take()));
+        }
+    }
+
     fn roll_back(&mut self, s: Snapshot) {
-        self.mesh = s.mesh.into_mesh();
+        if let Some(mesh) = s.mesh {
+            let after = std::mem::replace(&mut self.mesh, mesh.into_mesh());
+            self.step_copy = Some(MeshCopy::from_mesh(after));
+        }
         self.counters = s.counters;
         self.events.truncate(s.n_events);
-        self.shear = s.shear;
+        if let (Some(shear), Some(applied)) = (self.shear.as_mut(), s.applied) {
+            shear.applied = applied;
+        }
         self.rejected_in_a_row = s.rejected_in_a_row;
         self.touched.clear();
         self.slots_shifted = false;
@@ -1368,6 +1367,7 @@ impl Simulation {
                 Ok(())
             }
             Err(Error::Diverged { .. }) if iv.level < MAX_SUBSTEP_LEVEL => {
+                self.keep_step_start();
                 self.counters.substeps += 1;
                 self.advance_interval(space, iv.half(0))?;
                 self.advance_interval(space, iv.half(1))
@@ -1860,13 +1860,16 @@ impl MoveUndo {
     }
 }
 
-/// The state before a step (the validation mode's roll-back).
-#[derive(Clone)]
+/// The state at the start of a step, to return to if the step fails. The mesh is copied only
+/// once the step changes what a failed move does not undo itself (else it is `None`: the mesh
+/// is already the step's start).
+#[derive(Debug)]
 struct Snapshot {
-    mesh: MeshCopy,
+    mesh: Option<MeshCopy>,
     counters: Counters,
     n_events: usize,
-    shear: Option<ShearState>,
+    /// The imposed shear's applied strain (all of the shear a step changes).
+    applied: Option<f64>,
     rejected_in_a_row: u64,
 }
 
