@@ -78,6 +78,26 @@ def test_periodic_sheared_tissue_and_plain_tissues_round_trip(tmp_path):
     np.testing.assert_array_equal(traj.cell_data[0]["q"], np.arange(t0.n_cells))
 
 
+def test_frames_append_to_a_file_with_a_retired_counter(tmp_path):
+    # Files of earlier versions have a `steps_retaken` column, which this version no longer keeps.
+    sim = explant_sim()
+    path = tmp_path / "old.h5"
+    with avio.TrajectoryWriter(path, sim) as w:
+        w.append(sim, counters={**sim.counters, "steps_retaken": 2})
+    sim.run_steps(10)
+    with avio.TrajectoryWriter(path, mode="a") as w:
+        w.append(sim)
+        with pytest.raises(ValueError, match="counters must have the keys"):
+            w.append(sim, counters={**sim.counters, "not_a_counter": 1})
+        missing = dict(sim.counters)
+        missing.pop("t1")
+        with pytest.raises(ValueError, match="counters must have the keys"):
+            w.append(sim, counters=missing)
+    traj = avio.read_trajectory(path)
+    assert traj.counters[0]["steps_retaken"] == 2
+    assert traj.counters[1] == sim.counters and "steps_retaken" not in traj.counters[1]
+
+
 def test_schema_attributes(tmp_path):
     sim = explant_sim()
     path = tmp_path / "run.h5"

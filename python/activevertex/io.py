@@ -35,7 +35,7 @@ datasets however many frames it holds (HDF5 groups cost metadata and make openin
 ``frames/time``             (F,) f8     simulated time (time units)
 ``frames/step``             (F,) i8     step (−1: unknown)
 ``frames/box``              (F, 3) f8   ``(Lx, Ly, tilt)``; NaN row for a free tissue
-``frames/counters``         (F, K) u8   event counters (columns ``counter_names``; 2⁶⁴−1: unknown)
+``frames/counters``         (F, K) u8   event counters (columns ``counter_names``; 2⁶⁴−1: unknown, left out on reading)
 ``frames/vertex_start``     (F+1,) i8   frame f's vertices are rows ``vertex_start[f]:vertex_start[f+1]``
 ``frames/cell_start``       (F+1,) i8   same for cells
 ``frames/index_start``      (F+1,) i8   same for ``cells/indices``
@@ -109,6 +109,10 @@ TRAJECTORY_FORMAT = "activevertex.trajectory"
 CHECKPOINT_FORMAT = "activevertex.checkpoint"
 SCHEMA_VERSION = 1
 _UNKNOWN = np.iinfo(np.uint64).max
+# Counters that files of earlier versions have as columns and this version no longer keeps
+# (``steps_retaken``: steps replayed from a copy, now undone in place). Frames appended to such
+# a file record them as unknown, and frames read back leave unknown counters out.
+_RETIRED_COUNTERS = frozenset({"steps_retaken"})
 _COMPRESSION: dict[str, Any] = {"compression": "gzip", "compression_opts": 4, "shuffle": True,
                                 "fletcher32": True}  # checksummed chunks: corruption is detected
 _LIBVER = "v110"  # HDF5 ≥ 1.10 file format: checksummed metadata
@@ -417,9 +421,9 @@ class TrajectoryWriter:
             names = sorted(counters)
         row = np.full(len(names or []), _UNKNOWN, dtype=np.uint64)
         if counters is not None:
-            if set(counters) != set(names):
+            if set(counters) - set(names) or set(names) - set(counters) - _RETIRED_COUNTERS:
                 raise ValueError(f"counters must have the keys {names}, got {sorted(counters)}")
-            row[:] = [int(counters[k]) for k in names]
+            row[:] = [int(counters[k]) if k in counters else _UNKNOWN for k in names]
         off, idx = tissue.cells_csr
         box = np.full(3, np.nan) if tissue.box is None else np.asarray(tissue.box, dtype=np.float64)
         values = {
@@ -616,7 +620,7 @@ def read_trajectory(path: str | os.PathLike[str]) -> Trajectory:
             raise FileFormatError(f"{p}: frame {i} is not a valid tissue: {e}") from None
         row = None if counters is None else counters[i]
         known = row is not None and not np.all(row == _UNKNOWN)
-        ctr.append({k: int(x) for k, x in zip(names, row)} if known and row is not None else None)
+        ctr.append({k: int(x) for k, x in zip(names, row) if x != _UNKNOWN} if known and row is not None else None)
         cdata.append({k: v[c0:c1].copy() for k, v in data.items()})
     return Trajectory(str(p), arr["frames/time"], arr["frames/step"], frames, ctr, cdata, attrs)
 
