@@ -27,12 +27,12 @@
 
 use rayon::prelude::*;
 
-use super::{Counters, Gather, Kernel, Simulation, VERTEX_CHUNK, VertexCtx};
+use crate::sim::*;
 use crate::geometry::{Space, Vec2};
 use crate::model::{Model, cell_corner_force_jvp};
 
 /// Newton iterations before a move counts as failed.
-pub(super) const MAX_NEWTON: u32 = 25;
+pub(in crate::sim) const MAX_NEWTON: u32 = 25;
 /// GMRES restart length.
 const RESTART: usize = 20;
 /// Matrix–vector products per linear solve at most.
@@ -44,7 +44,7 @@ const FORCING: f64 = 1e-4;
 
 /// Work arrays of the solve, kept between steps.
 #[derive(Debug, Default)]
-pub(super) struct Work {
+pub(in crate::sim) struct Work {
     /// Base point `b` (old positions, streaming, noise; clamped targets).
     base: Vec<Vec2>,
     /// Whether each vertex is an unknown (not clamped).
@@ -271,7 +271,7 @@ impl<S: Space> Problem<'_, S> {
 }
 
 /// One backward-Euler move into `k.trial`. `Err` is the reason it failed (a divergence).
-pub(super) fn solve<S: Space>(
+pub(in crate::sim) fn solve<S: Space>(
     space: S,
     model: &Model,
     tol_rel: f64,

@@ -1,0 +1,300 @@
+//! The simulation: the [`Simulation`] type and its public API. The step itself is in
+//! [`step`] (the step order is written there), and each concern in its own module:
+//!
+//! | module | owns | may touch |
+//! |---|---|---|
+//! | `config` | settings, counters, events, and their validation | nothing |
+//! | `driving` | shear protocols, the body force, what a move streams and clamps | the shear state |
+//! | `kernel` | the flat arrays of the hot loop, rebuilt or patched after topology changes | the kernel |
+//! | `scan` | the cell pass: corner forces and the flags of one ring | corner forces, scans |
+//! | `guard` | fold, self-crossing, boundary-contact and tiling tests | scans (read-only mesh) |
+//! | `parallel` | parts, halos, chunks and waiting: timing only, no result depends on it | its jobs |
+//! | `integrate` | the vertex update, noise, and each integrator's move | trial positions |
+//! | `step` | the recovery ladder of a step (sub-steps, rejected moves) | the whole state |
+//! | `undo` | what returns a failed move or step to its start | the mesh, counters, events |
+//! | `settle` | the topology policy: T1, corner merges, detachment, T2, in id order | the mesh |
+
+mod config;
+mod driving;
+mod guard;
+mod integrate;
+mod kernel;
+mod parallel;
+mod scan;
+mod settle;
+mod step;
+#[cfg(test)]
+mod tests;
+mod undo;
+
+pub use config::{Counters, Event, Integrator, SimConfig};
+pub use driving::{PulsedShearForce, ShearMode, ShearProtocol};
+
+use config::*;
+use driving::*;
+use guard::*;
+use integrate::*;
+use kernel::*;
+use parallel::*;
+use scan::*;
+use settle::*;
+use step::*;
+use undo::*;
+
+use std::collections::{HashMap, HashSet};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock, PoisonError};
+
+use rayon::prelude::*;
+
+use crate::error::{Error, Result, check, invalid};
+use crate::geometry::{PeriodicBox, Plane, Space, Vec2, segments_intersect, star_shaped};
+use crate::mesh::{Mesh, MeshCopy};
+use crate::model::{CellGeometry, Model, add_boundary_tension, cell_corner_forces, corner_forces_of};
+use crate::motility::{Field, Frame};
+use crate::rng::{StepKey, Stream};
+use crate::topology::{Rejected, apply_t1_at, apply_t2, detach_cell, locally_valid, merge_corner, star_edges_cross};
+
+/// An active vertex simulation.
+#[derive(Debug)]
+pub struct Simulation {
+    mesh: Mesh,
+    model: Model,
+    cfg: SimConfig,
+    step: u64,
+    counters: Counters,
+    events: Vec<Event>,
+    clamped: HashSet<u64>,
+    external: HashMap<u64, Vec2>,
+    body: Option<PulsedShearForce>,
+    shear: Option<ShearState>,
+    cell_motility: HashMap<u64, f64>,
+    kernel: Kernel,
+    pool: Arc<rayon::ThreadPool>,
+    /// Cells whose rings or vertices a topology change touched since the last scan.
+    touched: Vec<u32>,
+    /// Whether slots shifted (T2, corner merge), so the kernel must be rebuilt whole.
+    slots_shifted: bool,
+    /// What undoes the current move while its topology changes are made.
+    undo: Option<MoveUndo>,
+    /// The last undo copy of the mesh, kept for its allocations.
+    spare: Option<MeshCopy>,
+    /// What returns the state to the start of the step in progress, if it fails.
+    step_start: Option<Snapshot>,
+    /// The last step-start copy of the mesh, kept likewise.
+    step_copy: Option<MeshCopy>,
+    /// Moves rejected since the last accepted one.
+    rejected_in_a_row: u64,
+}
+
+impl Simulation {
+    /// Set up a run; checks every setting.
+    pub fn new(mesh: Mesh, model: Model, cfg: SimConfig) -> Result<Self> {
+        check("dt", cfg.dt, cfg.dt > 0.0, "positive")?;
+        check("eta", cfg.eta, cfg.eta > 0.0, "positive")?;
+        check("t1_length", cfg.t1_length, cfg.t1_length >= 0.0, "≥ 0 (0 disables T1)")?;
+        check("t1_reset_factor", cfg.t1_reset_factor, cfg.t1_reset_factor > 1.0, "> 1 so a new edge starts longer than the threshold")?;
+        check("t2_area", cfg.t2_area, cfg.t2_area >= 0.0, "≥ 0 (0 disables T2)")?;
+        check("implicit_tol", cfg.implicit_tol, cfg.implicit_tol > 0.0 && cfg.implicit_tol < 1.0, "in (0, 1)")?;
+        if cfg.t1_length > 0.0 {
+            let typical = (mesh.n_cells() as f64).recip()
+                * (0..mesh.n_cells()).map(|c| mesh.perimeter(c) / mesh.cells()[c].len() as f64).sum::<f64>();
+            if cfg.t1_length * cfg.t1_reset_factor >= typical {
+                return Err(invalid(
+                    "t1_length",
+                    format!(
+                        "{} times t1_reset_factor is not below the mean edge length {typical:.3}; use a threshold well below it",
+                        cfg.t1_length
+                    ),
+                ));
+            }
+        }
+        if cfg.t2_area >= model.a0 {
+            return Err(invalid("t2_area", format!("{} is not below A0 = {}; use a small fraction of A0", cfg.t2_area, model.a0)));
+        }
+        cfg.motility.validate(cfg.frame)?;
+        if let Some(0) = cfg.threads {
+            return Err(invalid("threads", "must be ≥ 1 (or None for all cores)"));
+        }
+        let mut builder = rayon::ThreadPoolBuilder::new();
+        if let Some(n) = cfg.threads {
+            builder = builder.num_threads(n);
+        }
+        let pool = Arc::new(builder.build().map_err(|e| invalid("threads", e.to_string()))?);
+        let cell_motility = match &cfg.motility {
+            Field::PerCell(values) => {
+                if let Some(id) = mesh.cell_ids().iter().find(|id| !values.contains_key(id)) {
+                    return Err(invalid("motility", format!("no motility given for cell {id}")));
+                }
+                values.clone()
+            }
+            f => (0..mesh.n_cells()).map(|c| (mesh.cell_ids()[c], f.at(mesh.centroid(c)).unwrap_or(0.0))).collect(),
+        };
+        let mut sim = Self {
+            mesh,
+            model,
+            cfg,
+            step: 0,
+            counters: Counters::default(),
+            events: Vec::new(),
+            clamped: HashSet::new(),
+            external: HashMap::new(),
+            body: None,
+            shear: None,
+            cell_motility,
+            kernel: Kernel::default(),
+            pool,
+            touched: Vec::new(),
+            slots_shifted: false,
+            undo: None,
+            spare: None,
+            step_start: None,
+            step_copy: None,
+            rejected_in_a_row: 0,
+        };
+        sim.compile();
+        Ok(sim)
+    }
+
+    /// The mesh now.
+    #[must_use]
+    pub fn mesh(&self) -> &Mesh {
+        &self.mesh
+    }
+    /// The model.
+    #[must_use]
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+    /// The settings.
+    #[must_use]
+    pub fn config(&self) -> &SimConfig {
+        &self.cfg
+    }
+    /// Steps taken.
+    #[must_use]
+    pub fn step(&self) -> u64 {
+        self.step
+    }
+    /// Simulated time `step · dt`.
+    #[must_use]
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.cfg.dt
+    }
+    /// Event counters.
+    #[must_use]
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+    /// Events since the last call (and forget them).
+    pub fn take_events(&mut self) -> Vec<Event> {
+        std::mem::take(&mut self.events)
+    }
+    /// Motility of each cell (slot order), as used in the material frame.
+    #[must_use]
+    pub fn cell_motilities(&self) -> Vec<f64> {
+        self.mesh.cell_ids().iter().map(|id| self.cell_motility.get(id).copied().unwrap_or(0.0)).collect()
+    }
+
+    /// Restart from a saved state: a mesh with its stable ids, the step and the counters.
+    pub fn restore(&mut self, mesh: Mesh, step: u64, counters: Counters) -> Result<()> {
+        if mesh.cell_ids().iter().any(|id| !self.cell_motility.contains_key(id)) && self.cfg.frame == Frame::Material {
+            return Err(invalid("mesh", "the restored mesh has cells this simulation has no motility for"));
+        }
+        self.mesh = mesh;
+        self.step = step;
+        self.counters = counters;
+        self.compile();
+        Ok(())
+    }
+
+    /// Hold the vertices with these stable ids fixed (replaces any previous set). Clamped
+    /// vertices take part in no T1 or T2.
+    pub fn set_clamped(&mut self, ids: &[u64]) -> Result<()> {
+        let known: HashSet<u64> = self.mesh.vertex_ids().iter().copied().collect();
+        if let Some(id) = ids.iter().find(|id| !known.contains(id)) {
+            return Err(invalid("clamped", format!("no vertex with id {id}")));
+        }
+        self.clamped = ids.iter().copied().collect();
+        self.compile();
+        Ok(())
+    }
+
+    /// Constant external forces on vertices by stable id (replaces any previous set).
+    pub fn set_external_forces(&mut self, forces: &[(u64, Vec2)]) -> Result<()> {
+        let known: HashSet<u64> = self.mesh.vertex_ids().iter().copied().collect();
+        for (id, f) in forces {
+            if !known.contains(id) {
+                return Err(invalid("forces", format!("no vertex with id {id}")));
+            }
+            if !(f.x.is_finite() && f.y.is_finite()) {
+                return Err(invalid("forces", format!("force on vertex {id} is not finite")));
+            }
+        }
+        self.external = forces.iter().copied().collect();
+        self.compile();
+        Ok(())
+    }
+
+    /// Impose a shear protocol (replacing any previous one), relative to the current state;
+    /// `None` stops imposing it (the tissue keeps its deformation).
+    pub fn set_shear(&mut self, protocol: Option<ShearProtocol>) -> Result<()> {
+        let Some(p) = protocol else {
+            self.shear = None;
+            self.compile();
+            return Ok(());
+        };
+        let (tilt0, reference) = match p.mode {
+            ShearMode::Box => {
+                let b = self
+                    .mesh
+                    .periodic_box()
+                    .ok_or_else(|| invalid("mode", "box shear needs a periodic tissue; use clamped shear for a free one"))?;
+                (b.tilt, HashMap::new())
+            }
+            ShearMode::Clamped { .. } => {
+                if self.clamped.is_empty() {
+                    return Err(invalid("mode", "clamped shear needs clamped vertices; call clamp(...) first"));
+                }
+                let m = &self.mesh;
+                (
+                    0.0,
+                    m.vertex_ids().iter().zip(m.positions()).filter(|(id, _)| self.clamped.contains(id)).map(|(&id, &p)| (id, p)).collect(),
+                )
+            }
+        };
+        // The state now is the reference, at zero strain; the first move applies ε(t).
+        self.shear = Some(ShearState { protocol: p, at_set: 0.0, applied: 0.0, tilt0, reference });
+        self.compile();
+        Ok(())
+    }
+
+    /// The strain imposed so far by the shear protocol (relative to when it was set).
+    #[must_use]
+    pub fn imposed_strain(&self) -> Option<f64> {
+        self.shear.as_ref().map(|s| s.applied - s.at_set)
+    }
+
+    /// Set or remove the pulsed sinusoidal body force.
+    pub fn set_body_force(&mut self, body: Option<PulsedShearForce>) {
+        self.body = body;
+    }
+
+    /// Move vertices (e.g. an affine strain applied by a protocol). Topology is unchanged;
+    /// the result must be a valid mesh.
+    pub fn set_positions(&mut self, positions: &[Vec2]) -> Result<()> {
+        let mut trial = self.mesh.clone();
+        trial.set_positions(positions)?;
+        trial.validate().map_err(|e| invalid("vertices", e.to_string()))?;
+        self.mesh = trial;
+        self.compile();
+        Ok(())
+    }
+
+    /// Change the periodic box (e.g. shear it); positions follow affinely if `affine`.
+    pub fn set_box(&mut self, new: PeriodicBox, affine: bool) -> Result<()> {
+        self.mesh.set_box(new, affine)?;
+        self.compile();
+        Ok(())
+    }
+}

@@ -1,0 +1,243 @@
+use super::*;
+
+impl Simulation {
+    /// Topology changes for a scan, then a fresh cell pass if the mesh changed; repeated
+    /// while folds remain (a change can uncover another fold), at most a few rounds.
+    pub(super) fn settle<S: Space>(&mut self, space: S, first: CellScan) -> Result<()> {
+        let mut scan = first;
+        if scan.t1.is_empty() && scan.t2.is_empty() && scan.folded.is_empty() {
+            return Ok(());
+        }
+        for _ in 0..8 {
+            if !self.topology(&scan)? {
+                return if scan.folded.is_empty() {
+                    Ok(())
+                } else {
+                    Err(self.diverged("a fold could not be resolved; reduce dt or the motility".into()))
+                };
+            }
+            let mut cells = std::mem::take(&mut self.touched);
+            cells.sort_unstable();
+            cells.dedup();
+            let rescanned = if std::mem::take(&mut self.slots_shifted) || !self.patch(&cells) {
+                self.compile();
+                self.scan(space)
+            } else {
+                self.scan_cells(space, &cells)
+            };
+            cells.clear();
+            self.touched = cells; // kept for its allocation
+            scan = rescanned?;
+            if scan.folded.is_empty() {
+                return Ok(());
+            }
+            scan.t1.clear();
+            scan.t2.clear();
+        }
+        Err(self.diverged("folded edges remain after repeated T1s; reduce dt or the motility".into()))
+    }
+
+    /// T1 and T2 on the flagged candidates, in sorted stable-id order. Returns whether the mesh changed.
+    /// T1 (or a corner merge) on the edge between stable ids `e`. `Ok(changed)`; an `Err`
+    /// only for a fold that could not be resolved (ordinary refusals are counted).
+    pub(super) fn t1_on(&mut self, e: (u64, u64), is_fold: bool) -> std::result::Result<bool, String> {
+        let (ia, ib) = e;
+        let (Some(a), Some(b)) = (self.slot_of(ia), self.slot_of(ib)) else { return Ok(false) };
+        if self.clamped.contains(&ia) || self.clamped.contains(&ib) {
+            return if is_fold { Err("clamped vertices".into()) } else { Ok(false) };
+        }
+        // An earlier change this step may have moved or reconnected these vertices.
+        if !self.mesh.neighbours(a).contains(&b) || (!is_fold && self.mesh.delta(a as usize, b as usize).norm() >= self.cfg.t1_length) {
+            return Ok(false);
+        }
+        let boundary = self.mesh.space.is_none() && (self.mesh.is_boundary_vertex(a) || self.mesh.is_boundary_vertex(b));
+        // A 2-fold corner of the free boundary has no junction to exchange: it merges.
+        let corner = [(a, b), (b, a)]
+            .into_iter()
+            .find(|&(p, _)| self.mesh.vertex_cells(p as usize).len() == 1 && self.mesh.neighbours(p).len() == 2);
+        let result = if let Some((p, q)) = corner {
+            self.before_slots_shift();
+            let (removed, into) = (self.mesh.vertex_ids()[p as usize], self.mesh.vertex_ids()[q as usize]);
+            merge_corner(&mut self.mesh, p, q).map(|()| {
+                self.slots_shifted = true;
+                self.counters.merges += 1;
+                self.events.push(Event::Merge { step: self.step, removed, into });
+            })
+        } else {
+            self.log_topology_at(a, b);
+            let new_length = self.cfg.t1_length * self.cfg.t1_reset_factor;
+            let attempts: &[(bool, f64)] = if is_fold { &[(false, 1.0), (true, 1.0), (true, 0.5), (true, 0.25)] } else { &[(false, 1.0)] };
+            let mut r = Err(Rejected::Geometry);
+            for &(centred, scale) in attempts {
+                r = apply_t1_at(&mut self.mesh, a, b, new_length * scale, centred);
+                if r.is_ok() {
+                    break;
+                }
+            }
+            r.map(|()| {
+                self.touched.extend_from_slice(self.mesh.vertex_cells(a as usize));
+                self.touched.extend_from_slice(self.mesh.vertex_cells(b as usize));
+                self.counters.t1 += 1;
+                self.counters.t1_boundary += u64::from(boundary);
+                self.events.push(Event::T1 { step: self.step, vertices: (ia, ib), boundary });
+            })
+        };
+        // A folded edge of a small triangle cannot flip (the triangle would lose a side): the
+        // triangle is collapsing, so it is extruded (T2) if its area is below
+        // `FOLDED_TRIANGLE_AREA` T2 thresholds; a larger one is left to the fold guard.
+        let result = match result {
+            Err(Rejected::TooFewSides) if is_fold && self.cfg.t2_area > 0.0 => {
+                let m = &self.mesh;
+                let tri = m.vertex_cells(a as usize).iter().copied().find(|&c| {
+                    let ring = &m.cells()[c as usize];
+                    ring.len() == 3 && ring.contains(&b) && m.signed_area(c as usize) < FOLDED_TRIANGLE_AREA * self.cfg.t2_area
+                });
+                match tri {
+                    Some(c) => self.t2_on(c as usize),
+                    None => Err(Rejected::TooFewSides),
+                }
+            }
+            // Both tips on the free boundary with no cell to exchange: one side's cell hangs on
+            // this edge alone, so it detaches.
+            Err(Rejected::Degenerate) if self.mesh.periodic_box().is_none() => {
+                let hanging = self
+                    .mesh
+                    .vertex_cells(a as usize)
+                    .iter()
+                    .copied()
+                    .find(|&c| self.mesh.cells()[c as usize].contains(&b) && self.hangs_on_one_edge(c as usize));
+                match hanging {
+                    Some(c) => self.detach_on(c as usize),
+                    None => Err(Rejected::Degenerate),
+                }
+            }
+            r => r,
+        };
+        match result {
+            Ok(()) => Ok(true),
+            Err(why) if is_fold => Err(format!("{why:?}")),
+            Err(_) => {
+                self.counters.t1_rejected += 1;
+                Ok(false)
+            }
+        }
+    }
+
+    /// Whether free-boundary cell slot `c` shares exactly one edge with other cells.
+    pub(super) fn hangs_on_one_edge(&self, c: usize) -> bool {
+        let ring = &self.mesh.cells()[c];
+        let n = ring.len();
+        (0..n).filter(|&i| self.mesh.cell_with_directed_edge(ring[(i + 1) % n], ring[i]).is_some()).count() == 1
+    }
+
+    /// Detach cell slot `c` (see [`detach_cell`]), with its bookkeeping.
+    pub(super) fn detach_on(&mut self, c: usize) -> std::result::Result<(), Rejected> {
+        self.before_slots_shift();
+        let id = self.mesh.cell_ids()[c];
+        detach_cell(&mut self.mesh, c)?;
+        self.slots_shifted = true;
+        self.counters.detached += 1;
+        self.events.push(Event::Detach { step: self.step, cell: id });
+        Ok(())
+    }
+
+    /// T2 on cell slot `c`, with its bookkeeping.
+    pub(super) fn t2_on(&mut self, c: usize) -> std::result::Result<(), Rejected> {
+        self.before_slots_shift();
+        let id = self.mesh.cell_ids()[c];
+        apply_t2(&mut self.mesh, c)?;
+        self.slots_shifted = true;
+        self.counters.t2 += 1;
+        let new_vertex = self.mesh.next_vertex_id - 1;
+        self.events.push(Event::T2 { step: self.step, cell: id, new_vertex });
+        Ok(())
+    }
+
+    pub(super) fn topology(&mut self, scan: &CellScan) -> Result<bool> {
+        let mut changed = false;
+        let ids = self.mesh.vertex_ids();
+        let key = |a: u32, b: u32| {
+            let (ia, ib) = (ids[a as usize], ids[b as usize]);
+            (ia.min(ib), ia.max(ib))
+        };
+        // Folded edges must flip whatever their length: a fold is an edge that shrank
+        // through zero within one step.
+        let mut folded: Vec<(u64, u64)> = scan.folded.iter().map(|&(a, b)| key(a, b)).collect();
+        let spans: HashMap<(u64, u64), Vec<u64>> =
+            folded.iter().zip(&scan.fold_spans).map(|(&k, span)| (k, span.iter().map(|&v| ids[v as usize]).collect())).collect();
+        folded.sort_unstable();
+        folded.dedup();
+        if self.cfg.t1_length == 0.0 {
+            if let Some(&(ia, ib)) = folded.first() {
+                return Err(self.diverged(format!("edge ({ia}, {ib}) folded over with T1 disabled; reduce dt or the motility")));
+            }
+        } else if !(scan.t1.is_empty() && folded.is_empty()) {
+            let mut edges = folded.clone();
+            for &c in &scan.t1 {
+                let ring = &self.mesh.cells()[c as usize];
+                let n = ring.len();
+                for i in 0..n {
+                    let (a, b) = (ring[i], ring[(i + 1) % n]);
+                    if self.mesh.delta(a as usize, b as usize).norm() < self.cfg.t1_length {
+                        edges.push(key(a, b));
+                    }
+                }
+            }
+            edges.sort_unstable();
+            edges.dedup();
+            let mut pending = Vec::new();
+            for e in edges {
+                let is_fold = folded.binary_search(&e).is_ok();
+                match self.t1_on(e, is_fold) {
+                    Ok(c) => changed |= c,
+                    Err(why) => pending.push((e, why)),
+                }
+            }
+            // A fold can block another (they share a cell): retry until no progress.
+            while !pending.is_empty() {
+                let before = pending.len();
+                let mut still = Vec::new();
+                for (e, _) in pending {
+                    match self.t1_on(e, true) {
+                        Ok(c) => changed |= c,
+                        Err(why) => still.push((e, why)),
+                    }
+                }
+                pending = still;
+                if pending.len() == before {
+                    // Last resort: undo this step's move of the vertices of the crossing.
+                    for ((ia, ib), why) in std::mem::take(&mut pending) {
+                        let span = spans.get(&(ia, ib)).cloned().unwrap_or_else(|| vec![ia, ib]);
+                        if !self.revert_move(&span) {
+                            return Err(self.diverged(format!("edge ({ia}, {ib}) folded over and the T1 that would resolve it was refused ({why}); reduce dt or the motility")));
+                        }
+                        changed = true;
+                        self.counters.folds_reverted += 1;
+                    }
+                }
+            }
+        }
+        if self.cfg.t2_area > 0.0 && !scan.t2.is_empty() {
+            let mut cells: Vec<u64> = scan.t2.iter().map(|&c| self.mesh.cell_ids()[c as usize]).collect();
+            cells.sort_unstable();
+            for id in cells {
+                let Some(c) = self.mesh.cell_ids().iter().position(|&x| x == id) else { continue };
+                let ring = &self.mesh.cells()[c];
+                if ring.len() != 3
+                    || self.mesh.signed_area(c) >= self.cfg.t2_area
+                    || ring.iter().any(|&v| self.clamped.contains(&self.mesh.vertex_ids()[v as usize]))
+                {
+                    continue;
+                }
+                match self.t2_on(c) {
+                    Ok(()) => changed = true,
+                    Err(_) => self.counters.t2_rejected += 1,
+                }
+            }
+        }
+        Ok(changed)
+    }
+}
+
+/// A triangle with a folded edge is extruded if its area is below this many T2 thresholds.
+pub(super) const FOLDED_TRIANGLE_AREA: f64 = 4.0;
