@@ -26,4 +26,4 @@ pub mod rng;
 pub mod sim;
 pub mod topology;
 
-pub use error::{Error, Result};
+pub use error::{Divergence, Error, ImplicitFailure, Result};

@@ -326,6 +326,33 @@ impl Mesh {
         Ok(())
     }
 
+    /// Swap the positions with `other` (same length; the caller's positions are already
+    /// wrapped into the box): the step's move and its undo.
+    pub(crate) fn swap_positions(&mut self, other: &mut Vec<Vec2>) {
+        debug_assert_eq!(other.len(), self.pos.len());
+        std::mem::swap(&mut self.pos, other);
+    }
+
+    /// Put vertex slot `v` at `p` (already wrapped): the fold guard's local undo of a move.
+    pub(crate) fn move_vertex(&mut self, v: u32, p: Vec2) {
+        self.pos[v as usize] = p;
+    }
+
+    /// Set the box without moving the vertices (a box shear's move has wrapped them into it).
+    pub(crate) fn set_box_unchecked(&mut self, space: Option<PeriodicBox>) {
+        self.space = space;
+    }
+
+    /// Put back cell slot `c`'s ring as it was before a logged topology change.
+    pub(crate) fn restore_ring(&mut self, c: u32, ring: Ring) {
+        self.cells[c as usize] = ring;
+    }
+
+    /// Put back vertex slot `v`'s cell list as it was before a logged topology change.
+    pub(crate) fn restore_vertex_cells(&mut self, v: u32, cells: VertexCells) {
+        self.vcells[v as usize] = cells;
+    }
+
     /// Change the periodic box; with `affine`, positions follow the affine map between the boxes.
     pub fn set_box(&mut self, new: PeriodicBox, affine: bool) -> Result<()> {
         let Some(old) = self.space else {

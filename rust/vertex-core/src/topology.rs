@@ -26,6 +26,8 @@ pub enum Rejected {
     Geometry,
     /// The cell is not a triangle.
     NotTriangle,
+    /// An end point is clamped (clamped vertices take part in no topology change).
+    Clamped,
 }
 
 fn remove_value<A: smallvec::Array<Item = u32>>(v: &mut SmallVec<A>, x: u32) {

@@ -102,3 +102,50 @@ pub(super) struct ShearState {
     /// Clamped vertices' reference positions by id (clamped mode).
     pub(super) reference: HashMap<u64, Vec2>,
 }
+
+/// What drives one move besides the forces: the body force if it is on, the lab-frame field to
+/// look up at each vertex, the imposed strain at the move's end, the affine streaming
+/// `Δx = stream · y` of a box shear or the clamped vertices' `(ε, y0)`, and the box after it.
+pub(super) struct Drive<'a> {
+    pub(super) body: Option<PulsedShearForce>,
+    pub(super) lab: Option<&'a Field>,
+    pub(super) strain_end: Option<f64>,
+    pub(super) stream: f64,
+    pub(super) clamp_shift: Option<(f64, f64)>,
+    pub(super) box_after: Option<PeriodicBox>,
+}
+
+impl<'a> Drive<'a> {
+    /// The drive of a move over `[t, t + len · dt]` from box `box_before`.
+    pub(super) fn new(
+        cfg: &'a SimConfig,
+        shear: Option<&ShearState>,
+        body: Option<PulsedShearForce>,
+        t: f64,
+        len: f64,
+        box_before: Option<PeriodicBox>,
+    ) -> Self {
+        let body = body.filter(|b| b.is_on(t));
+        // A uniform field needs no look-up: its amplitude is precomputed per vertex.
+        let lab = (cfg.frame == Frame::Lab && !cfg.motility.is_zero() && !matches!(cfg.motility, Field::Uniform(_))).then_some(&cfg.motility);
+        let strain_end = shear.map(|s| s.protocol.strain(t + len * cfg.dt));
+        let (stream, clamp_shift) = match (shear, strain_end) {
+            (Some(s), Some(e)) => match s.protocol.mode {
+                ShearMode::Box => (e - s.applied, None),
+                ShearMode::Clamped { y0 } => (0.0, Some((e - s.at_set, y0))),
+            },
+            _ => (0.0, None),
+        };
+        // A box shear tilts the box with the strain the vertices stream by; positions are
+        // wrapped into the tilted box.
+        let box_after = match (shear, strain_end, box_before) {
+            (Some(s), Some(e), Some(mut b)) if s.protocol.mode == ShearMode::Box => {
+                let tilt = s.tilt0 + (e - s.at_set) * b.ly;
+                b.tilt = tilt - (tilt / b.lx).round() * b.lx; // an equivalent Lees–Edwards image
+                Some(b)
+            }
+            _ => box_before,
+        };
+        Self { body, lab, strain_end, stream, clamp_shift, box_after }
+    }
+}

@@ -1,4 +1,5 @@
 use super::*;
+use crate::error::Divergence;
 
 /// Two non-adjacent edges `(i, j)` (edge `i` is `r[i] → r[i+1]`) of ring `r` that meet, if any.
 pub(super) fn ring_crossing(r: &[Vec2]) -> Option<(usize, usize)> {
@@ -110,21 +111,15 @@ impl Simulation {
         self.kernel.fresh = true;
         if let Some((c, a)) = scan.inverted {
             self.kernel.fresh = false;
-            return Err(self.diverged(format!(
-                "cell {} is inverted or degenerate (area {a:.3e}); reduce dt or the motility",
-                self.mesh.cell_ids()[c]
-            )));
+            return Err(self.diverged(Divergence::Inverted { cell: self.mesh.cell_ids()[c], area: a }));
         }
         if let Some((c, i, j)) = scan.crossed {
             self.kernel.fresh = false;
             let ring = &self.mesh.cells()[c];
             let (n, ids) = (ring.len(), self.mesh.vertex_ids());
             let edge = |k: usize| (ids[ring[k] as usize], ids[ring[(k + 1) % n] as usize]);
-            let ((a, b), (p, q)) = (edge(i), edge(j));
-            return Err(self.diverged(format!(
-                "cell {} crosses itself: its edges ({a}, {b}) and ({p}, {q}) cross; reduce dt or the motility",
-                self.mesh.cell_ids()[c]
-            )));
+            let cause = Divergence::SelfCrossing { cell: self.mesh.cell_ids()[c], edges: [edge(i), edge(j)] };
+            return Err(self.diverged(cause));
         }
         // The free boundary must not cross itself anywhere (contacts beyond the fold window
         // make the move fail, so it is retaken in halves or rejected).
@@ -134,19 +129,17 @@ impl Simulation {
             // Look past near crossings (folds) so that they cannot hide a far one.
             let (loops, seg) = (&self.kernel.boundary_loops, &edges);
             let far = |i: usize, j: usize| !edges_near_on_loop(loops, seg[i], seg[j], BOUNDARY_FOLD_WINDOW + 1);
-            if let Some((p, q)) = crate::mesh::crossing_edges_where(&self.mesh.pos, &edges, far) {
+            if let Some((p, q)) = crate::mesh::crossing_edges_where(self.mesh.positions(), &edges, far) {
                 let ids = self.mesh.vertex_ids();
+                let id = |e: (u32, u32)| (ids[e.0 as usize], ids[e.1 as usize]);
                 self.kernel.fresh = false;
-                return Err(self.diverged(format!(
-                    "the free boundary touches itself: edges ({}, {}) and ({}, {}) cross",
-                    ids[p.0 as usize], ids[p.1 as usize], ids[q.0 as usize], ids[q.1 as usize]
-                )));
+                return Err(self.diverged(Divergence::BoundaryContact { edges: [id(p), id(q)] }));
             }
         }
         let mut ring = Vec::new();
         for lp in &self.kernel.boundary_loops {
             ring.clear();
-            ring.extend(lp.iter().map(|&v| self.mesh.pos[v as usize]));
+            ring.extend(lp.iter().map(|&v| self.mesh.positions()[v as usize]));
             let n = lp.len();
             boundary_folds(&ring, |i, first, last| {
                 scan.folded.push((lp[i], lp[(i + 1) % n]));
@@ -160,13 +153,14 @@ impl Simulation {
     /// torus, so their signed areas sum to the box area (to [`TILING_TOLERANCE`]); they do
     /// not when a cell outgrows half the box (its ring no longer closes) or cells overlap.
     pub(super) fn check_tiling(&mut self, scan: CellScan) -> Result<CellScan> {
-        let Some(b) = self.mesh.space else { return Ok(scan) };
+        let Some(b) = self.mesh.periodic_box() else { return Ok(scan) };
         if (scan.area_sum - b.area()).abs() <= TILING_TOLERANCE * b.area() {
             return Ok(scan);
         }
         self.kernel.fresh = false;
-        let culprit = self.mesh.overlap_message(self.mesh.overlap_culprit());
-        Err(self.diverged(format!("cell areas sum to {}, box area is {}: cells overlap ({culprit})", scan.area_sum, b.area())))
+        let culprit = self.mesh.overlap_culprit();
+        let (cell, detail) = (self.mesh.cell_ids()[culprit], self.mesh.overlap_message(culprit));
+        Err(self.diverged(Divergence::Overlap { area_sum: scan.area_sum, box_area: b.area(), cell, detail }))
     }
 }
 

@@ -30,15 +30,12 @@ mod undo;
 pub use config::{Counters, Event, Integrator, SimConfig};
 pub use driving::{PulsedShearForce, ShearMode, ShearProtocol};
 
-use config::*;
 use driving::*;
 use guard::*;
 use integrate::*;
 use kernel::*;
 use parallel::*;
 use scan::*;
-use settle::*;
-use step::*;
 use undo::*;
 
 use std::collections::{HashMap, HashSet};

@@ -1,5 +1,11 @@
+//! The cell pass: for each cell, its ring unwrapped, its geometry and corner forces (the
+//! model's terms over one shared pass), and the flags of a [`CellScan`]: an inverted cell,
+//! short edges (T1 candidates), small triangles (T2), folded edges and self-crossings.
+//! Writes only corner forces and scans.
+
 use super::*;
 
+/// What a cell pass found (cell and vertex slots).
 #[derive(Debug, Default)]
 pub(super) struct CellScan {
     pub(super) inverted: Option<(usize, f64)>,
@@ -37,7 +43,7 @@ impl CellScan {
 impl Simulation {
     /// [`Self::scan`] restricted to `cells` (the others' corner forces are still current).
     pub(super) fn scan_cells<S: Space>(&mut self, space: S, cells: &[u32]) -> Result<CellScan> {
-        let (model, k, pos) = (&self.model, &mut self.kernel, &self.mesh.pos);
+        let (model, k, pos) = (&self.model, &mut self.kernel, self.mesh.positions());
         let mut scan = CellScan::default();
         let mut ring = Vec::with_capacity(16);
         for &c in cells {
@@ -61,41 +67,42 @@ impl Simulation {
         self.finish_scan(scan)
     }
 
-    /// Cell pass: corner forces at `pos`, plus the scan for inverted cells and candidates.
-    pub(super) fn cell_pass<S: Space>(space: S, model: &Model, k: &mut Kernel, pos: &[Vec2], t1: f64, t2: f64) -> CellScan {
-        let mut slices = Vec::with_capacity(k.chunks.len());
-        let mut rest = k.corner.as_mut_slice();
-        for &(s, e) in &k.chunks {
-            let (head, tail) = rest.split_at_mut(k.cell_off[e] - k.cell_off[s]);
-            slices.push(head);
-            rest = tail;
-        }
-        let (cell_off, cell_len, cell_vtx, cell_bnd) = (&k.cell_off, &k.cell_len, &k.cell_vtx, &k.cell_bnd);
-        let scans: Vec<CellScan> = k
-            .chunks
-            .par_iter()
-            .zip(slices)
-            .map(|(&(s, e), out)| {
-                let mut scan = CellScan::default();
-                let mut ring = Vec::with_capacity(16);
-                let base = cell_off[s];
-                for c in s..e {
-                    let vs = &cell_vtx[cell_off[c]..cell_off[c] + cell_len[c] as usize];
-                    let o = cell_off[c] - base;
-                    scan_cell(cell_bnd[c], space, model, vs, pos, &mut ring, &mut out[o..o + vs.len()], c, t1, t2, &mut scan);
-                }
-                scan
-            })
-            .collect();
-        merge_scans(&scans)
-    }
-
     /// Cell pass at the current positions into the kernel; a divergence if a cell is inverted.
     pub(super) fn scan<S: Space>(&mut self, space: S) -> Result<CellScan> {
-        let scan = Self::cell_pass(space, &self.model, &mut self.kernel, &self.mesh.pos, self.cfg.t1_length, self.cfg.t2_area);
+        let scan = cell_pass(space, &self.model, &mut self.kernel, self.mesh.positions(), self.cfg.t1_length, self.cfg.t2_area);
         self.finish_scan(scan)
     }
 }
+
+/// Cell pass: corner forces at `pos`, plus the scan for inverted cells and candidates.
+pub(super) fn cell_pass<S: Space>(space: S, model: &Model, k: &mut Kernel, pos: &[Vec2], t1: f64, t2: f64) -> CellScan {
+    let mut slices = Vec::with_capacity(k.chunks.len());
+    let mut rest = k.corner.as_mut_slice();
+    for &(s, e) in &k.chunks {
+        let (head, tail) = rest.split_at_mut(k.cell_off[e] - k.cell_off[s]);
+        slices.push(head);
+        rest = tail;
+    }
+    let (cell_off, cell_len, cell_vtx, cell_bnd) = (&k.cell_off, &k.cell_len, &k.cell_vtx, &k.cell_bnd);
+    let scans: Vec<CellScan> = k
+        .chunks
+        .par_iter()
+        .zip(slices)
+        .map(|(&(s, e), out)| {
+            let mut scan = CellScan::default();
+            let mut ring = Vec::with_capacity(16);
+            let base = cell_off[s];
+            for c in s..e {
+                let vs = &cell_vtx[cell_off[c]..cell_off[c] + cell_len[c] as usize];
+                let o = cell_off[c] - base;
+                scan_cell(cell_bnd[c], space, model, vs, pos, &mut ring, &mut out[o..o + vs.len()], c, t1, t2, &mut scan);
+            }
+            scan
+        })
+        .collect();
+    merge_scans(&scans)
+}
+
 
 /// One cell of the cell pass: unwrap its ring, write its corner forces to `out`, and flag
 /// it in `scan` (inverted; short edge; small triangle; folded edges).

@@ -1,4 +1,5 @@
 use super::*;
+use crate::error::Divergence;
 
 impl Simulation {
     /// Topology changes for a scan, then a fresh cell pass if the mesh changed; repeated
@@ -13,7 +14,7 @@ impl Simulation {
                 return if scan.folded.is_empty() {
                     Ok(())
                 } else {
-                    Err(self.diverged("a fold could not be resolved; reduce dt or the motility".into()))
+                    Err(self.diverged(Divergence::FoldUnresolved))
                 };
             }
             let mut cells = std::mem::take(&mut self.touched);
@@ -34,23 +35,23 @@ impl Simulation {
             scan.t1.clear();
             scan.t2.clear();
         }
-        Err(self.diverged("folded edges remain after repeated T1s; reduce dt or the motility".into()))
+        Err(self.diverged(Divergence::FoldsRemain))
     }
 
     /// T1 and T2 on the flagged candidates, in sorted stable-id order. Returns whether the mesh changed.
     /// T1 (or a corner merge) on the edge between stable ids `e`. `Ok(changed)`; an `Err`
     /// only for a fold that could not be resolved (ordinary refusals are counted).
-    pub(super) fn t1_on(&mut self, e: (u64, u64), is_fold: bool) -> std::result::Result<bool, String> {
+    pub(super) fn t1_on(&mut self, e: (u64, u64), is_fold: bool) -> std::result::Result<bool, Rejected> {
         let (ia, ib) = e;
         let (Some(a), Some(b)) = (self.slot_of(ia), self.slot_of(ib)) else { return Ok(false) };
         if self.clamped.contains(&ia) || self.clamped.contains(&ib) {
-            return if is_fold { Err("clamped vertices".into()) } else { Ok(false) };
+            return if is_fold { Err(Rejected::Clamped) } else { Ok(false) };
         }
         // An earlier change this step may have moved or reconnected these vertices.
         if !self.mesh.neighbours(a).contains(&b) || (!is_fold && self.mesh.delta(a as usize, b as usize).norm() >= self.cfg.t1_length) {
             return Ok(false);
         }
-        let boundary = self.mesh.space.is_none() && (self.mesh.is_boundary_vertex(a) || self.mesh.is_boundary_vertex(b));
+        let boundary = self.mesh.periodic_box().is_none() && (self.mesh.is_boundary_vertex(a) || self.mesh.is_boundary_vertex(b));
         // A 2-fold corner of the free boundary has no junction to exchange: it merges.
         let corner = [(a, b), (b, a)]
             .into_iter()
@@ -115,7 +116,7 @@ impl Simulation {
         };
         match result {
             Ok(()) => Ok(true),
-            Err(why) if is_fold => Err(format!("{why:?}")),
+            Err(why) if is_fold => Err(why),
             Err(_) => {
                 self.counters.t1_rejected += 1;
                 Ok(false)
@@ -169,7 +170,7 @@ impl Simulation {
         folded.dedup();
         if self.cfg.t1_length == 0.0 {
             if let Some(&(ia, ib)) = folded.first() {
-                return Err(self.diverged(format!("edge ({ia}, {ib}) folded over with T1 disabled; reduce dt or the motility")));
+                return Err(self.diverged(Divergence::FoldWithT1Disabled { edge: (ia, ib) }));
             }
         } else if !(scan.t1.is_empty() && folded.is_empty()) {
             let mut edges = folded.clone();
@@ -209,7 +210,7 @@ impl Simulation {
                     for ((ia, ib), why) in std::mem::take(&mut pending) {
                         let span = spans.get(&(ia, ib)).cloned().unwrap_or_else(|| vec![ia, ib]);
                         if !self.revert_move(&span) {
-                            return Err(self.diverged(format!("edge ({ia}, {ib}) folded over and the T1 that would resolve it was refused ({why}); reduce dt or the motility")));
+                            return Err(self.diverged(Divergence::FoldRefused { edge: (ia, ib), why }));
                         }
                         changed = true;
                         self.counters.folds_reverted += 1;

@@ -1,3 +1,8 @@
+//! What returns a failed move or step to its start: a move's undo log (the positions before
+//! it, the rings and cell lists its topology changes overwrote, a whole copy only from the
+//! first change that shifts slots), the step's snapshot, and the fold guard's local undo of a
+//! move around a crossing. Writes the mesh only through its undo API.
+
 use super::*;
 
 /// What undoes a move while its topology changes are made: the positions before it (by slot), the
@@ -19,16 +24,21 @@ pub(super) enum Undone {
 }
 
 impl MoveUndo {
+    /// The undo of a move whose input positions are `pos` (by slot), before any change.
+    pub(super) fn new(pos: Vec<Vec2>) -> Self {
+        Self { pos, log: Vec::new(), copy: None }
+    }
+
     /// Put back the logged rings and cell lists (latest first) and the positions before the
     /// move; the mesh's positions take their place in `self.pos`.
     pub(super) fn restore(&mut self, mesh: &mut Mesh) {
         for entry in self.log.drain(..).rev() {
             match entry {
-                Undone::Ring(c, ring) => mesh.cells[c as usize] = ring,
-                Undone::Cells(v, cells) => mesh.vcells[v as usize] = cells,
+                Undone::Ring(c, ring) => mesh.restore_ring(c, ring),
+                Undone::Cells(v, cells) => mesh.restore_vertex_cells(v, cells),
             }
         }
-        std::mem::swap(&mut mesh.pos, &mut self.pos);
+        mesh.swap_positions(&mut self.pos);
     }
 }
 
@@ -46,6 +56,36 @@ pub(super) struct Snapshot {
 }
 
 impl Simulation {
+    /// A move and its topology changes are kept: the undo's buffers go back to the kernel.
+    pub(super) fn keep_move(&mut self, undo: MoveUndo) {
+        self.kernel.trial = undo.pos; // the next move's output
+        self.kernel.trial.resize(self.mesh.n_vertices(), Vec2::zeros());
+        if let Some((copy, _)) = undo.copy {
+            self.spare = Some(copy);
+        }
+    }
+
+    /// A move's topology changes failed: the mesh, box, counters (but the cost of the attempt)
+    /// and events as before the move, `counters` and `n_events` being those of then.
+    pub(super) fn undo_move(&mut self, mut undo: MoveUndo, box_before: Option<PeriodicBox>, counters: Counters, n_events: usize) {
+        if let Some((copy, logged)) = undo.copy.take() {
+            let after = std::mem::replace(&mut self.mesh, copy.into_mesh());
+            self.spare = Some(MeshCopy::from_mesh(after));
+            undo.log.truncate(logged);
+        }
+        undo.restore(&mut self.mesh);
+        self.kernel.trial = undo.pos;
+        self.mesh.set_box_unchecked(box_before);
+        let c = self.counters;
+        // The cost of the failed attempt stays counted.
+        self.counters =
+            Counters { substeps: c.substeps, newton_iterations: c.newton_iterations, linear_iterations: c.linear_iterations, ..counters };
+        self.events.truncate(n_events);
+        self.touched.clear();
+        self.slots_shifted = false;
+        self.compile();
+    }
+
     /// What [`Self::roll_back`] needs to return to the current state.
     #[cfg(test)]
     pub(super) fn snapshot(&self) -> Snapshot {
@@ -113,9 +153,9 @@ impl Simulation {
             slots.dedup();
             let old: Option<Vec<Vec2>> = slots.iter().map(|&s| before(s, self.mesh.vertex_ids()[s as usize])).collect();
             let Some(old) = old else { return false };
-            let now: Vec<Vec2> = slots.iter().map(|&s| self.mesh.pos[s as usize]).collect();
+            let now: Vec<Vec2> = slots.iter().map(|&s| self.mesh.positions()[s as usize]).collect();
             for (&s, p) in slots.iter().zip(old) {
-                self.mesh.pos[s as usize] = p;
+                self.mesh.move_vertex(s, p);
             }
             let mut cells: Vec<u32> = slots.iter().flat_map(|&s| self.mesh.vertex_cells(s as usize).to_vec()).collect();
             cells.sort_unstable();
@@ -125,7 +165,7 @@ impl Simulation {
                 return true;
             }
             for (&s, p) in slots.iter().zip(now) {
-                self.mesh.pos[s as usize] = p;
+                self.mesh.move_vertex(s, p);
             }
             let ring: Vec<u32> = slots.iter().flat_map(|&s| self.mesh.neighbours(s)).collect();
             slots.extend(ring);
@@ -139,8 +179,8 @@ impl Simulation {
         let Some(undo) = self.undo.as_mut() else { return };
         let m = &self.mesh;
         for v in [a, b] {
-            undo.log.push(Undone::Cells(v, m.vcells[v as usize].clone()));
-            undo.log.extend(m.vcells[v as usize].iter().map(|&c| Undone::Ring(c, m.cells[c as usize].clone())));
+            undo.log.push(Undone::Cells(v, m.vertex_cells(v as usize).into()));
+            undo.log.extend(m.vertex_cells(v as usize).iter().map(|&c| Undone::Ring(c, m.cells()[c as usize].clone())));
         }
     }
 

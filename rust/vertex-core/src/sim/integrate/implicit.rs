@@ -27,6 +27,7 @@
 
 use rayon::prelude::*;
 
+use crate::error::ImplicitFailure;
 use crate::sim::*;
 use crate::geometry::{Space, Vec2};
 use crate::model::{Model, cell_corner_force_jvp};
@@ -123,7 +124,7 @@ impl<S: Space> Problem<'_, S> {
         let d = if use_trial { &w.trial } else { &w.d };
         let (space, base) = (self.space, &w.base);
         w.p.par_iter_mut().enumerate().for_each(|(v, p)| *p = space.wrap(base[v] + d[v]));
-        let scan = Simulation::cell_pass(self.space, self.model, k, &w.p, 0.0, 0.0);
+        let scan = cell_pass(self.space, self.model, k, &w.p, 0.0, 0.0);
         if scan.inverted.is_some() {
             return None;
         }
@@ -279,7 +280,7 @@ pub(in crate::sim) fn solve<S: Space>(
     pos: &[Vec2],
     ctx: &VertexCtx<'_>,
     counters: &mut Counters,
-) -> std::result::Result<(), String> {
+) -> std::result::Result<(), ImplicitFailure> {
     let mut w = std::mem::take(&mut k.implicit);
     let out = solve_with(space, model, tol_rel, k, &mut w, pos, ctx, counters);
     k.implicit = w;
@@ -296,7 +297,7 @@ fn solve_with<S: Space>(
     pos: &[Vec2],
     ctx: &VertexCtx<'_>,
     counters: &mut Counters,
-) -> std::result::Result<(), String> {
+) -> std::result::Result<(), ImplicitFailure> {
     let n = pos.len();
     let h = ctx.dt / ctx.eta;
     for buf in [&mut w.base, &mut w.d, &mut w.p, &mut w.r, &mut w.trial, &mut w.rhs, &mut w.p_ok, &mut w.r_ok] {
@@ -313,7 +314,7 @@ fn solve_with<S: Space>(
     w.d.par_iter_mut().enumerate().for_each(|(v, d)| *d = if free[v] { g.force(pos, v) * h } else { Vec2::zeros() });
     let f_scale = norm_inf(&w.d) / h;
     if !f_scale.is_finite() {
-        return Err("non-finite force at the start of the implicit step".into());
+        return Err(ImplicitFailure::NonFiniteForce);
     }
     let tol = tol_rel * h * f_scale.max(force_scale(model));
     let problem = Problem { space, model, h, ctx };
@@ -338,15 +339,12 @@ fn solve_with<S: Space>(
         }
     }
     let Some(mut cur) = norms else {
-        return Err("the implicit step's starting point inverts a cell; reduce dt or the motility".into());
+        return Err(ImplicitFailure::StartInverts);
     };
     let mut iterations = 0;
     while cur.inf > tol {
         if iterations == MAX_NEWTON {
-            return Err(format!(
-                "the implicit solve did not converge in {MAX_NEWTON} Newton iterations (‖R‖∞ = {:.2e}, tolerance {tol:.2e}); reduce dt",
-                cur.inf
-            ));
+            return Err(ImplicitFailure::NotConverged { iterations: MAX_NEWTON, residual: cur.inf, tolerance: tol });
         }
         iterations += 1;
         counters.newton_iterations += 1;
@@ -371,7 +369,7 @@ fn solve_with<S: Space>(
             alpha *= 0.5;
         }
         let Some(next) = accepted else {
-            return Err(format!("the implicit Newton step made no progress (‖R‖∞ = {:.2e}, tolerance {tol:.2e}); reduce dt", cur.inf));
+            return Err(ImplicitFailure::NoProgress { residual: cur.inf, tolerance: tol });
         };
         std::mem::swap(&mut w.d, &mut w.trial);
         cur = next;

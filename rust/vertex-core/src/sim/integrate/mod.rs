@@ -1,7 +1,69 @@
+//! The vertex update and the integrators. Every integrator advances through one narrow
+//! interface, [`advance`]: from the positions `pos` (whose corner forces the kernel holds) to
+//! new positions in `k.trial`, over the interval and with the noise and drive of a
+//! [`VertexCtx`]; it touches no mesh, counters but its own, or topology.
+//!
+//! - Euler–Maruyama: `r' = r + dt F(r)/η + sqrt(2 M dt/η) ξ` ([`euler`], fused with the cell
+//!   pass at the new positions).
+//! - Leimkuhler–Matthews: Euler's move with the noise `(ξ_n + ξ_{n+1})/2`
+//!   ([`VertexCtx::noise`] with a second key; [`euler`]'s move).
+//! - Heun: `r* = r + dt F(r)/η + ξ`, `r' = r + dt (F(r) + F(r*))/(2η) + ξ` ([`heun`]).
+//! - Implicit (backward Euler on the deterministic part): `r' = r + dt F(r')/η + ξ`, by
+//!   Newton–Krylov ([`implicit`]).
+
 mod euler;
-pub(crate) mod implicit;
+mod heun;
+pub(in crate::sim) mod implicit;
 
 use super::*;
+use crate::error::ImplicitFailure;
+
+/// Why an integrator's move failed (slots; the caller names them by id).
+pub(in crate::sim) enum MoveFailure {
+    /// A vertex slot moved to a non-finite position.
+    NonFinite(usize),
+    /// A cell slot inverts at Heun's predictor, with its area.
+    PredictorInverted(usize, f64),
+    /// The implicit solve failed.
+    Implicit(ImplicitFailure),
+}
+
+/// One move of `integrator` from `pos` into `k.trial`. The Euler moves return the cell pass
+/// at the new positions (fused with the move); the others leave it to the caller. On failure
+/// `k.fresh` says whether the kernel's corner forces are still those at `pos`.
+#[allow(clippy::too_many_arguments)]
+pub(in crate::sim) fn advance<S: Space>(
+    integrator: Integrator,
+    space: S,
+    model: &Model,
+    cfg: &SimConfig,
+    k: &mut Kernel,
+    pos: &[Vec2],
+    ctx: &VertexCtx<'_>,
+    counters: &mut Counters,
+) -> std::result::Result<Option<CellScan>, MoveFailure> {
+    let bad = match integrator {
+        Integrator::Euler | Integrator::LeimkuhlerMatthews => {
+            let (bad, scan) = euler::fused_move(space, model, k, pos, ctx, cfg.t1_length, cfg.t2_area);
+            match bad {
+                None => return Ok(Some(scan)),
+                bad => bad,
+            }
+        }
+        Integrator::Heun => heun::move_heun(space, model, k, pos, ctx)?,
+        Integrator::Implicit => {
+            implicit::solve(space, model, cfg.implicit_tol, k, pos, ctx, counters).map_err(|e| {
+                k.fresh = false; // the corner forces are those of the last iterate
+                MoveFailure::Implicit(e)
+            })?;
+            None
+        }
+    };
+    match bad {
+        Some(v) => Err(MoveFailure::NonFinite(v)),
+        None => Ok(None),
+    }
+}
 
 /// A dyadic part of a step: node `index` at halving `level`, covering
 /// `[index, index + 1] / 2^level` of the step.
@@ -44,7 +106,26 @@ pub(in crate::sim) struct VertexCtx<'a> {
     pub(in crate::sim) ids: &'a [u64],
 }
 
-impl VertexCtx<'_> {
+impl<'a> VertexCtx<'a> {
+    /// The context of step `step`'s move over `iv`, driven by `drive`; `clamp_ref` the
+    /// clamped vertices' reference positions (by slot), `ids` the vertex ids by slot.
+    pub(in crate::sim) fn new(cfg: &SimConfig, step: u64, iv: Interval, drive: &Drive<'a>, clamp_ref: &'a [Vec2], ids: &'a [u64]) -> Self {
+        Self {
+            key: StepKey::new(cfg.seed, step, Stream::VertexNoise),
+            bridge: StepKey::new(cfg.seed, step, Stream::Bridge),
+            next_key: (cfg.integrator == Integrator::LeimkuhlerMatthews).then(|| StepKey::new(cfg.seed, step + 1, Stream::VertexNoise)),
+            iv,
+            stream: drive.stream,
+            clamp_shift: drive.clamp_shift,
+            clamp_ref,
+            dt: cfg.dt * iv.length(),
+            eta: cfg.eta,
+            body: drive.body,
+            lab: drive.lab,
+            ids,
+        }
+    }
+
     /// Noise displacement of vertex `id` over the interval, in units of the whole step's
     /// amplitude `sqrt(2 M dt / η)`: the step's draw `ξ`, split along the interval's path of
     /// halvings by a Brownian bridge — a half of an interval of length `h` with increment
