@@ -486,6 +486,25 @@ impl Mesh {
         })
     }
 
+    /// Whether the edge `a → b` of a cell lies on the free boundary: no cell holds `b → a`.
+    /// The one rule of what the free boundary is.
+    #[must_use]
+    pub fn is_free_edge(&self, a: u32, b: u32) -> bool {
+        self.cell_with_directed_edge(b, a).is_none()
+    }
+
+    /// The free-boundary edges of cell slot `c` as a bit mask (bit `i`: its edge `i → i+1`; a
+    /// ring has at most [`MAX_CORNERS`] = 64); 0 in a periodic box.
+    #[must_use]
+    pub fn free_edges_of(&self, c: usize) -> u64 {
+        if self.space.is_some() {
+            return 0;
+        }
+        let ring = &self.cells[c];
+        let n = ring.len();
+        (0..n.min(64)).filter(|&i| self.is_free_edge(ring[i], ring[(i + 1) % n])).fold(0, |mask, i| mask | 1 << i)
+    }
+
     /// Undirected edges `(a, b)` with `a < b` (slots), each once, in a fixed order.
     #[must_use]
     pub fn edges(&self) -> Vec<(u32, u32)> {
@@ -677,7 +696,7 @@ impl Mesh {
                 let ring = &self.cells[c as usize];
                 let i = ring.iter().position(|&x| x == u)?;
                 let v = ring[(i + 1) % ring.len()];
-                self.cell_with_directed_edge(v, u).is_none().then_some(v)
+                self.is_free_edge(u, v).then_some(v)
             })
         };
         let mut seen = vec![false; on_boundary.len()];

@@ -167,7 +167,7 @@ pub fn boundary_edges(mesh: &Mesh) -> Vec<(u32, u32, u32)> {
         let n = ring.len();
         for i in 0..n {
             let (a, b) = (ring[i], ring[(i + 1) % n]);
-            if mesh.cell_with_directed_edge(b, a).is_none() {
+            if mesh.is_free_edge(a, b) {
                 out.push((c as u32, a, b));
             }
         }

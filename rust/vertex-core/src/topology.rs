@@ -178,17 +178,17 @@ fn boundary_t1_crosses(mesh: &Mesh, cells: &[u32]) -> bool {
     if mesh.periodic_box().is_some() {
         return false;
     }
-    let on_boundary = cells.iter().any(|&c| {
-        let ring = &mesh.cells[c as usize];
-        let n = ring.len();
-        (0..n).any(|i| mesh.cell_with_directed_edge(ring[(i + 1) % n], ring[i]).is_none())
-    });
+    let on_boundary = cells.iter().any(|&c| mesh.free_edges_of(c as usize) != 0);
     on_boundary && boundary_crosses_far(mesh, BOUNDARY_NEAR)
 }
 
+/// Folds of the free boundary span at most this many edges: the step's boundary fold test
+/// looks for crossings of edges up to this far apart along a loop.
+pub(crate) const BOUNDARY_FOLD_WINDOW: usize = 4;
+
 /// Boundary edges within this many places of each other on their loop are left to the
-/// fold guard (the step's boundary fold test spans 4 edges; its global test ignores 5).
-pub(crate) const BOUNDARY_NEAR: usize = 5;
+/// fold guard; the global tests (the step's and a T1's) look for crossings farther apart.
+pub(crate) const BOUNDARY_NEAR: usize = BOUNDARY_FOLD_WINDOW + 1;
 
 /// Whether two free-boundary edges more than `near` places apart on their loop (or on
 /// different loops) cross. O(N).
@@ -352,7 +352,7 @@ pub fn merge_corner(mesh: &mut Mesh, a: u32, b: u32) -> Result<(), Rejected> {
 pub fn detach_cell(mesh: &mut Mesh, c: usize) -> Result<(), Rejected> {
     let ring = mesh.cells[c].clone();
     let n = ring.len();
-    let shared = (0..n).filter(|&i| mesh.cell_with_directed_edge(ring[(i + 1) % n], ring[i]).is_some()).count();
+    let shared = n - mesh.free_edges_of(c).count_ones() as usize;
     if shared != 1 || mesh.cells.len() < 2 {
         return Err(Rejected::Degenerate);
     }

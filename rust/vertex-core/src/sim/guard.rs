@@ -1,5 +1,6 @@
 use super::*;
 use crate::error::Divergence;
+use crate::topology::{BOUNDARY_FOLD_WINDOW, BOUNDARY_NEAR, boundary_crossing_far};
 
 /// Two non-adjacent edges `(i, j)` (edge `i` is `r[i] → r[i+1]`) of ring `r` that meet, if any.
 pub(super) fn ring_crossing(r: &[Vec2]) -> Option<(usize, usize)> {
@@ -92,18 +93,6 @@ pub(super) fn boundary_folds(r: &[Vec2], mut found: impl FnMut(usize, usize, usi
     }
 }
 
-pub(super) const BOUNDARY_FOLD_WINDOW: usize = 4;
-
-/// Whether boundary edges `p` and `q` lie within `window` edges of each other on a loop
-/// (then a boundary fold handles their crossing).
-pub(super) fn edges_near_on_loop(loops: &[Vec<u32>], p: (u32, u32), q: (u32, u32), window: usize) -> bool {
-    loops.iter().any(|lp| {
-        let n = lp.len();
-        let (Some(i), Some(j)) = (lp.iter().position(|&v| v == p.0), lp.iter().position(|&v| v == q.0)) else { return false };
-        let d = i.abs_diff(j);
-        d.min(n - d) <= window
-    })
-}
 
 impl Simulation {
     /// Add the folds along the free boundary; a divergence if a cell is inverted.
@@ -124,12 +113,8 @@ impl Simulation {
         // The free boundary must not cross itself anywhere (contacts beyond the fold window
         // make the move fail, so it is retaken in halves or rejected).
         if !self.kernel.boundary_loops.is_empty() {
-            let edges: Vec<(u32, u32)> =
-                self.kernel.boundary_loops.iter().flat_map(|lp| (0..lp.len()).map(move |i| (lp[i], lp[(i + 1) % lp.len()]))).collect();
             // Look past near crossings (folds) so that they cannot hide a far one.
-            let (loops, seg) = (&self.kernel.boundary_loops, &edges);
-            let far = |i: usize, j: usize| !edges_near_on_loop(loops, seg[i], seg[j], BOUNDARY_FOLD_WINDOW + 1);
-            if let Some((p, q)) = crate::mesh::crossing_edges_where(self.mesh.positions(), &edges, far) {
+            if let Some((p, q)) = boundary_crossing_far(self.mesh.positions(), &self.kernel.boundary_loops, BOUNDARY_NEAR) {
                 let ids = self.mesh.vertex_ids();
                 let id = |e: (u32, u32)| (ids[e.0 as usize], ids[e.1 as usize]);
                 self.kernel.fresh = false;

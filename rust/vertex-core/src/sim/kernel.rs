@@ -117,7 +117,7 @@ impl Simulation {
             }
             k.cell_vtx[start..start + ring.len()].copy_from_slice(ring);
             k.cell_len[c] = ring.len() as u32;
-            k.cell_bnd[c] = boundary_mask(m, c);
+            k.cell_bnd[c] = m.free_edges_of(c);
             locate_ring(k, c);
         }
         let mut verts: Vec<u32> = cells.iter().flat_map(|&c| m.cells()[c as usize].iter().copied()).collect();
@@ -166,7 +166,7 @@ impl Simulation {
             k.cell_off.push(k.cell_vtx.len());
         }
         k.cell_len = m.cells().iter().map(|r| r.len() as u32).collect();
-        k.cell_bnd = (0..m.n_cells()).map(|c| boundary_mask(m, c)).collect();
+        k.cell_bnd = (0..m.n_cells()).map(|c| m.free_edges_of(c)).collect();
         let nv = m.n_vertices();
         k.vtx_off.clear();
         k.vtx_off.push(0);
@@ -306,15 +306,6 @@ pub(super) fn locate_ring(k: &mut Kernel, c: usize) {
     }
 }
 
-/// Free-boundary edges of cell slot `c` as a bit mask (bit `i`: edge `i → i+1`; none in a box).
-pub(super) fn boundary_mask(m: &Mesh, c: usize) -> u64 {
-    if m.periodic_box().is_some() {
-        return 0;
-    }
-    let ring = &m.cells()[c];
-    let n = ring.len();
-    (0..n.min(64)).filter(|&i| m.cell_with_directed_edge(ring[(i + 1) % n], ring[i]).is_none()).fold(0, |mask, i| mask | 1 << i)
-}
 
 /// The per-vertex force gather over the kernel's corner forces.
 #[derive(Clone, Copy)]

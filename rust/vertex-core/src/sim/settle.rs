@@ -126,9 +126,7 @@ impl Simulation {
 
     /// Whether free-boundary cell slot `c` shares exactly one edge with other cells.
     pub(super) fn hangs_on_one_edge(&self, c: usize) -> bool {
-        let ring = &self.mesh.cells()[c];
-        let n = ring.len();
-        (0..n).filter(|&i| self.mesh.cell_with_directed_edge(ring[(i + 1) % n], ring[i]).is_some()).count() == 1
+        self.mesh.cells()[c].len() - self.mesh.free_edges_of(c).count_ones() as usize == 1
     }
 
     /// Detach cell slot `c` (see [`detach_cell`]), with its bookkeeping.
