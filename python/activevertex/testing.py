@@ -33,11 +33,34 @@ def _unwrapped_rings(tissue: Tissue) -> list[np.ndarray]:
     return out
 
 
+def _area_elasticity(model: Model, area: float, perimeter: float) -> float:
+    return model.lam * (area - model.A0) ** 2
+
+
+def _contractility(model: Model, area: float, perimeter: float) -> float:
+    return model.beta * perimeter**2
+
+
+def _line_tension(model: Model, area: float, perimeter: float) -> float:
+    return model.gamma * perimeter
+
+
+def _boundary_tension(model: Model, lengths: np.ndarray) -> float:
+    return model.boundary_tension * float(np.sum(lengths))
+
+
+#: The energy's terms, written independently of the engine (one per file of the core's
+#: ``model/terms``): cell terms of a cell's area and perimeter, and edge terms of the lengths
+#: of the free-boundary edges. A new term of the core is added here too.
+CELL_TERMS = (_area_elasticity, _contractility, _line_tension)
+EDGE_TERMS = (_boundary_tension,)
+
+
 def _cell_energy(p: np.ndarray, model: Model) -> float:
     q = np.roll(p, -1, axis=0)
     area = 0.5 * np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1])
     perim = np.sum(np.hypot(*(q - p).T))
-    return model.lam * (area - model.A0) ** 2 + model.beta * perim**2 + model.gamma * perim
+    return sum(term(model, area, perim) for term in CELL_TERMS)
 
 
 def _boundary_edges(tissue: Tissue) -> list[tuple[int, int]]:
@@ -49,7 +72,8 @@ def _boundary_edges(tissue: Tissue) -> list[tuple[int, int]]:
 
 
 def _boundary_energy(v: np.ndarray, edges: list[tuple[int, int]], model: Model) -> float:
-    return model.boundary_tension * float(sum(np.hypot(*(v[b] - v[a])) for a, b in edges))
+    lengths = np.array([np.hypot(*(v[b] - v[a])) for a, b in edges])
+    return sum(term(model, lengths) for term in EDGE_TERMS)
 
 
 def energy(tissue: Tissue, model: Model) -> float:
@@ -71,13 +95,13 @@ def finite_difference_forces(tissue: Tissue, model: Model, h: float = 1e-6) -> n
                 minus[k, a] -= h
                 f[v, a] -= (_cell_energy(plus, model) - _cell_energy(minus, model)) / (2 * h)
     v = tissue.vertices
-    for a, b in _boundary_edges(tissue):  # free tissues only; d|b − a|/da = −û
+    edges = _boundary_edges(tissue)  # free tissues only
+    for idx in {i for e in edges for i in e}:
         for k in range(2):
-            for idx in (a, b):
-                plus, minus = v.copy(), v.copy()
-                plus[idx, k] += h
-                minus[idx, k] -= h
-                f[idx, k] -= model.boundary_tension * (np.hypot(*(plus[b] - plus[a])) - np.hypot(*(minus[b] - minus[a]))) / (2 * h)
+            plus, minus = v.copy(), v.copy()
+            plus[idx, k] += h
+            minus[idx, k] -= h
+            f[idx, k] -= (_boundary_energy(plus, edges, model) - _boundary_energy(minus, edges, model)) / (2 * h)
     return f
 
 

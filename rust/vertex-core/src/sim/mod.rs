@@ -47,7 +47,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result, check, invalid};
 use crate::geometry::{PeriodicBox, Plane, Space, Vec2, segments_intersect, star_shaped};
 use crate::mesh::{Mesh, MeshCopy};
-use crate::model::{CellGeometry, Model, add_boundary_tension, cell_corner_forces, corner_forces_of};
+use crate::model::{CellGeometry, Model, cell_corner_forces, corner_forces_of};
 use crate::motility::{Field, Frame};
 use crate::rng::{StepKey, Stream};
 use crate::topology::{Rejected, apply_t1_at, apply_t2, detach_cell, locally_valid, merge_corner, star_edges_cross};

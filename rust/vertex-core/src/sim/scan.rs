@@ -4,6 +4,7 @@
 //! Writes only corner forces and scans.
 
 use super::*;
+use crate::model::terms::{EdgeTermList, EdgeTerms};
 
 /// What a cell pass found (cell and vertex slots).
 #[derive(Debug, Default)]
@@ -200,7 +201,7 @@ pub(super) fn unwrap_ring<S: Space, const N: usize>(space: S, loc: &[u32], at: &
 }
 
 /// The rest of the cell pass of one unwrapped ring, whose geometry `g` and corner forces
-/// (in `out`) are computed: the boundary tension, and the flags in `scan`.
+/// (in `out`) are computed: the edge terms of its free-boundary edges, and the flags in `scan`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(super) fn scan_ring(
@@ -215,8 +216,8 @@ pub(super) fn scan_ring(
     t2: f64,
     scan: &mut CellScan,
 ) {
-    if bnd != 0 && model.boundary_tension > 0.0 {
-        add_boundary_tension(model.boundary_tension, bnd, ring, out);
+    if bnd != 0 {
+        EdgeTerms::add_forces(model, bnd, ring, out);
     }
     #[allow(clippy::neg_cmp_op_on_partial_ord)] // also catches a NaN area
     if !(g.area > 0.0) && scan.inverted.is_none() {
