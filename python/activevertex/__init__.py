@@ -8,7 +8,7 @@
 50
 """
 
-from activevertex import analysis, ensemble, io, motility, testing, theory
+from activevertex import analysis, ensemble, io, motility, plot, testing, theory, tracking
 from activevertex._core import __version__
 from activevertex.exceptions import ActiveVertexError, InvalidMeshError, SimulationDivergedError
 from activevertex.model import Model
@@ -27,6 +27,8 @@ __all__ = [
     "ensemble",
     "io",
     "motility",
+    "plot",
     "testing",
     "theory",
+    "tracking",
 ]

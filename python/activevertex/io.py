@@ -1,4 +1,6 @@
-r"""Files: HDF5 trajectories and checkpoints, VTK frames for ParaView, movies.
+r"""Files: HDF5 trajectories and checkpoints, VTK frames and time series for ParaView, movies.
+
+Tracked (unwrapped) cell centroids from a trajectory file: :func:`activevertex.tracking.read_tracks`.
 
 Every file is written to a temporary file in the same directory and moved into place with
 ``os.replace``, so a reader sees either the previous complete file or the new complete one,
@@ -102,6 +104,7 @@ __all__ = [
     "run_with_checkpoints",
     "save_checkpoint",
     "to_vtk",
+    "to_vtk_series",
     "write_movie",
 ]
 
@@ -820,29 +823,6 @@ def run_with_checkpoints(sim: Simulation, duration: float, path: str | os.PathLi
 
 
 # ---- VTK and movies ---------------------------------------------------------------------------
-def _unwrapped_polygons(t: Tissue) -> list[np.ndarray]:
-    """Each cell's ring as an array of positions, unwrapped across the periodic box."""
-    v = t.vertices
-    rings = t.cells
-    if t.box is None:
-        return [v[r] for r in rings]
-    lx, ly, tilt = t.box
-    out = []
-    for r in rings:
-        p = v[r]
-        # Step around the ring so consecutive vertices are nearest images of each other.
-        q = np.empty_like(p)
-        q[0] = p[0]
-        for i in range(1, len(p)):
-            e = p[i] - q[i - 1]
-            k = np.round(e[1] / ly)
-            e = e - (k * tilt, k * ly)
-            e[0] -= np.round(e[0] / lx) * lx
-            q[i] = q[i - 1] + e
-        out.append(q)
-    return out
-
-
 def to_vtk(tissue: Tissue, path: str | os.PathLike[str], cell_data: Mapping[str, Any] | None = None) -> None:
     """Write one frame for ParaView through meshio (format from the suffix; ``.vtu`` is usual).
 
@@ -869,7 +849,7 @@ def to_vtk(tissue: Tissue, path: str | os.PathLike[str], cell_data: Mapping[str,
         pts2 = tissue.vertices
         conn = rings
     else:
-        polys = _unwrapped_polygons(tissue)
+        polys = tissue.polygons()
         pts2 = np.concatenate(polys)
         starts = np.concatenate([[0], np.cumsum([len(q) for q in polys])])
         conn = [np.arange(starts[i], starts[i + 1]) for i in range(len(polys))]
@@ -898,6 +878,41 @@ def _meshio_format(p: Path) -> str | None:
     return fmts[0]
 
 
+def to_vtk_series(trajectory: Trajectory | str | os.PathLike[str], path: str | os.PathLike[str]) -> Path:
+    """Write a trajectory as a ParaView time series: one ``.vtu`` per frame and a ``.pvd`` index.
+
+    ``path`` is the index (``run.pvd``); frame ``i`` goes to ``run/frame_<i>.vtu`` beside it,
+    written by :func:`to_vtk` with the frame's cell data (e.g. ``motility``). The index lists
+    every frame with its simulated time (``timestep``, exact) and is written last, atomically,
+    so ParaView never sees a series with missing frames. Returns the index's path.
+
+    Examples
+    --------
+    >>> avio.to_vtk_series("run.h5", "run.pvd")       # doctest: +SKIP
+    """
+    if isinstance(trajectory, (str, os.PathLike)):
+        trajectory = read_trajectory(trajectory)
+    if not isinstance(trajectory, Trajectory):
+        raise TypeError(f"trajectory must be a Trajectory or a trajectory file, got {type(trajectory).__name__}")
+    index = Path(path)
+    if index.suffix.lower() != ".pvd":
+        raise ValueError(f"path {index}: the index of a VTK time series must end in .pvd (e.g. run.pvd)")
+    folder = index.with_suffix("")
+    folder.mkdir(parents=True, exist_ok=True)
+    width = max(6, len(str(len(trajectory) - 1)))
+    entries = []
+    for i, (t, time, data) in enumerate(zip(trajectory.frames, trajectory.times, trajectory.cell_data)):
+        name = f"frame_{i:0{width}d}.vtu"
+        to_vtk(t, folder / name, cell_data=data)
+        entries.append(f'    <DataSet timestep="{float(time)!r}" group="" part="0" '
+                       f'file="{folder.name}/{name}"/>')
+    text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
+            "  <Collection>\n" + "".join(e + "\n" for e in entries) + "  </Collection>\n</VTKFile>\n")
+    with _atomic(index) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return index
+
+
 def write_movie(trajectory: Trajectory | str | os.PathLike[str] | Sequence[Tissue],
                 path: str | os.PathLike[str], *, fps: float = 10,
                 color_by: str | Callable[[Tissue], Any] | None = "motility",
@@ -912,8 +927,11 @@ def write_movie(trajectory: Trajectory | str | os.PathLike[str] | Sequence[Tissu
     with Pillow; other suffixes (``.mp4``) need ffmpeg."""
     from matplotlib import animation
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.collections import PolyCollection
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
     from matplotlib.figure import Figure
+
+    from activevertex import plot
 
     if isinstance(trajectory, (str, os.PathLike)):
         trajectory = read_trajectory(trajectory)
@@ -945,8 +963,8 @@ def write_movie(trajectory: Trajectory | str | os.PathLike[str] | Sequence[Tissu
             v = color_by(t)
         elif color_by in cdata[i]:
             v = cdata[i][color_by]
-        elif color_by in ("area", "perimeter", "shape_index"):
-            v = {"area": t.areas, "perimeter": t.perimeters, "shape_index": t.shape_index}[color_by]()
+        elif color_by in ("area", "perimeter", "shape_index", "n_sides"):
+            v = plot.cell_values(t, color_by)
         else:
             raise ValueError(f"color_by={color_by!r} is not in the frames' cell data {sorted(cdata[i])} "
                              "nor one of 'area', 'perimeter', 'shape_index'; pass one of those, a function, "
@@ -956,9 +974,9 @@ def write_movie(trajectory: Trajectory | str | os.PathLike[str] | Sequence[Tissu
             raise ValueError(f"color_by gave {v.shape} values for frame {i}; need one per cell ({t.n_cells})")
         return v
 
-    polys = [_unwrapped_polygons(t) for t in frames]
     vals = [values(i, t) for i, t in enumerate(frames)]
-    allp = np.concatenate([np.concatenate(q) for q in polys])
+    corners = [plot.box_corners(t.box) for t in frames if t.box is not None]
+    allp = np.concatenate([np.concatenate(t.polygons()) for t in frames] + corners)
     lo, hi = allp.min(axis=0), allp.max(axis=0)
     pad = 0.03 * float(max(hi - lo))
     if clim is None and vals[0] is not None:
@@ -968,23 +986,15 @@ def write_movie(trajectory: Trajectory | str | os.PathLike[str] | Sequence[Tissu
     fig = Figure(figsize=(width, max(1.5, width * aspect) + 0.6))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
-    ax.set_xlim(lo[0] - pad, hi[0] + pad)
-    ax.set_ylim(lo[1] - pad, hi[1] + pad)
-    ax.set_aspect("equal")
-    ax.set_axis_off()
-    coll = PolyCollection(polys[0], edgecolors="k", linewidths=0.4, cmap=cmap,
-                          facecolors="lightsteelblue" if vals[0] is None else None)
     if vals[0] is not None and clim is not None:  # clim is set whenever there are values
-        coll.set_array(vals[0])
-        coll.set_clim(*clim)
         label = color_by if isinstance(color_by, str) else "value"
-        fig.colorbar(coll, ax=ax, shrink=0.7, label=label)
-    ax.add_collection(coll)
-    title = ax.set_title("")
+        fig.colorbar(ScalarMappable(Normalize(*clim), cmap), ax=ax, shrink=0.7, label=label)
     with _atomic(p) as tmp, writer.saving(fig, str(tmp), dpi):
         for i in range(len(frames)):
-            coll.set_verts(polys[i])
-            if vals[i] is not None:
-                coll.set_array(vals[i])
-            title.set_text("" if times[i] is None else f"t = {times[i]:g}")
+            ax.clear()
+            plot.tissue(frames[i], ax, color_by=vals[i], cmap=cmap, clim=clim, colorbar=False)
+            ax.set_xlim(lo[0] - pad, hi[0] + pad)
+            ax.set_ylim(lo[1] - pad, hi[1] + pad)
+            ax.set_axis_off()
+            ax.set_title("" if times[i] is None else f"t = {times[i]:g}")
             writer.grab_frame()

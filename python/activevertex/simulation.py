@@ -221,6 +221,14 @@ class Simulation:
         """Motility carried by each cell (material frame), in the order of ``tissue.cells``."""
         return self._sim.cell_motilities()
 
+    def to_dataframe(self) -> Any:
+        """The current tissue's :meth:`Tissue.to_dataframe` plus a ``motility`` column (energy
+        units), from :meth:`cell_motilities`. Needs pandas (``pip install
+        "activevertex[dataframe]"``)."""
+        df = self.tissue.to_dataframe()
+        df["motility"] = self.cell_motilities()
+        return df
+
     def energy(self) -> float:
         """Energy of the current state."""
         return self.model.energy(self.tissue)

@@ -14,25 +14,6 @@ from activevertex.model import Model
 from activevertex.tissue import Tissue
 
 
-def _unwrapped_rings(tissue: Tissue) -> list[np.ndarray]:
-    """Each cell's ring of coordinates with consecutive vertices as minimum images."""
-    v = tissue.vertices
-    box = tissue.box
-    out = []
-    for ring in tissue.cells:
-        p = v[ring]
-        if box is not None:
-            lx, ly, tilt = box
-            d = np.diff(p, axis=0)
-            n2 = np.round(d[:, 1] / ly)
-            d[:, 0] -= n2 * tilt
-            d[:, 1] -= n2 * ly
-            d[:, 0] -= np.round(d[:, 0] / lx) * lx
-            p = np.vstack([p[:1], p[0] + np.cumsum(d, axis=0)])
-        out.append(p)
-    return out
-
-
 def _cell_energy(p: np.ndarray, model: Model) -> float:
     q = np.roll(p, -1, axis=0)
     area = 0.5 * np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1])
@@ -54,13 +35,13 @@ def _boundary_energy(v: np.ndarray, edges: list[tuple[int, int]], model: Model) 
 
 def energy(tissue: Tissue, model: Model) -> float:
     """Energy ``U`` computed in NumPy (independent of the engine)."""
-    cells = sum(_cell_energy(p, model) for p in _unwrapped_rings(tissue))
+    cells = sum(_cell_energy(p, model) for p in tissue.polygons(into_box=False))
     return float(cells + _boundary_energy(tissue.vertices, _boundary_edges(tissue), model))
 
 
 def finite_difference_forces(tissue: Tissue, model: Model, h: float = 1e-6) -> np.ndarray:
     """``−∂U/∂r_v`` by central differences, ``(Nv, 2)``; only the cells of each vertex are re-evaluated."""
-    rings = _unwrapped_rings(tissue)
+    rings = tissue.polygons(into_box=False)
     cells = tissue.cells
     f = np.zeros((tissue.n_vertices, 2))
     for ring, p in zip(cells, rings):
@@ -84,7 +65,7 @@ def finite_difference_forces(tissue: Tissue, model: Model, h: float = 1e-6) -> n
 def finite_difference_stress(tissue: Tissue, model: Model, h: float = 1e-6) -> np.ndarray:
     r""":math:`\sigma_{ij} = (1/A)\, \partial U / \partial F_{ij}` at ``F = I`` by central differences of
     the affine map ``r → F r``; ``A`` is the box area (periodic) or the total cell area (free)."""
-    rings = _unwrapped_rings(tissue)
+    rings = tissue.polygons(into_box=False)
     area = tissue.box[0] * tissue.box[1] if tissue.box is not None else float(tissue.areas().sum())
     s = np.zeros((2, 2))
     for i in range(2):

@@ -201,6 +201,115 @@ class Tissue:
         """Cell shape index ``P_c / sqrt(A_c)``."""
         return self.perimeters() / np.sqrt(self.areas())
 
+    def polygons(self, *, into_box: bool = True) -> list[np.ndarray]:
+        """Each cell's ring of positions, unwrapped: a polygon that is not split by the box.
+
+        In a periodic tissue consecutive vertices of a ring are taken as minimum images of
+        each other (the rule the engine uses), so each polygon has the cell's area and
+        perimeter and no edge longer than half the box. This is the one place polygons are
+        unwrapped: :func:`activevertex.plot.tissue`, the movie and VTK writers use it.
+
+        Parameters
+        ----------
+        into_box : bool
+            Periodic tissues only: move each polygon by a lattice vector of the box so that
+            its area centroid lies in the box (where :meth:`centroids` puts it). Else a
+            polygon starts at its first vertex, which lies in the box.
+
+        Returns
+        -------
+        list of ndarray
+            One ``(n_sides, 2)`` array per cell, in the order of :attr:`cells` [length].
+        """
+        v = self.vertices
+        box = self.box
+        out = []
+        for ring in self.cells:
+            p = v[ring]
+            if box is not None:
+                lx, ly, tilt = box
+                d = np.diff(p, axis=0)
+                n2 = np.round(d[:, 1] / ly)
+                d[:, 0] -= n2 * tilt
+                d[:, 1] -= n2 * ly
+                d[:, 0] -= np.round(d[:, 0] / lx) * lx
+                p = np.vstack([p[:1], p[0] + np.cumsum(d, axis=0)])
+                if into_box:
+                    c = _polygon_centroid(p)
+                    k2 = np.floor(c[1] / ly)
+                    k1 = np.floor((c[0] - k2 * tilt - (c[1] - k2 * ly) * tilt / ly) / lx)
+                    p = p - (k1 * lx + k2 * tilt, k2 * ly)
+            out.append(p)
+        return out
+
+    @property
+    def edges(self) -> np.ndarray:
+        """Every edge once, with the cells on either side: a fresh ``(n_edges, 4)`` int64 array.
+
+        Columns ``v0, v1, left, right``: ``v0``, ``v1`` index :attr:`vertices` (as the
+        rings of :attr:`cells` do), and the edge runs from ``v0`` to ``v1`` counter-clockwise
+        around cell ``left`` (which lies on its left) and clockwise around cell ``right``
+        (on its right); ``right`` is −1 on the free boundary. Cells are indices into
+        :attr:`cells`. An edge between two cells is listed with ``left < right``; rows follow
+        the cells' order and, within a cell, its ring. Euler's relation holds:
+        ``n_vertices − n_edges + n_cells`` is 1 for a free tissue (a disc) and 0 for a
+        periodic one (a torus).
+
+        Examples
+        --------
+        >>> import activevertex as av
+        >>> e = av.Tissue.hexagonal(3, 3).edges
+        >>> e.shape[1], int((e[:, 3] == -1).sum()) > 0
+        (4, True)
+        """
+        off, idx = self.cells_csr
+        directed: dict[tuple[int, int], int] = {}
+        rows: list[tuple[int, int, int]] = []
+        for c in range(len(off) - 1):
+            ring = idx[off[c]:off[c + 1]].tolist()
+            for a, b in zip(ring, ring[1:] + ring[:1]):
+                directed[(a, b)] = c
+                rows.append((a, b, c))
+        out = []
+        for a, b, c in rows:
+            d = directed.get((b, a), -1)
+            if d == -1 or d > c or (d == c and a < b):
+                out.append((a, b, c, d))
+        return np.array(out, dtype=np.int64).reshape(-1, 4)
+
+    @property
+    def neighbours(self) -> np.ndarray:
+        """Pairs of cells that share at least one edge: a fresh ``(n_pairs, 2)`` int64 array.
+
+        Each pair once, as ``(i, j)`` with ``i < j`` (indices into :attr:`cells`), rows sorted.
+        Both directions: ``np.vstack([n, n[:, ::-1]])``.
+        """
+        e = self.edges
+        inner = e[(e[:, 3] >= 0) & (e[:, 2] != e[:, 3])]
+        pairs = np.sort(inner[:, 2:4], axis=1)
+        return np.unique(pairs, axis=0).reshape(-1, 2).astype(np.int64)
+
+    def to_dataframe(self) -> Any:
+        """One row per cell, in the order of :attr:`cells`, as a pandas DataFrame.
+
+        Columns: ``id`` (stable cell id), ``area`` [length²], ``perimeter`` [length],
+        ``shape_index`` (``P / sqrt(A)``), ``n_sides``, ``x``, ``y`` (area centroid, in the box
+        if periodic) [length]. Needs pandas (``pip install "activevertex[dataframe]"``).
+
+        Examples
+        --------
+        >>> import activevertex as av
+        >>> df = av.Tissue.hexagonal(3, 3).to_dataframe()    # doctest: +SKIP
+        >>> list(df.columns)                                    # doctest: +SKIP
+        ['id', 'area', 'perimeter', 'shape_index', 'n_sides', 'x', 'y']
+        """
+        pd = _need_pandas("Tissue.to_dataframe")
+        off, _ = self.cells_csr
+        c = self.centroids()
+        return pd.DataFrame({"id": self.cell_ids, "area": self.areas(), "perimeter": self.perimeters(),
+                             "shape_index": self.shape_index(), "n_sides": np.diff(off), "x": c[:, 0],
+                             "y": c[:, 1]})
+
     def boundary_vertices(self) -> np.ndarray:
         """Boolean mask of vertices on the free boundary."""
         return self._mesh.boundary_vertices()
@@ -234,6 +343,15 @@ class Tissue:
     def __repr__(self) -> str:
         kind = f"periodic box {self.box}" if self.periodic else "free boundary"
         return f"<Tissue: {self.n_cells} cells, {self.n_vertices} vertices, {kind}>"
+
+
+def _need_pandas(what: str) -> Any:
+    try:
+        import pandas
+    except ImportError:
+        raise ImportError(f"{what} needs pandas, an optional dependency: pip install "
+                          "\"activevertex[dataframe]\" (or pip install pandas)") from None
+    return pandas
 
 
 def _disc_patch(rings: list[np.ndarray], selected: np.ndarray) -> set[int]:

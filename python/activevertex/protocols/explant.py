@@ -142,6 +142,7 @@ from activevertex.motility import ExponentialGradient
 from activevertex.protocols._runner import RecordedRun
 from activevertex.protocols._stats import mean_err
 from activevertex.tissue import Tissue
+from activevertex.tracking import CentroidTracker
 
 __all__ = [
     "EXPLANT_MODEL",
@@ -970,12 +971,8 @@ def record_bulk(
             if s["equilibrate"] > 0 and run.advance(_steps(s["equilibrate"], dt, "equilibrate")) is None:
                 runs.append(run.log.to_dict())
                 continue
-            ids = {int(c): k for k, c in enumerate(tissue.cell_ids)}
-            t = run.tissue
-            prev = np.full((tissue.n_cells, 2), np.nan)
-            prev[[ids[int(c)] for c in t.cell_ids]] = t.centroids()
-            unwrapped = prev.copy()
-            P[j, 0] = unwrapped
+            tracker = CentroidTracker(run.tissue, ids=tissue.cell_ids)
+            P[j, 0] = tracker.pos
             t1_start = run.t1_count
             bar = _progress.bar(n_samples, f"bulk M={m:g}", unit="sample")
             for k in range(n_samples):
@@ -985,13 +982,7 @@ def record_bulk(
                 t = run.tissue
                 S[j, k] = model.stress(t)[0, 1]
                 if (k + 1) % every == 0:
-                    cur = np.full_like(prev, np.nan)
-                    cur[[ids[int(c)] for c in t.cell_ids]] = t.centroids()
-                    d = cur - prev
-                    d -= np.round(d / box) * box  # minimum image between frames
-                    unwrapped = unwrapped + d
-                    prev = cur
-                    P[j, (k + 1) // every] = unwrapped
+                    P[j, (k + 1) // every] = tracker.update(t)
             t1[i, j] = run.t1_count - t1_start
             runs.append(run.log.to_dict())
         positions.append(P)

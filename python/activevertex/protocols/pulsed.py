@@ -62,6 +62,7 @@ from activevertex.model import Model
 from activevertex.protocols._stats import mean_err
 from activevertex.simulation import Simulation
 from activevertex.tissue import Tissue
+from activevertex.tracking import CentroidTracker
 
 __all__ = ["F0", "PULSED_SETTINGS", "TAU_OFF", "TAU_ON", "BulkRotation", "PulsedForcing", "bulk_rotation",
            "pulsed_forcing", "pulsed_tissue"]
@@ -85,34 +86,8 @@ def pulsed_tissue(n_cells: int, aspect: float, seed: int = 0) -> Tissue:
 # ------------------------------------------------------------------------------------------
 
 
-class _Tracker:
-    """Unwrapped cell centres by stable id, from minimum-image increments between records."""
-
-    def __init__(self, tissue: Tissue):
-        self.ids = np.asarray(tissue.cell_ids)
-        self.ref = tissue.centroids()
-        self.box = tissue.box
-        self.last = self.ref.copy()
-        self.pos = self.ref.copy()
-
-    def update(self, tissue: Tissue) -> np.ndarray:
-        index = {int(i): k for k, i in enumerate(tissue.cell_ids)}
-        c = tissue.centroids()
-        cur = np.full_like(self.pos, np.nan)
-        for k, i in enumerate(self.ids):
-            j = index.get(int(i))
-            if j is not None:
-                cur[k] = c[j]
-        d = cur - self.last
-        if self.box is not None:
-            lx, ly, tilt = self.box
-            ny = np.round(d[:, 1] / ly)
-            d[:, 0] -= ny * tilt
-            d[:, 1] -= ny * ly
-            d[:, 0] -= np.round(d[:, 0] / lx) * lx
-        self.pos = self.pos + d  # NaN once a cell is gone
-        self.last = cur
-        return self.pos
+class _Tracker(CentroidTracker):
+    """Unwrapped cell centres by stable id (:class:`CentroidTracker`) and their Fourier modes."""
 
     def amplitudes(self, k0: np.ndarray, remove_rotation: bool = False) -> tuple[np.ndarray, float]:
         disp = self.pos - self.ref
