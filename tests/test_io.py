@@ -348,6 +348,36 @@ def test_vtk_frame_reads_back_with_every_cell(tmp_path, periodic):
         avio.to_vtk(t, path, cell_data={"bad": [1.0, 2.0]})
 
 
+@pytest.mark.parametrize("periodic", [False, True])
+def test_vtk_time_series_lists_every_frame_and_each_reads_back(tmp_path, periodic):
+    import xml.etree.ElementTree as ET
+
+    meshio = pytest.importorskip("meshio")
+    sim = av.Simulation(av.Tissue.voronoi(40, periodic=periodic, seed=1), av.Model(), motility=0.02, seed=2,
+                        t1_length=0.2)
+    traj_path = tmp_path / "run.h5"
+    write_frames(traj_path, sim, n=4, steps=150)
+    traj = avio.read_trajectory(traj_path)
+    index = avio.to_vtk_series(traj_path, tmp_path / "series" / "run.pvd")
+    assert index == tmp_path / "series" / "run.pvd"
+    root = ET.parse(index).getroot()
+    assert root.get("type") == "Collection"
+    sets = root.findall("./Collection/DataSet")
+    assert [float(d.get("timestep")) for d in sets] == list(traj.times)  # every frame, its exact time
+    assert len({d.get("file") for d in sets}) == len(traj)
+    for d, t, data in zip(sets, traj.frames, traj.cell_data):
+        m = meshio.read(index.parent / d.get("file"))
+        assert sum(len(b.data) for b in m.cells) == t.n_cells
+        ids = np.concatenate(m.cell_data["id"])
+        order, by_id = np.argsort(ids), np.argsort(t.cell_ids)
+        np.testing.assert_array_equal(ids[order], t.cell_ids[by_id])
+        np.testing.assert_allclose(np.concatenate(m.cell_data["area"])[order], t.areas()[by_id], rtol=1e-12)
+        np.testing.assert_array_equal(np.concatenate(m.cell_data["motility"])[order], data["motility"][by_id])
+    assert no_temp_files(tmp_path / "series") and no_temp_files(tmp_path / "series" / "run")
+    with pytest.raises(ValueError, match=r"\.pvd"):
+        avio.to_vtk_series(traj, tmp_path / "run.vtu")
+
+
 def test_gif_movie_is_written(tmp_path):
     pil = pytest.importorskip("PIL.Image")
     sim = av.Simulation(av.Tissue.voronoi(40, seed=1), av.Model(),

@@ -92,7 +92,7 @@ def tissue(t: Tissue | Simulation, ax: Any = None, color_by: str | Any = None, *
            label: str | None = None, facecolor: Any = "lightsteelblue", edgecolor: Any = "k",
            linewidth: float = 0.4, alpha: float | None = None, box: bool = True, box_color: Any = "0.35",
            boundary: bool = False, boundary_color: Any = "crimson", boundary_width: float = 1.5,
-           offset: tuple[float, float] = (0.0, 0.0)) -> Any:
+           clip_to_box: bool = False, offset: tuple[float, float] = (0.0, 0.0)) -> Any:
     """Draw the cells of a tissue as polygons; return the matplotlib Axes.
 
     Parameters
@@ -123,6 +123,10 @@ def tissue(t: Tissue | Simulation, ax: Any = None, color_by: str | Any = None, *
         Highlight the free boundary (edges with a cell on one side only).
     boundary_color, boundary_width
         Its colour and width [points].
+    clip_to_box : bool
+        Periodic tissues: fill the box exactly, each cell cut at the box's edges and its part
+        beyond shown by its periodic image on the other side. Default: each cell whole, its
+        centroid in the box (:meth:`Tissue.polygons <activevertex.Tissue.polygons>`).
     offset : (float, float)
         Translate the drawing by this vector [length] (to place tissues side by side).
 
@@ -164,15 +168,24 @@ def tissue(t: Tissue | Simulation, ax: Any = None, color_by: str | Any = None, *
     if shift.shape != (2,) or not np.all(np.isfinite(shift)):
         raise ValueError(f"offset must be two finite numbers (dx, dy), got {offset!r}")
     polys = [p + shift for p in tis.polygons()]
-    if box and tis.box is not None:
-        ax.add_patch(Polygon(box_corners(tis.box) + shift, closed=True, fill=False, edgecolor=box_color,
-                             linewidth=0.8, linestyle="--", zorder=3))
+    clip = None
+    if tis.box is not None:
+        corners = box_corners(tis.box) + shift
+        if box:
+            ax.add_patch(Polygon(corners, closed=True, fill=False, edgecolor=box_color, linewidth=0.8,
+                                 linestyle="--", zorder=3))
+        if clip_to_box:
+            clip = Polygon(corners, closed=True, transform=ax.transData)
+            lx, ly, tilt = tis.box
+            images = [(i * lx + j * tilt, j * ly) for j in (-1, 0, 1) for i in (-1, 0, 1)]
+            polys = [p + np.asarray(s) for s in images for p in polys]
+            values = None if values is None else np.tile(values, len(images))
     if boundary:
         e = tis.edges
         free = e[e[:, 3] == -1]
         if len(free):
             v = tis.vertices + shift
-            ax.add_collection(LineCollection(np.stack([v[free[:, 0]], v[free[:, 1]]], axis=1),
+            ax.add_collection(LineCollection(list(np.stack([v[free[:, 0]], v[free[:, 1]]], axis=1)),
                                              colors=boundary_color, linewidths=boundary_width, zorder=3))
     cells = PolyCollection(polys, edgecolors=edgecolor, linewidths=linewidth, alpha=alpha,
                            facecolors=facecolor if values is None else None)
@@ -185,7 +198,12 @@ def tissue(t: Tissue | Simulation, ax: Any = None, color_by: str | Any = None, *
                                                     else (0.0, 1.0))
             norm = Normalize(lo, hi)
         cells.set_norm(norm)
-    ax.add_collection(cells)
+    if clip is not None:
+        cells.set_clip_path(clip)
+        ax.add_collection(cells, autolim=False)
+        ax.update_datalim(corners)
+    else:
+        ax.add_collection(cells)
     ax.autoscale_view()
     ax.set_aspect("equal")
     if values is not None and colorbar:

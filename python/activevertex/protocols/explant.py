@@ -135,7 +135,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from activevertex import _progress, analysis
+from activevertex import _progress, analysis, plot
 from activevertex._json import jsonable
 from activevertex.model import Model
 from activevertex.motility import ExponentialGradient
@@ -286,6 +286,11 @@ class Snapshot:
         t = run.tissue
         return cls(run.time, t.vertices, t.cells, run.motilities_of(t))
 
+    @property
+    def tissue(self) -> Tissue:
+        """The snapshot as a (free-boundary) :class:`Tissue`."""
+        return Tissue.from_arrays(self.vertices, self.cells)
+
     def draw(
         self,
         ax: Any,
@@ -295,20 +300,11 @@ class Snapshot:
         edgecolor: str = "k",
         linewidth: float = 0.3,
     ):
-        """Draw the cells as a PolyCollection coloured by motility; returns the collection."""
-        from matplotlib.collections import PolyCollection
-
-        v = self.vertices + np.asarray(offset)
-        pc = PolyCollection(
-            [v[r] for r in self.cells],
-            array=self.motility,
-            cmap=cmap,
-            norm=norm,
-            edgecolor=edgecolor,
-            linewidth=linewidth,
-        )
-        ax.add_collection(pc)
-        return pc
+        """Draw the cells coloured by motility (:func:`activevertex.plot.tissue`); returns
+        their PolyCollection."""
+        plot.tissue(self.tissue, ax, color_by=self.motility, cmap=cmap, norm=norm, colorbar=False,
+                    edgecolor=edgecolor, linewidth=linewidth, offset=offset)
+        return ax.collections[-1]
 
     def to_dict(self) -> dict[str, Any]:
         """Vertices, rings and per-cell motility."""
@@ -667,19 +663,12 @@ class RoundingResult:
 
     def plot_snapshots(self, ax: Any = None):
         """Final explants side by side (anterior → posterior), coloured by region."""
-        from matplotlib.collections import PolyCollection
-
         fig, ax = _new_axes(ax)
         x = 0.0
         for snap, col, m in zip(self.snapshots, _colours(self.motility), self.motility):
             v = snap.vertices
             off = (x - v[:, 0].min(), -v[:, 1].mean())
-            w = v + np.asarray(off)
-            ax.add_collection(
-                PolyCollection(
-                    [w[r] for r in snap.cells], facecolor=col, alpha=0.6, edgecolor="k", linewidth=0.3
-                )
-            )
+            plot.tissue(snap.tissue, ax, facecolor=col, alpha=0.6, edgecolor="k", linewidth=0.3, offset=off)
             ax.text(
                 x + np.ptp(v[:, 0]) / 2,
                 -np.ptp(v[:, 1]) / 2 - 1.0,

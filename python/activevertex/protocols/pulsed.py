@@ -54,7 +54,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import stats
 
-from activevertex import analysis, theory
+from activevertex import analysis, plot, theory
 from activevertex._json import jsonable
 from activevertex._tasks import map_tasks
 from activevertex.exceptions import SimulationDivergedError
@@ -307,27 +307,18 @@ class PulsedForcing:
         return ax
 
     def _plot_snapshots(self, axes: Any) -> None:
-        from matplotlib.collections import PolyCollection
+        from matplotlib.colors import Normalize
 
         keys = sorted(self.snapshots)
         for ax, key in zip(axes, keys):
             s = self.snapshots[key]
-            v = np.asarray(s["vertices"])
-            lx, ly, _ = s["box"]
-            polys = []
-            for ring in s["cells"]:
-                p = v[ring].copy()
-                d = np.diff(p, axis=0, prepend=p[:1])  # unwrap the ring across the box
-                d[:, 1] -= np.round(d[:, 1] / ly) * ly
-                d[:, 0] -= np.round(d[:, 0] / lx) * lx
-                polys.append(p[0] + np.cumsum(d, axis=0))
-            pc = PolyCollection(polys, array=np.asarray(s["ux"]), cmap="RdBu_r", edgecolor="k", linewidth=0.15)
+            t = Tissue.from_arrays(np.asarray(s["vertices"]), s["cells"], box=tuple(s["box"]))
             lim = max(1e-9, float(np.nanmax(np.abs(s["ux"]))))
-            pc.set_clim(-lim, lim)
-            ax.add_collection(pc)
+            plot.tissue(t, ax, color_by=np.asarray(s["ux"]), cmap="RdBu_r", norm=Normalize(-lim, lim),
+                        colorbar=False, linewidth=0.15, box=False, clip_to_box=True)
+            lx, ly, _ = s["box"]
             ax.set_xlim(0, lx)
             ax.set_ylim(0, ly)
-            ax.set_aspect("equal")
             ax.set_xticks([])
             ax.set_yticks([])
             ax.set_title(s["title"], fontsize=7)
