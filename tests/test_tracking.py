@@ -40,6 +40,7 @@ def test_read_tracks_from_a_trajectory_file(tmp_path, disordered_periodic):
         for k, f in enumerate([t, *translated(t, [step] * 5)]):
             w.append(f, time=2.0 * k)
     tr = tracking.read_tracks(path)
+    assert avio.read_tracks is tracking.read_tracks  # also beside read_trajectory
     np.testing.assert_array_equal(tr.times, 2.0 * np.arange(6))
     assert tr.positions.shape == (6, t.n_cells, 2)
     np.testing.assert_allclose(tr.displacements()[-1], np.broadcast_to(5 * step, (t.n_cells, 2)), atol=1e-9)

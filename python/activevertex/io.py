@@ -1,6 +1,7 @@
 r"""Files: HDF5 trajectories and checkpoints, VTK frames and time series for ParaView, movies.
 
-Tracked (unwrapped) cell centroids from a trajectory file: :func:`activevertex.tracking.read_tracks`.
+Tracked (unwrapped) cell centroids by cell id from a trajectory file: :func:`read_tracks`
+(from :mod:`activevertex.tracking`).
 
 Every file is written to a temporary file in the same directory and moved into place with
 ``os.replace``, so a reader sees either the previous complete file or the new complete one,
@@ -83,6 +84,7 @@ from activevertex import motility as _motility
 from activevertex.model import Model
 from activevertex.simulation import Simulation
 from activevertex.tissue import Tissue
+from activevertex.tracking import read_tracks
 
 try:
     import h5py
@@ -100,6 +102,7 @@ __all__ = [
     "motility_from_json",
     "motility_to_json",
     "read_checkpoint",
+    "read_tracks",
     "read_trajectory",
     "run_with_checkpoints",
     "save_checkpoint",

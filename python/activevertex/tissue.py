@@ -251,7 +251,9 @@ class Tissue:
         around cell ``left`` (which lies on its left) and clockwise around cell ``right``
         (on its right); ``right`` is −1 on the free boundary. Cells are indices into
         :attr:`cells`. An edge between two cells is listed with ``left < right``; rows follow
-        the cells' order and, within a cell, its ring. Euler's relation holds:
+        the cells' order and, within a cell, its ring. In a periodic tissue the edge is the
+        minimum image of ``vertices[v1] − vertices[v0]`` (see :meth:`polygons` to draw it).
+        Euler's relation holds:
         ``n_vertices − n_edges + n_cells`` is 1 for a free tissue (a disc) and 0 for a
         periodic one (a torus).
 
