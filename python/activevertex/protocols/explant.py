@@ -135,13 +135,14 @@ from typing import Any, cast
 
 import numpy as np
 
-from activevertex import _progress, analysis
+from activevertex import _progress, analysis, plot
 from activevertex._json import jsonable
 from activevertex.model import Model
 from activevertex.motility import ExponentialGradient
 from activevertex.protocols._runner import RecordedRun
 from activevertex.protocols._stats import mean_err
 from activevertex.tissue import Tissue
+from activevertex.tracking import CentroidTracker
 
 __all__ = [
     "EXPLANT_MODEL",
@@ -285,6 +286,11 @@ class Snapshot:
         t = run.tissue
         return cls(run.time, t.vertices, t.cells, run.motilities_of(t))
 
+    @property
+    def tissue(self) -> Tissue:
+        """The snapshot as a (free-boundary) :class:`Tissue`."""
+        return Tissue.from_arrays(self.vertices, self.cells)
+
     def draw(
         self,
         ax: Any,
@@ -294,20 +300,11 @@ class Snapshot:
         edgecolor: str = "k",
         linewidth: float = 0.3,
     ):
-        """Draw the cells as a PolyCollection coloured by motility; returns the collection."""
-        from matplotlib.collections import PolyCollection
-
-        v = self.vertices + np.asarray(offset)
-        pc = PolyCollection(
-            [v[r] for r in self.cells],
-            array=self.motility,
-            cmap=cmap,
-            norm=norm,
-            edgecolor=edgecolor,
-            linewidth=linewidth,
-        )
-        ax.add_collection(pc)
-        return pc
+        """Draw the cells coloured by motility (:func:`activevertex.plot.tissue`); returns
+        their PolyCollection."""
+        plot.tissue(self.tissue, ax, color_by=self.motility, cmap=cmap, norm=norm, colorbar=False,
+                    edgecolor=edgecolor, linewidth=linewidth, offset=offset)
+        return ax.collections[-1]
 
     def to_dict(self) -> dict[str, Any]:
         """Vertices, rings and per-cell motility."""
@@ -666,19 +663,12 @@ class RoundingResult:
 
     def plot_snapshots(self, ax: Any = None):
         """Final explants side by side (anterior → posterior), coloured by region."""
-        from matplotlib.collections import PolyCollection
-
         fig, ax = _new_axes(ax)
         x = 0.0
         for snap, col, m in zip(self.snapshots, _colours(self.motility), self.motility):
             v = snap.vertices
             off = (x - v[:, 0].min(), -v[:, 1].mean())
-            w = v + np.asarray(off)
-            ax.add_collection(
-                PolyCollection(
-                    [w[r] for r in snap.cells], facecolor=col, alpha=0.6, edgecolor="k", linewidth=0.3
-                )
-            )
+            plot.tissue(snap.tissue, ax, facecolor=col, alpha=0.6, edgecolor="k", linewidth=0.3, offset=off)
             ax.text(
                 x + np.ptp(v[:, 0]) / 2,
                 -np.ptp(v[:, 1]) / 2 - 1.0,
@@ -970,12 +960,8 @@ def record_bulk(
             if s["equilibrate"] > 0 and run.advance(_steps(s["equilibrate"], dt, "equilibrate")) is None:
                 runs.append(run.log.to_dict())
                 continue
-            ids = {int(c): k for k, c in enumerate(tissue.cell_ids)}
-            t = run.tissue
-            prev = np.full((tissue.n_cells, 2), np.nan)
-            prev[[ids[int(c)] for c in t.cell_ids]] = t.centroids()
-            unwrapped = prev.copy()
-            P[j, 0] = unwrapped
+            tracker = CentroidTracker(run.tissue, ids=tissue.cell_ids)
+            P[j, 0] = tracker.pos
             t1_start = run.t1_count
             bar = _progress.bar(n_samples, f"bulk M={m:g}", unit="sample")
             for k in range(n_samples):
@@ -985,13 +971,7 @@ def record_bulk(
                 t = run.tissue
                 S[j, k] = model.stress(t)[0, 1]
                 if (k + 1) % every == 0:
-                    cur = np.full_like(prev, np.nan)
-                    cur[[ids[int(c)] for c in t.cell_ids]] = t.centroids()
-                    d = cur - prev
-                    d -= np.round(d / box) * box  # minimum image between frames
-                    unwrapped = unwrapped + d
-                    prev = cur
-                    P[j, (k + 1) // every] = unwrapped
+                    P[j, (k + 1) // every] = tracker.update(t)
             t1[i, j] = run.t1_count - t1_start
             runs.append(run.log.to_dict())
         positions.append(P)

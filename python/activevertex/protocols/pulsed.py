@@ -54,7 +54,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import stats
 
-from activevertex import analysis, theory
+from activevertex import analysis, plot, theory
 from activevertex._json import jsonable
 from activevertex._tasks import map_tasks
 from activevertex.exceptions import SimulationDivergedError
@@ -62,6 +62,7 @@ from activevertex.model import Model
 from activevertex.protocols._stats import mean_err
 from activevertex.simulation import Simulation
 from activevertex.tissue import Tissue
+from activevertex.tracking import CentroidTracker
 
 __all__ = ["F0", "PULSED_SETTINGS", "TAU_OFF", "TAU_ON", "BulkRotation", "PulsedForcing", "bulk_rotation",
            "pulsed_forcing", "pulsed_tissue"]
@@ -85,34 +86,8 @@ def pulsed_tissue(n_cells: int, aspect: float, seed: int = 0) -> Tissue:
 # ------------------------------------------------------------------------------------------
 
 
-class _Tracker:
-    """Unwrapped cell centres by stable id, from minimum-image increments between records."""
-
-    def __init__(self, tissue: Tissue):
-        self.ids = np.asarray(tissue.cell_ids)
-        self.ref = tissue.centroids()
-        self.box = tissue.box
-        self.last = self.ref.copy()
-        self.pos = self.ref.copy()
-
-    def update(self, tissue: Tissue) -> np.ndarray:
-        index = {int(i): k for k, i in enumerate(tissue.cell_ids)}
-        c = tissue.centroids()
-        cur = np.full_like(self.pos, np.nan)
-        for k, i in enumerate(self.ids):
-            j = index.get(int(i))
-            if j is not None:
-                cur[k] = c[j]
-        d = cur - self.last
-        if self.box is not None:
-            lx, ly, tilt = self.box
-            ny = np.round(d[:, 1] / ly)
-            d[:, 0] -= ny * tilt
-            d[:, 1] -= ny * ly
-            d[:, 0] -= np.round(d[:, 0] / lx) * lx
-        self.pos = self.pos + d  # NaN once a cell is gone
-        self.last = cur
-        return self.pos
+class _Tracker(CentroidTracker):
+    """Unwrapped cell centres by stable id (:class:`CentroidTracker`) and their Fourier modes."""
 
     def amplitudes(self, k0: np.ndarray, remove_rotation: bool = False) -> tuple[np.ndarray, float]:
         disp = self.pos - self.ref
@@ -332,27 +307,18 @@ class PulsedForcing:
         return ax
 
     def _plot_snapshots(self, axes: Any) -> None:
-        from matplotlib.collections import PolyCollection
+        from matplotlib.colors import Normalize
 
         keys = sorted(self.snapshots)
         for ax, key in zip(axes, keys):
             s = self.snapshots[key]
-            v = np.asarray(s["vertices"])
-            lx, ly, _ = s["box"]
-            polys = []
-            for ring in s["cells"]:
-                p = v[ring].copy()
-                d = np.diff(p, axis=0, prepend=p[:1])  # unwrap the ring across the box
-                d[:, 1] -= np.round(d[:, 1] / ly) * ly
-                d[:, 0] -= np.round(d[:, 0] / lx) * lx
-                polys.append(p[0] + np.cumsum(d, axis=0))
-            pc = PolyCollection(polys, array=np.asarray(s["ux"]), cmap="RdBu_r", edgecolor="k", linewidth=0.15)
+            t = Tissue.from_arrays(np.asarray(s["vertices"]), s["cells"], box=tuple(s["box"]))
             lim = max(1e-9, float(np.nanmax(np.abs(s["ux"]))))
-            pc.set_clim(-lim, lim)
-            ax.add_collection(pc)
+            plot.tissue(t, ax, color_by=np.asarray(s["ux"]), cmap="RdBu_r", norm=Normalize(-lim, lim),
+                        colorbar=False, linewidth=0.15, box=False, clip_to_box=True)
+            lx, ly, _ = s["box"]
             ax.set_xlim(0, lx)
             ax.set_ylim(0, ly)
-            ax.set_aspect("equal")
             ax.set_xticks([])
             ax.set_yticks([])
             ax.set_title(s["title"], fontsize=7)
