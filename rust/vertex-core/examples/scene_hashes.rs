@@ -4,6 +4,8 @@
 //! threads. A refactor of the step must leave every line unchanged:
 //! `cargo run --release -p vertex-core --example scene_hashes > before.txt`, then the same after
 //! the change, then `diff before.txt after.txt`.
+#![allow(clippy::print_stdout)] // the fingerprints are the output, for diffing
+
 use vertex_core::{
     geometry::Vec2,
     mesh::Mesh,

@@ -125,9 +125,10 @@ impl Divergence {
     #[must_use]
     pub fn cell(&self) -> Option<u64> {
         match self {
-            Self::Inverted { cell, .. } | Self::PredictorInverted { cell, .. } | Self::SelfCrossing { cell, .. } | Self::Overlap { cell, .. } => {
-                Some(*cell)
-            }
+            Self::Inverted { cell, .. }
+            | Self::PredictorInverted { cell, .. }
+            | Self::SelfCrossing { cell, .. }
+            | Self::Overlap { cell, .. } => Some(*cell),
             Self::RejectedInARow { cause, .. } => cause.cell(),
             _ => None,
         }
@@ -145,7 +146,9 @@ pub enum ImplicitFailure {
     #[error("the implicit step's starting point inverts a cell; reduce dt or the motility")]
     StartInverts,
     /// The residual stayed above the tolerance for the allowed Newton iterations.
-    #[error("the implicit solve did not converge in {iterations} Newton iterations (‖R‖∞ = {residual:.2e}, tolerance {tolerance:.2e}); reduce dt")]
+    #[error(
+        "the implicit solve did not converge in {iterations} Newton iterations (‖R‖∞ = {residual:.2e}, tolerance {tolerance:.2e}); reduce dt"
+    )]
     NotConverged {
         /// Newton iterations made.
         iterations: u32,

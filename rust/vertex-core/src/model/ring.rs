@@ -168,8 +168,8 @@ fn fold_masks(n: usize, sharp: u64, cos: &[f64; FOLD_RING], nonzero_edges: bool)
 /// displacement `w` of each of its corners, writes `out_i = Σ_j (∂F_i/∂r_j) w_j` (the
 /// negative Hessian of the cell's energy applied to `w`), including the edge terms on the
 /// free-boundary edges flagged in `boundary` (bit `i`: edge `i → i+1`). With `δA = ½ Σ g_i·w_i`,
-/// `δP = Σ û_i·(w_{i+1} − w_i)`, `δû_i = (I − û_i û_iᵀ)(w_{i+1} − w_i)/|l_i|`, `δU_A = U_AA δA
-/// + U_AP δP`, `δU_P = U_AP δA + U_PP δP`:
+/// `δP = Σ û_i·(w_{i+1} − w_i)`, `δû_i = (I − û_i û_iᵀ)(w_{i+1} − w_i)/|l_i|`,
+/// `δU_A = U_AA δA + U_AP δP`, `δU_P = U_AP δA + U_PP δP`:
 /// `δF_i = −½ δU_A g_i − ½ U_A δg_i − δU_P (û_{i−1} − û_i) − U_P (δû_{i−1} − δû_i)`,
 /// where `g_i = (y_{i+1} − y_{i−1}, x_{i−1} − x_{i+1})` and `δg_i` is the same form of `w`.
 /// A zero-length edge contributes nothing (as in [`cell_corner_forces`]). `scratch` needs no
@@ -216,4 +216,3 @@ pub fn cell_corner_force_jvp(model: &Model, boundary: u64, r: &[Vec2], w: &[Vec2
         EdgeTerms::add_force_jvp(model, boundary, r, w, u, du, out);
     }
 }
-

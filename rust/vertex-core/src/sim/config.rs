@@ -1,3 +1,5 @@
+//! The settings of a run and their validation, and what a run reports: counters and events.
+
 use super::*;
 
 /// Time integrators.
@@ -87,6 +89,40 @@ impl Default for SimConfig {
             implicit_tol: 1e-10,
             validate_every_step: false,
         }
+    }
+}
+
+impl SimConfig {
+    /// Check every setting against the mesh and model it will run: an error names the
+    /// setting and what is allowed.
+    pub(super) fn check(&self, mesh: &Mesh, model: &Model) -> Result<()> {
+        check("dt", self.dt, self.dt > 0.0, "positive")?;
+        check("eta", self.eta, self.eta > 0.0, "positive")?;
+        check("t1_length", self.t1_length, self.t1_length >= 0.0, "≥ 0 (0 disables T1)")?;
+        check("t1_reset_factor", self.t1_reset_factor, self.t1_reset_factor > 1.0, "> 1 so a new edge starts longer than the threshold")?;
+        check("t2_area", self.t2_area, self.t2_area >= 0.0, "≥ 0 (0 disables T2)")?;
+        check("implicit_tol", self.implicit_tol, self.implicit_tol > 0.0 && self.implicit_tol < 1.0, "in (0, 1)")?;
+        if self.t1_length > 0.0 {
+            let typical = (mesh.n_cells() as f64).recip()
+                * (0..mesh.n_cells()).map(|c| mesh.perimeter(c) / mesh.cells()[c].len() as f64).sum::<f64>();
+            if self.t1_length * self.t1_reset_factor >= typical {
+                return Err(invalid(
+                    "t1_length",
+                    format!(
+                        "{} times t1_reset_factor is not below the mean edge length {typical:.3}; use a threshold well below it",
+                        self.t1_length
+                    ),
+                ));
+            }
+        }
+        if self.t2_area >= model.a0 {
+            return Err(invalid("t2_area", format!("{} is not below A0 = {}; use a small fraction of A0", self.t2_area, model.a0)));
+        }
+        self.motility.validate(self.frame)?;
+        if let Some(0) = self.threads {
+            return Err(invalid("threads", "must be ≥ 1 (or None for all cores)"));
+        }
+        Ok(())
     }
 }
 

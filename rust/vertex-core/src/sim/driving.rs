@@ -1,3 +1,7 @@
+//! What drives a run besides its energy: the pulsed body force, imposed shear protocols
+//! (Lees–Edwards box or clamped layers) and their state, and the drive of one move (streaming,
+//! clamp targets, the box after it). Touches only the shear state.
+
 use super::*;
 
 /// A body force `f(r, t) = f0 sin(k0 y + phase) x̂ Θ(t)`, with `Θ = 1` during the first
@@ -127,7 +131,8 @@ impl<'a> Drive<'a> {
     ) -> Self {
         let body = body.filter(|b| b.is_on(t));
         // A uniform field needs no look-up: its amplitude is precomputed per vertex.
-        let lab = (cfg.frame == Frame::Lab && !cfg.motility.is_zero() && !matches!(cfg.motility, Field::Uniform(_))).then_some(&cfg.motility);
+        let lab =
+            (cfg.frame == Frame::Lab && !cfg.motility.is_zero() && !matches!(cfg.motility, Field::Uniform(_))).then_some(&cfg.motility);
         let strain_end = shear.map(|s| s.protocol.strain(t + len * cfg.dt));
         let (stream, clamp_shift) = match (shear, strain_end) {
             (Some(s), Some(e)) => match s.protocol.mode {

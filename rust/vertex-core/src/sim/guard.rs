@@ -1,3 +1,7 @@
+//! The guards against self-intersection: local folds of a ring and of the free boundary,
+//! self-crossing rings, far contacts of the free boundary, and the tiling of a periodic box.
+//! Reads the mesh; adds what it finds to a scan or fails the move.
+
 use super::*;
 use crate::error::Divergence;
 use crate::topology::{BOUNDARY_FOLD_WINDOW, BOUNDARY_NEAR, boundary_crossing_far};
@@ -92,7 +96,6 @@ pub(super) fn boundary_folds(r: &[Vec2], mut found: impl FnMut(usize, usize, usi
         }
     }
 }
-
 
 impl Simulation {
     /// Add the folds along the free boundary; a divergence if a cell is inverted.

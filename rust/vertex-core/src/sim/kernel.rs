@@ -1,3 +1,8 @@
+//! The compiled flat arrays of the hot loop (padded rings, corner lists, noise amplitudes,
+//! boundary masks, per-integrator buffers, the parts of the fused move): built from the mesh
+//! and the drivers, patched in place after T1s, rebuilt after anything that shifts slots.
+//! Touches only the kernel; reads the mesh.
+
 use super::*;
 
 /// Compiled flat arrays for the hot loop, rebuilt after each topology change.
@@ -305,7 +310,6 @@ pub(super) fn locate_ring(k: &mut Kernel, c: usize) {
         };
     }
 }
-
 
 /// The per-vertex force gather over the kernel's corner forces.
 #[derive(Clone, Copy)]

@@ -87,32 +87,7 @@ pub struct Simulation {
 impl Simulation {
     /// Set up a run; checks every setting.
     pub fn new(mesh: Mesh, model: Model, cfg: SimConfig) -> Result<Self> {
-        check("dt", cfg.dt, cfg.dt > 0.0, "positive")?;
-        check("eta", cfg.eta, cfg.eta > 0.0, "positive")?;
-        check("t1_length", cfg.t1_length, cfg.t1_length >= 0.0, "≥ 0 (0 disables T1)")?;
-        check("t1_reset_factor", cfg.t1_reset_factor, cfg.t1_reset_factor > 1.0, "> 1 so a new edge starts longer than the threshold")?;
-        check("t2_area", cfg.t2_area, cfg.t2_area >= 0.0, "≥ 0 (0 disables T2)")?;
-        check("implicit_tol", cfg.implicit_tol, cfg.implicit_tol > 0.0 && cfg.implicit_tol < 1.0, "in (0, 1)")?;
-        if cfg.t1_length > 0.0 {
-            let typical = (mesh.n_cells() as f64).recip()
-                * (0..mesh.n_cells()).map(|c| mesh.perimeter(c) / mesh.cells()[c].len() as f64).sum::<f64>();
-            if cfg.t1_length * cfg.t1_reset_factor >= typical {
-                return Err(invalid(
-                    "t1_length",
-                    format!(
-                        "{} times t1_reset_factor is not below the mean edge length {typical:.3}; use a threshold well below it",
-                        cfg.t1_length
-                    ),
-                ));
-            }
-        }
-        if cfg.t2_area >= model.a0 {
-            return Err(invalid("t2_area", format!("{} is not below A0 = {}; use a small fraction of A0", cfg.t2_area, model.a0)));
-        }
-        cfg.motility.validate(cfg.frame)?;
-        if let Some(0) = cfg.threads {
-            return Err(invalid("threads", "must be ≥ 1 (or None for all cores)"));
-        }
+        cfg.check(&mesh, &model)?;
         let mut builder = rayon::ThreadPoolBuilder::new();
         if let Some(n) = cfg.threads {
             builder = builder.num_threads(n);

@@ -1,3 +1,7 @@
+//! How a fused move's work is shared by the threads: parts, halos, chunks, waiting and keeping
+//! workers awake. Timing only: which thread does what changes no result (tested bitwise
+//! against one thread).
+
 use super::*;
 
 /// A fixed share of one Euler move (one per thread): one thread moves the vertex slots `verts`

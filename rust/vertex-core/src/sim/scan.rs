@@ -104,7 +104,6 @@ pub(super) fn cell_pass<S: Space>(space: S, model: &Model, k: &mut Kernel, pos: 
     merge_scans(&scans)
 }
 
-
 /// One cell of the cell pass: unwrap its ring, write its corner forces to `out`, and flag
 /// it in `scan` (inverted; short edge; small triangle; folded edges).
 #[allow(clippy::too_many_arguments)]

@@ -1,3 +1,8 @@
+//! The topology policy after a move: T1 on short and folded edges (or a corner merge, or a
+//! detachment at the free boundary), T2 on small triangles, in stable-id order; the fold
+//! guard's last resorts; rescans of the touched cells until no fold remains. Changes the mesh
+//! and logs what its changes overwrite in the move's undo.
+
 use super::*;
 use crate::error::Divergence;
 
@@ -11,11 +16,7 @@ impl Simulation {
         }
         for _ in 0..8 {
             if !self.topology(&scan)? {
-                return if scan.folded.is_empty() {
-                    Ok(())
-                } else {
-                    Err(self.diverged(Divergence::FoldUnresolved))
-                };
+                return if scan.folded.is_empty() { Ok(()) } else { Err(self.diverged(Divergence::FoldUnresolved)) };
             }
             let mut cells = std::mem::take(&mut self.touched);
             cells.sort_unstable();

@@ -1,3 +1,6 @@
+//! Tests of the step as a whole: thread independence, integrator identities, bitwise
+//! equality of the fast paths with the general ones.
+
 use super::*;
 use crate::model::Model;
 use crate::rng::{CounterRng, Stream};
@@ -35,10 +38,7 @@ fn mesh_copies_give_the_mesh_back() {
     for (back, mesh) in [(copy.into_mesh(), &first), (refreshed.into_mesh(), &sim.mesh)] {
         assert_eq!(back.fingerprint(), mesh.fingerprint());
         assert_eq!(back.vcells, mesh.vcells);
-        assert_eq!(
-            (back.next_vertex_id, back.next_cell_id, back.cell_ids()),
-            (mesh.next_vertex_id, mesh.next_cell_id, mesh.cell_ids())
-        );
+        assert_eq!((back.next_vertex_id, back.next_cell_id, back.cell_ids()), (mesh.next_vertex_id, mesh.next_cell_id, mesh.cell_ids()));
         back.validate().unwrap();
     }
 }
@@ -81,8 +81,7 @@ fn leimkuhler_matthews_is_euler_with_averaged_noise() {
     use crate::motility::Field;
     use crate::rng::StepKey;
     let model = Model::new(1.0, 1.0, 0.1, -0.74).unwrap();
-    let cfg =
-        |integrator, m: f64| SimConfig { motility: Field::Uniform(m), integrator, seed: 3, t1_length: 0.0, ..SimConfig::default() };
+    let cfg = |integrator, m: f64| SimConfig { motility: Field::Uniform(m), integrator, seed: 3, t1_length: 0.0, ..SimConfig::default() };
     let mesh = Mesh::hexagonal(6, 6, true).unwrap();
     let step = |integrator, m, steps| {
         let mut sim = Simulation::new(mesh.clone(), model, cfg(integrator, m)).unwrap();
@@ -124,8 +123,7 @@ fn plain_moves_match_the_general_update_bitwise() {
     use crate::motility::Field;
     let model = Model::new(1.0, 1.0, 0.1, -0.74).unwrap();
     for threads in [1, 2] {
-        let cfg =
-            SimConfig { motility: Field::Uniform(0.02), t1_length: 0.04, seed: 5, threads: Some(threads), ..SimConfig::default() };
+        let cfg = SimConfig { motility: Field::Uniform(0.02), t1_length: 0.04, seed: 5, threads: Some(threads), ..SimConfig::default() };
         let mut plain = Simulation::new(Mesh::hexagonal(40, 40, true).unwrap(), model, cfg.clone()).unwrap();
         let mut general = Simulation::new(Mesh::hexagonal(40, 40, true).unwrap(), model, cfg).unwrap();
         let zero: Vec<(u64, Vec2)> = general.mesh().vertex_ids().iter().map(|&id| (id, Vec2::zeros())).collect();

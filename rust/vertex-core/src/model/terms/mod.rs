@@ -187,8 +187,12 @@ mod tests {
     /// A jittered free honeycomb (every vertex moved off the lattice).
     fn tissue() -> Mesh {
         let mut mesh = Mesh::hexagonal(4, 3, false).unwrap();
-        let pos: Vec<Vec2> =
-            mesh.positions().iter().enumerate().map(|(i, p)| p + Vec2::new(0.07 * (i as f64 * 1.3).sin(), 0.05 * (i as f64 * 0.7).cos())).collect();
+        let pos: Vec<Vec2> = mesh
+            .positions()
+            .iter()
+            .enumerate()
+            .map(|(i, p)| p + Vec2::new(0.07 * (i as f64 * 1.3).sin(), 0.05 * (i as f64 * 0.7).cos()))
+            .collect();
         mesh.set_positions(&pos).unwrap();
         mesh
     }

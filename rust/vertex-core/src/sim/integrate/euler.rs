@@ -83,11 +83,8 @@ pub(super) fn fused_move<S: Space>(
                 *slot = r;
             }
         }
-        let bad = if nonfinite == Vec2::zeros() {
-            None
-        } else {
-            own.iter().position(|r| !(r.x.is_finite() && r.y.is_finite())).map(|i| v0 + i)
-        };
+        let bad =
+            if nonfinite == Vec2::zeros() { None } else { own.iter().position(|r| !(r.x.is_finite() && r.y.is_finite())).map(|i| v0 + i) };
         part.halo_pos.clear();
         part.halo_pos.extend(part.halo.iter().map(|&h| {
             let v = h as usize;
@@ -98,30 +95,29 @@ pub(super) fn fused_move<S: Space>(
     // The cell pass over cells `cells` (a chunk) at the moved positions of their part
     // (own, then halo), with corner forces into `out` (the chunk's); `ring` is scratch.
     // `scan` is a cleared scan, for its allocations.
-    let scan_chunk =
-        |cells: (usize, usize), own: &[Vec2], halo: &[Vec2], out: &mut [Vec2], ring: &mut Vec<Vec2>, mut scan: CellScan| {
-            let (base, n_own) = (cell_off[cells.0], own.len());
-            let at = |i: u32| if (i as usize) < n_own { own[i as usize] } else { halo[i as usize - n_own] };
-            for c in cells.0..cells.1 {
-                let (s, n) = (cell_off[c], cell_len[c] as usize);
-                let o = s - base;
-                scan_cell_at(
-                    cell_bnd[c],
-                    space,
-                    model,
-                    &cell_vtx[s..s + n],
-                    &cell_loc[s..s + n],
-                    at,
-                    ring,
-                    &mut out[o..o + n],
-                    c,
-                    t1,
-                    t2,
-                    &mut scan,
-                );
-            }
-            scan
-        };
+    let scan_chunk = |cells: (usize, usize), own: &[Vec2], halo: &[Vec2], out: &mut [Vec2], ring: &mut Vec<Vec2>, mut scan: CellScan| {
+        let (base, n_own) = (cell_off[cells.0], own.len());
+        let at = |i: u32| if (i as usize) < n_own { own[i as usize] } else { halo[i as usize - n_own] };
+        for c in cells.0..cells.1 {
+            let (s, n) = (cell_off[c], cell_len[c] as usize);
+            let o = s - base;
+            scan_cell_at(
+                cell_bnd[c],
+                space,
+                model,
+                &cell_vtx[s..s + n],
+                &cell_loc[s..s + n],
+                at,
+                ring,
+                &mut out[o..o + n],
+                c,
+                t1,
+                t2,
+                &mut scan,
+            );
+        }
+        scan
+    };
     let jobs: Vec<PartJob<'_>> =
         parts.iter_mut().zip(trial_parts).zip(corner_parts).map(|((p, own), out)| PartJob::new(p, own, out)).collect();
     let (cell_off, scans) = (&k.cell_off, &k.chunk_scans);

@@ -28,9 +28,9 @@
 use rayon::prelude::*;
 
 use crate::error::ImplicitFailure;
-use crate::sim::*;
 use crate::geometry::{Space, Vec2};
 use crate::model::{Model, cell_corner_force_jvp};
+use crate::sim::*;
 
 /// Newton iterations before a move counts as failed.
 pub(in crate::sim) const MAX_NEWTON: u32 = 25;
