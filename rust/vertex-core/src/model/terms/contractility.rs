@@ -1,6 +1,6 @@
 //! Contractility `U = β P²`: the actomyosin ring of each cell pulls its perimeter in.
 
-use super::CellTerm;
+use super::{CellTerm, NONE};
 use crate::model::Model;
 
 /// `β P²`, with `β` = [`Model::beta`].
@@ -13,10 +13,10 @@ impl CellTerm for Contractility {
     }
     #[inline(always)]
     fn gradient(m: &Model, _a: f64, p: f64) -> (f64, f64) {
-        (0.0, 2.0 * m.beta * p)
+        (NONE, 2.0 * m.beta * p)
     }
     #[inline(always)]
     fn hessian(m: &Model, _a: f64, _p: f64) -> [f64; 3] {
-        [0.0, 0.0, 2.0 * m.beta]
+        [NONE, NONE, 2.0 * m.beta]
     }
 }

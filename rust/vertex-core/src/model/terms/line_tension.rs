@@ -2,7 +2,7 @@
 //! tension (γ > 0) shortens them. With contractility, the preferred shape index is
 //! `p0 = −γ / (2β √A0)`.
 
-use super::CellTerm;
+use super::{CellTerm, NONE};
 use crate::model::Model;
 
 /// `γ P`, with `γ` = [`Model::gamma`].
@@ -15,10 +15,10 @@ impl CellTerm for LineTension {
     }
     #[inline(always)]
     fn gradient(m: &Model, _a: f64, _p: f64) -> (f64, f64) {
-        (0.0, m.gamma)
+        (NONE, m.gamma)
     }
     #[inline(always)]
     fn hessian(_m: &Model, _a: f64, _p: f64) -> [f64; 3] {
-        [0.0; 3]
+        [NONE; 3]
     }
 }

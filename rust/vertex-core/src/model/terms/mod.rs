@@ -29,6 +29,12 @@ pub use line_tension::LineTension;
 use super::{Model, set_bits};
 use crate::geometry::{Mat2, Vec2};
 
+/// What a term returns for a derivative it does not depend on: −0.0, the identity of
+/// floating-point addition (`x + (−0.0) = x` for every `x`, −0.0 included, where `+0.0` would
+/// turn a −0.0 into +0.0), so the composed sums are exactly those of the nonzero parts and the
+/// compiler drops the rest.
+pub const NONE: f64 = -0.0;
+
 /// The cell terms of the energy, in the order they are summed.
 pub type CellTerms = (AreaElasticity, Contractility, LineTension);
 
