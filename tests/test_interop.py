@@ -13,6 +13,8 @@ pd = pytest.importorskip("pandas")
 from activevertex import interop  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+# tyssue 1.1 calls numpy and pandas in ways they deprecate; those warnings are tyssue's own.
+tyssue_warnings = pytest.mark.filterwarnings("ignore::DeprecationWarning:tyssue", "ignore::FutureWarning:tyssue")
 
 
 def _same(a: av.Tissue, b: av.Tissue) -> None:
@@ -130,6 +132,7 @@ def test_as_sheet_without_tyssue(monkeypatch):
         interop.to_tyssue(t, as_sheet=True)
 
 
+@tyssue_warnings
 def test_gallery_example_runs(monkeypatch, capsys):
     monkeypatch.setattr(sys, "argv", ["tyssue_roundtrip.py"])
     runpy.run_path(str(ROOT / "examples" / "gallery" / "tyssue_roundtrip.py"), run_name="__main__")
@@ -142,7 +145,7 @@ def _tyssue():
 
     if importlib.util.find_spec("tyssue") is None:
         pytest.skip("tyssue is not installed")
-    if importlib.util.find_spec("tyssue._mesh_generation") is None and "tyssue._mesh_generation" not in sys.modules:
+    if "tyssue._mesh_generation" not in sys.modules and importlib.util.find_spec("tyssue._mesh_generation") is None:
         # built without its C++ (CGAL) extension, which only 3-D generators need
         stub = types.ModuleType("tyssue._mesh_generation")
         stub.make_spherical = None
@@ -150,6 +153,7 @@ def _tyssue():
     return pytest.importorskip("tyssue")
 
 
+@tyssue_warnings
 @pytest.mark.parametrize("boundary_tension", [0.0, 0.1])
 def test_energy_and_gradient_equal_tyssue(tissue, boundary_tension):
     tyssue = _tyssue()
@@ -176,6 +180,7 @@ def test_energy_and_gradient_equal_tyssue(tissue, boundary_tension):
         np.testing.assert_array_equal(ra, rb)
 
 
+@tyssue_warnings
 def test_tyssue_planar_sheet_converts():
     """tyssue's own generator: its sanitised planar sheet converts, with the same energy."""
     tyssue = _tyssue()

@@ -238,6 +238,11 @@ def to_tyssue(tissue: Tissue, model: Model | None = None, *, as_sheet: bool | No
     return s
 
 
+def _label(x: Any) -> Any:
+    """A table label for a message: numpy scalars as plain Python values."""
+    return x.item() if isinstance(x, np.generic) else x
+
+
 def _segment_cumsum(steps: np.ndarray, off: np.ndarray) -> np.ndarray:
     """Cumulative sums of ``steps`` restarting at each segment start ``off[:-1]``."""
     c = np.cumsum(steps, axis=0)
@@ -313,7 +318,7 @@ def from_tyssue(obj: Any, boundaries: Mapping[str, Any] | None = None) -> Tissue
     for name, a, col in (("vertex", srce, "srce"), ("vertex", trgt, "trgt"), ("face", fidx, "face")):
         if np.any(a < 0):
             bad = edge.index[a < 0][0]
-            raise ValueError(f"obj: half-edge {bad!r} names a {name} ({col} = {edge.loc[bad, col]!r}) "
+            raise ValueError(f"obj: half-edge {_label(bad)!r} names a {name} ({col} = {_label(edge.loc[bad, col])!r}) "
                              f"that is not in the {'vert' if name == 'vertex' else 'face'} table")
     srce, trgt, fidx = srce.astype(np.int64), trgt.astype(np.int64), fidx.astype(np.int64)
     key = fidx * nv + srce
@@ -322,15 +327,15 @@ def from_tyssue(obj: Any, boundaries: Mapping[str, Any] | None = None) -> Tissue
     dup = np.flatnonzero(sk[1:] == sk[:-1])
     if len(dup):
         e = order[dup[0]]
-        raise ValueError(f"obj: face {face.index[fidx[e]]!r} has two half-edges leaving vertex "
-                         f"{vert.index[srce[e]]!r}")
+        raise ValueError(f"obj: face {_label(face.index[fidx[e]])!r} has two half-edges leaving vertex "
+                         f"{_label(vert.index[srce[e]])!r}")
     want = fidx * nv + trgt
     at = np.minimum(np.searchsorted(sk, want), ne - 1)
     open_ = sk[at] != want
     counts = np.bincount(fidx, minlength=nf)
     if np.any(open_) or np.any(counts < 3):
         f = fidx[np.flatnonzero(open_)[0]] if np.any(open_) else int(np.flatnonzero(counts < 3)[0])
-        raise ValueError(f"obj: the half-edges of face {face.index[f]!r} do not form a closed ring of at least "
+        raise ValueError(f"obj: the half-edges of face {_label(face.index[f])!r} do not form a closed ring of at least "
                          "three edges (an open border face? call sheet.sanitize(trim_borders=True) first)")
     nxt = order[at]
     _, first = np.unique(fidx, return_index=True)
@@ -345,7 +350,7 @@ def from_tyssue(obj: Any, boundaries: Mapping[str, Any] | None = None) -> Tissue
         cur = np.where(live, nxt[cur], cur)
     if np.any(seen != 1) or np.any(cur != first):
         f = fidx[np.flatnonzero(seen != 1)[0]] if np.any(seen != 1) else int(np.flatnonzero(cur != first)[0])
-        raise ValueError(f"obj: the half-edges of face {face.index[f]!r} form more than one ring")
+        raise ValueError(f"obj: the half-edges of face {_label(face.index[f])!r} form more than one ring")
     used = np.zeros(nv, dtype=bool)
     used[srce] = True
     remap = np.cumsum(used) - 1
