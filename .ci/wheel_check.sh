@@ -17,6 +17,10 @@ if [[ ${#wheels[@]} -ne 1 ]]; then
 fi
 wheel="${wheels[0]}"
 echo "wheel check: built $(basename "$wheel")"
+if ! python3 -m zipfile -l "$wheel" | grep -q 'dist-info/licenses/LICENSE'; then
+    echo "wheel check: the wheel carries no LICENSE" >&2
+    exit 1
+fi
 
 python3 -m venv "$work/venv"
 # Only the new environment and the system's basic tools: no cargo, no rustc.
@@ -27,7 +31,7 @@ for tool in cargo rustc rustup; do
         exit 1
     fi
 done
-# Binary packages only: nothing is compiled on installation.
-"${clean[@]}" python -m pip install --quiet --only-binary=:all: "$wheel"
+# Binary packages only: nothing is compiled on installation. The interop extra (pandas) too.
+"${clean[@]}" python -m pip install --quiet --only-binary=:all: "${wheel}[interop]"
 cp .ci/wheel_smoke.py "$work/"
 (cd "$work" && "${clean[@]}" python wheel_smoke.py)

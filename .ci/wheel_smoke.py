@@ -1,9 +1,12 @@
-"""Smoke test of an installed wheel: import it and run a short noisy simulation with T1s."""
+"""Smoke test of an installed wheel: import it, run a short noisy simulation with T1s, convert the
+result to tyssue's datasets and back (the interop extra)."""
 
 import pathlib
 import sys
 
 import activevertex as av
+import numpy as np
+from activevertex import interop
 
 core = pathlib.Path(av._core.__file__)
 assert "site-packages" in core.parts, f"activevertex imported from {core}, not from the installed wheel"
@@ -16,5 +19,7 @@ t = sim.tissue
 t.validate()
 err = av.testing.check_forces(t, model)
 assert sim.t1_count > 0 and err < 1e-6, (sim.t1_count, err)
+back = interop.from_tyssue(interop.to_tyssue(t, model, as_sheet=False))
+assert np.array_equal(back.vertices, t.vertices) and back.box == t.box
 print(f"wheel check: activevertex {av.__version__} on Python {sys.version.split()[0]} from {core.name}: "
       f"{sim.t1_count} T1s in t = {sim.time:g}, force check {err:.1e}")
