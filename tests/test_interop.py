@@ -195,5 +195,7 @@ def test_tyssue_planar_sheet_converts():
     t = interop.from_tyssue(sheet)
     assert t.n_cells == sheet.Nf
     model = interop.tyssue_model()
-    assert m.energy(t) == pytest.approx(float(model.compute_energy(sheet)), abs=1e-10)
-    np.testing.assert_allclose(-model.compute_gradient(sheet).to_numpy(), m.forces(t), atol=1e-10)
+    de = abs(m.energy(t) - float(model.compute_energy(sheet)))
+    df = np.abs(-model.compute_gradient(sheet).to_numpy() - m.forces(t)).max()
+    assert de <= 1e-10 and df <= 1e-10, (de, df)
+    print(f"tyssue parity (planar_sheet_2d, {t.n_cells} cells): |ΔU| = {de:.2e}, max |Δ∇U| = {df:.2e}")

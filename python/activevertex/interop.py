@@ -18,22 +18,24 @@ Energy mapping
 activevertex's :math:`U = \sum_c \lambda (A_c - A_0)^2 + \beta P_c^2 + \gamma P_c` is tyssue's
 ``model_factory([FaceAreaElasticity, PerimeterElasticity, LineTension])`` with
 
-============================  =======================  ========================================
-tyssue column                 value                    why
-============================  =======================  ========================================
-``area_elasticity`` (face)    :math:`K_A = 2\lambda`   tyssue's term is :math:`\tfrac12 K_A (A - A_0)^2`
-``prefered_area`` (face)      :math:`A_0`
-``perimeter_elasticity``      :math:`K_P = 2\beta`     :math:`\tfrac12 K_P (P - P_0)^2`
-``prefered_perimeter``        :math:`P_0 = 0`
-``line_tension`` (edge)       :math:`\Lambda = 2\gamma`  :math:`\Lambda \ell / 2` per half-edge, so a face collects :math:`\Lambda P / 2`
-``nrj_norm_factor``           1                        tyssue divides energy and gradient by it
-``viscosity`` (vert)          :math:`\eta`             tyssue's ``EulerSolver`` friction
-============================  =======================  ========================================
+==========================  ===========================  ===============================================
+tyssue column               value                        why
+==========================  ===========================  ===============================================
+``area_elasticity`` (face)  :math:`K_A = 2\lambda`       tyssue's term is :math:`\tfrac12 K_A (A - A_0)^2`
+``prefered_area`` (face)    :math:`A_0`
+``perimeter_elasticity``    :math:`K_P = 2\beta`         :math:`\tfrac12 K_P (P - P_0)^2`
+``prefered_perimeter``      :math:`P_0 = 0`
+``line_tension`` (edge)     :math:`\Lambda = 2\gamma`    :math:`\Lambda \ell / 2` per half-edge: a face collects :math:`\Lambda P / 2`
+``nrj_norm_factor``         1                            tyssue divides energy and gradient by it
+``viscosity`` (vert)        :math:`\eta`                 the friction of tyssue's ``EulerSolver``
+==========================  ===========================  ===============================================
 
 A free-boundary edge is one half-edge in tyssue and one cell's edge here, so the mapping holds
 there too. ``Model(boundary_tension=Λ_b)`` adds :math:`2\Lambda_b` to the ``line_tension`` of
 free-boundary half-edges (:func:`to_tyssue` with ``model``). Units are unchanged (lengths in
-:math:`\sqrt{A_0}`, energies in :math:`\lambda A_0^2`).
+:math:`\sqrt{A_0}`, energies in :math:`\lambda A_0^2`). Against tyssue 1.1.0 the energies and
+gradients agree to a few 1e-14 on free and periodic sheets (the tyssue tests in
+``tests/test_interop.py``, which run where tyssue is installed).
 
 pandas is an optional dependency: ``pip install "activevertex[interop]"``. tyssue itself is
 never one; where it is importable, :func:`to_tyssue` returns its :class:`tyssue.Sheet`.
