@@ -1,10 +1,12 @@
 """Engine behaviour: determinism, topology at the boundary, motility, errors, API contract."""
 
+import contextlib
 import pickle
 
 import activevertex as av
 import numpy as np
 import pytest
+from activevertex.exceptions import StepSizeWarning
 
 
 def run(threads, seed=7, steps=400):
@@ -58,9 +60,12 @@ def test_free_explant_with_many_boundary_t1s_stays_valid():
 def test_free_explant_survives_1e5_steps(motility):
     sim = av.Simulation(av.Tissue.voronoi(150, aspect=2.0, seed=4), av.Model(), motility=motility, seed=5,
                         t1_length=0.08)
-    for _ in range(10):
-        sim.run_steps(10_000)
-        sim.tissue.validate()
+    # At M = 0.04 the default dt is too large for some 10⁴-step stretches (2 % of the steps
+    # retaken or rejected): the run says so, once.
+    with contextlib.nullcontext() if motility < 0.03 else pytest.warns(StepSizeWarning, match="dt = 0.0025"):
+        for _ in range(10):
+            sim.run_steps(10_000)
+            sim.tissue.validate()
     c = sim.counters
     assert sim.step == 100_000
     assert c["t1"] > 5_000 and c["t1_boundary"] > 500
@@ -256,6 +261,7 @@ def test_divergence_leaves_the_last_valid_step():
     assert 0 < sim.step < 100
     sim.tissue.validate()
     fresh = av.Simulation(t, model, **kw)
-    fresh.run_steps(sim.step)
+    with pytest.warns(StepSizeWarning):  # the steps before the fold needed many sub-steps
+        fresh.run_steps(sim.step)
     np.testing.assert_array_equal(sim.tissue.vertices, fresh.tissue.vertices)
     assert sim.counters == fresh.counters

@@ -28,6 +28,9 @@ SEED = 1
 N_SCENES = 20
 STEPS = 3000
 CHECK_EVERY = 300
+# The scenes push dt and motility on purpose, so many of them sub-step on more than 1 % of their
+# steps and warn (StepSizeWarning, tested in test_rough_edges.py).
+pytestmark = pytest.mark.filterwarnings("ignore::activevertex.exceptions.StepSizeWarning")
 
 
 @pytest.mark.parametrize("index", range(N_SCENES))

@@ -34,3 +34,15 @@ def points(name: str, value: Any, n: int | None = None) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} contains NaN or infinite values; pass finite coordinates")
     return np.ascontiguousarray(a)
+
+
+def stable_ids(name: str, value: Any) -> list[int]:
+    """Return stable ids (integers in [0, 2**64)) as a list, or raise naming ``name``."""
+    out = []
+    for i in value:
+        if isinstance(i, (bool, np.bool_)) or not isinstance(i, (int, np.integer)):
+            raise TypeError(f"{name} must be integers (stable ids), got {i!r}")
+        if not 0 <= int(i) < 2**64:
+            raise ValueError(f"{name} must be stable ids in [0, 2**64), got {int(i)}")
+        out.append(int(i))
+    return out

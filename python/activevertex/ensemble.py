@@ -15,9 +15,9 @@ or a Dask cluster with ``scheduler="tcp://host:8786"``).
 Files and resuming
 ------------------
 Each member's result is written to ``out_dir/<key>.json`` as soon as it finishes, atomically
-(a temporary file in ``out_dir``, then :func:`os.replace`), so a killed ensemble leaves only
-whole files. The file holds ``{"format", "key", "function", "params", "result", "elapsed",
-"attempts"}``. A rerun loads the members whose file exists and is valid and runs only the
+(a temporary file in ``out_dir``, fsync, then :func:`os.replace`; the mode the umask gives),
+so a killed ensemble leaves only whole files. The file holds ``{"format", "key", "function",
+"params", "result", "elapsed", "attempts"}``. A rerun loads the members whose file exists and is valid and runs only the
 others; a corrupt or stale file (unreadable JSON, another key, other parameters) is logged as
 a warning and its member is run again.
 
@@ -65,7 +65,6 @@ import math
 import os
 import pickle
 import re
-import tempfile
 import time
 import traceback
 from collections import deque
@@ -76,6 +75,7 @@ from typing import Any
 
 import numpy as np
 
+from activevertex import _files
 from activevertex._json import jsonable
 from activevertex.exceptions import ActiveVertexError
 
@@ -444,22 +444,6 @@ def _load(path: Path, member: Member) -> dict[str, Any] | None:
     return doc["result"]
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-
-
 # ------------------------------------------------------------------------------------------
 # the run
 # ------------------------------------------------------------------------------------------
@@ -723,7 +707,7 @@ def run_ensemble(
                     doc = {"format": FILE_FORMAT, "key": m.key, "function": _fn_label(m.fn),
                            "params": m.params_json(), "result": result,
                            "elapsed": round(elapsed, 6), "attempts": attempt}
-                    _write_atomic(out / f"{m.key}.json", json.dumps(doc, allow_nan=False))
+                    _files.write_text(out / f"{m.key}.json", json.dumps(doc, allow_nan=False))
                     results[i] = result
                     logger.debug("ensemble: member %s done in %.3g s (attempt %d)", m.key, elapsed, attempt)
                     bar.update(len(failures))

@@ -1,8 +1,9 @@
 r"""Files: HDF5 trajectories and checkpoints, VTK frames for ParaView, movies.
 
-Every file is written to a temporary file in the same directory and moved into place with
-``os.replace``, so a reader sees either the previous complete file or the new complete one,
-never a half-written one. Reading a file that is not ours, truncated or corrupt raises
+Every file is written to a temporary file in the same directory, flushed to disk and moved
+into place with ``os.replace``, so a reader sees either the previous complete file or the new
+complete one, never a half-written one; files get the mode the user's umask gives (as any file
+``open()`` creates). Reading a file that is not ours, truncated or corrupt raises
 :class:`FileFormatError` (a ``ValueError``) naming the file and what is wrong.
 
 Trajectory schema (``format = "activevertex.trajectory"``, ``schema_version = 1``)
@@ -68,7 +69,6 @@ import dataclasses
 import hashlib
 import json
 import os
-import tempfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from datetime import datetime, timezone
 from pathlib import Path
@@ -76,7 +76,7 @@ from typing import Any
 
 import numpy as np
 
-from activevertex import _core
+from activevertex import _core, _files
 from activevertex import motility as _motility
 from activevertex.model import Model
 from activevertex.simulation import Simulation
@@ -127,41 +127,6 @@ def _need_h5py() -> Any:
     if h5py is None:
         raise ImportError("activevertex.io needs h5py for trajectories and checkpoints; pip install h5py")
     return h5py
-
-
-# ---- atomic files -----------------------------------------------------------------------------
-def _temp_beside(path: Path) -> Path:
-    """A new empty temporary file next to ``path`` (same file system, so os.replace is atomic)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp" + path.suffix)
-    os.close(fd)
-    return Path(tmp)
-
-
-def _commit(tmp: Path, path: Path) -> None:
-    """fsync ``tmp`` and move it over ``path`` atomically."""
-    with open(tmp, "rb+") as f:
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    with contextlib.suppress(OSError):  # make the rename durable where directories can be opened
-        fd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
-@contextlib.contextmanager
-def _atomic(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path; on success it replaces ``path``, on error it is removed."""
-    target = Path(path)
-    tmp = _temp_beside(target)
-    try:
-        yield tmp
-        _commit(tmp, target)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def _open_checked(path: str | os.PathLike[str], kind: str) -> Any:
@@ -332,7 +297,7 @@ class TrajectoryWriter:
         self.commit_every = commit_every
         self._since_commit = 0
         self._broken = False
-        self._tmp = _temp_beside(self.path)
+        self._tmp = _files.temp_beside(self.path)
         try:
             if mode == "a" and self.path.exists():
                 _open_checked(self.path, TRAJECTORY_FORMAT).close()
@@ -484,13 +449,13 @@ class TrajectoryWriter:
             raise RuntimeError(f"{self.path}: an earlier write failed; nothing to commit")
         self._f.attrs["sha256"] = _digest(self._f, datasets=False)
         self._f.flush()
-        staging = _temp_beside(self.path)
+        staging = _files.temp_beside(self.path)
         try:
             self._f.close()
             with open(self._tmp, "rb") as src, open(staging, "wb") as dst:
                 while chunk := src.read(1 << 22):
                     dst.write(chunk)
-            _commit(staging, self.path)
+            _files.commit(staging, self.path)
         except BaseException:
             staging.unlink(missing_ok=True)
             self._broken = True
@@ -505,7 +470,7 @@ class TrajectoryWriter:
             return
         self._f.attrs["sha256"] = _digest(self._f, datasets=False)
         self._f.close()
-        _commit(self._tmp, self.path)
+        _files.commit(self._tmp, self.path)
         self._broken = True  # closed
 
     def abort(self) -> None:
@@ -654,7 +619,7 @@ def save_checkpoint(sim: Simulation, path: str | os.PathLike[str], *,
     if not isinstance(sim, Simulation):
         raise TypeError(f"sim must be a Simulation, got {type(sim).__name__}")
     s = sim.state()
-    with _atomic(path) as tmp, hp.File(tmp, "w", libver=_LIBVER) as f:
+    with _files.atomic_path(path) as tmp, hp.File(tmp, "w", libver=_LIBVER) as f:
         a = f.attrs
         a["format"] = CHECKPOINT_FORMAT
         a["schema_version"] = SCHEMA_VERSION
@@ -883,7 +848,7 @@ def to_vtk(tissue: Tissue, path: str | os.PathLike[str], cell_data: Mapping[str,
         for k, a in data.items():
             block_data[k].append(a[sel])
     target = Path(path)
-    with _atomic(target) as tmp:
+    with _files.atomic_path(target) as tmp:
         meshio.write(tmp, meshio.Mesh(points3, blocks, cell_data=block_data),
                      file_format=_meshio_format(target))
 
@@ -981,7 +946,7 @@ def write_movie(trajectory: Trajectory | str | os.PathLike[str] | Sequence[Tissu
         fig.colorbar(coll, ax=ax, shrink=0.7, label=label)
     ax.add_collection(coll)
     title = ax.set_title("")
-    with _atomic(p) as tmp, writer.saving(fig, str(tmp), dpi):
+    with _files.atomic_path(p) as tmp, writer.saving(fig, str(tmp), dpi):
         for i in range(len(frames)):
             coll.set_verts(polys[i])
             if vals[i] is not None:

@@ -11,6 +11,7 @@ import sys
 from collections.abc import Mapping
 from typing import Any
 
+from activevertex import _files
 from activevertex.figures import TITLES, write_json
 
 __all__ = ["environment", "write_report"]
@@ -89,5 +90,5 @@ def write_report(out: pathlib.Path, results: Mapping[str, Mapping[str, Any]], me
               "Parameters of every protocol are in the figure JSON files (`settings`, `params`) and in",
               "the docstrings of `activevertex.protocols`.", ""]
     text = "\n".join(lines)
-    (out / "report.md").write_text(text)
+    _files.write_text(out / "report.md", text)
     return text

@@ -63,7 +63,7 @@ import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from activevertex import _progress
+from activevertex import _files, _progress
 from activevertex._json import jsonable
 
 if sys.version_info >= (3, 11):
@@ -81,15 +81,20 @@ class SceneError(ValueError):
 
 
 def _protocols() -> dict[str, Callable[..., Any]]:
-    from activevertex.protocols import explant, pulsed, rheology
+    from activevertex import protocols
 
-    return {"bulging": explant.bulging, "rounding": explant.rounding, "record_bulk": explant.record_bulk,
-            "stress_relaxation": rheology.stress_relaxation, "oscillatory_shear": rheology.oscillatory_shear,
-            "pulsed_forcing": pulsed.pulsed_forcing, "bulk_rotation": pulsed.bulk_rotation}
+    return {name: getattr(protocols, name) for name in PROTOCOLS}
 
 
-PROTOCOLS = ("bulging", "rounding", "record_bulk", "stress_relaxation", "oscillatory_shear", "pulsed_forcing",
-             "bulk_rotation")
+PROTOCOLS = ("bulging", "rounding", "t1_counts", "record_bulk", "overlap", "green_kubo", "stress_relaxation",
+             "oscillatory_shear", "pulsed_forcing", "bulk_rotation", "limb_bud")
+
+# Motility types of a [motility] table: (required keys, optional keys).
+MOTILITY_TYPES: dict[str, tuple[frozenset[str], frozenset[str]]] = {
+    "Uniform": (frozenset({"m"}), frozenset()),
+    "ExponentialGradient": (frozenset({"m0", "length"}), frozenset({"origin", "direction"})),
+    "Hotspots": (frozenset({"centers", "amplitudes", "sigmas"}), frozenset({"background"})),
+}
 
 _KEYS: dict[str, dict[str, tuple[type, ...]]] = {
     "tissue": {"builder": (str,), "n_cells": (int,), "aspect": (int, float), "periodic": (bool,), "seed": (int,),
@@ -116,9 +121,13 @@ def load_scene(path: str | pathlib.Path) -> dict[str, Any]:
     """Read and check a scene file; returns its tables as dicts (unknown keys are errors)."""
     path = pathlib.Path(path)
     try:
-        scene = tomllib.loads(path.read_text())
+        scene = tomllib.loads(path.read_bytes().decode("utf-8"))
     except FileNotFoundError:
         raise SceneError(f"{path}: no such scene file") from None
+    except OSError as e:
+        raise _err(path, f"cannot read the scene file ({e.strerror or e})") from None
+    except UnicodeDecodeError as e:
+        raise _err(path, f"not UTF-8 text ({e}); a scene file is TOML, UTF-8 encoded") from None
     except tomllib.TOMLDecodeError as e:
         raise _err(path, f"not valid TOML ({e}); see the scene format in activevertex.scene") from None
     for table, body in scene.items():
@@ -142,6 +151,14 @@ def load_scene(path: str | pathlib.Path) -> dict[str, Any]:
         name = scene["protocol"].get("name")
         if name not in PROTOCOLS:
             raise _err(path, f"protocol.name must be one of {PROTOCOLS}, got {name!r}")
+        model = scene["protocol"].get("params", {}).get("model")
+        if model is not None and not isinstance(model, dict):
+            raise _err(path, "protocol.params.model must be a table of Model arguments "
+                             f"([protocol.params.model], keys {sorted(_KEYS['model'])}), got {model!r}")
+        bad = set(scene.get("output", {})) - {"dir"}
+        if bad:
+            raise _err(path, f"output.{sorted(bad)[0]} applies only to simulation scenes; a protocol scene's "
+                             "[output] takes only dir")
     else:
         if "tissue" not in scene:
             raise _err(path, "a simulation scene needs a [tissue] table (or a [protocol] table)")
@@ -149,10 +166,33 @@ def load_scene(path: str | pathlib.Path) -> dict[str, Any]:
             raise _err(path, "simulation.duration is required (time units)")
         if "motility" in scene and "motility" in scene.get("simulation", {}):
             raise _err(path, "give the motility either as [motility] or as simulation.motility, not both")
+        if "motility" in scene:
+            _check_motility(scene["motility"], path)
+        rec = scene.get("recording", {})
+        if rec.get("every", 0.0) < 0 or rec.get("checkpoint_every", 1.0) <= 0:
+            raise _err(path, "recording.every must be >= 0 and recording.checkpoint_every > 0")
+        if scene.get("output", {}).get("movie", False) and not rec.get("every", 0.0) > 0:
+            raise _err(path, "output.movie needs a trajectory: set recording.every > 0 (the frame "
+                             "interval, time units) in [recording]")
     return scene
 
 
-def _tissue(t: Mapping[str, Any], path: pathlib.Path):
+def _check_motility(m: Mapping[str, Any], path: pathlib.Path) -> None:
+    kind = m.get("type", "Uniform")
+    if kind not in MOTILITY_TYPES:
+        raise _err(path, f"motility.type must be one of {sorted(MOTILITY_TYPES)}, got {kind!r}")
+    required, optional = MOTILITY_TYPES[kind]
+    missing = sorted(required - set(m))
+    if missing:
+        raise _err(path, f"motility.{missing[0]} is required for type = \"{kind}\" (keys: "
+                         f"{', '.join(sorted(required))}; optional: {', '.join(sorted(optional)) or 'none'})")
+    bad = sorted(set(m) - required - optional - {"type"})
+    if bad:
+        raise _err(path, f"motility.{bad[0]} does not apply to type = \"{kind}\"; its keys are "
+                         f"{', '.join(sorted(required | optional))}")
+
+
+def _tissue(t: Mapping[str, Any], path: pathlib.Path) -> Any:
     from activevertex.tissue import Tissue
 
     kw = dict(t)
@@ -205,7 +245,7 @@ def run_scene(path: str | pathlib.Path, out: str | pathlib.Path | None = None, *
         result = _run_simulation(scene, path, d, progress)
     result["wall_seconds"] = round(time.perf_counter() - t0, 2)
     result["scene"] = scene
-    (d / "result.json").write_text(json.dumps(jsonable(result), indent=1, allow_nan=False))
+    _files.write_text(d / "result.json", json.dumps(jsonable(result), indent=1, allow_nan=False))
     log.info("scene %s done in %.1f s -> %s", path.name, result["wall_seconds"], d)
     return result
 
@@ -213,7 +253,12 @@ def run_scene(path: str | pathlib.Path, out: str | pathlib.Path | None = None, *
 def _run_protocol(scene: Mapping[str, Any], path: pathlib.Path, d: pathlib.Path) -> dict[str, Any]:
     spec = scene["protocol"]
     fn = _protocols()[spec["name"]]
-    r = _wrap(path, "protocol.params", lambda: fn(**spec.get("params", {})))
+    params = dict(spec.get("params", {}))
+    if "model" in params:
+        from activevertex.model import Model
+
+        params["model"] = _wrap(path, "protocol.params.model", lambda: Model(**params["model"]))
+    r = _wrap(path, "protocol.params", lambda: fn(**params))
     if hasattr(r, "plot"):
         import matplotlib
 
@@ -222,7 +267,7 @@ def _run_protocol(scene: Mapping[str, Any], path: pathlib.Path, d: pathlib.Path)
 
         fig, ax = plt.subplots(figsize=(5, 4), layout="constrained")
         r.plot(ax)
-        fig.savefig(d / "result.png", dpi=120)
+        _files.save_figure(fig, d / "result.png", dpi=120)
         plt.close(fig)
     return {"protocol": spec["name"], "result": r.to_dict() if hasattr(r, "to_dict") else r}
 
@@ -264,8 +309,6 @@ def _run_simulation(scene: Mapping[str, Any], path: pathlib.Path, d: pathlib.Pat
     rec = scene.get("recording", {})
     every = float(rec.get("every", 0.0))
     ck_every = float(rec.get("checkpoint_every", duration))
-    if every < 0 or ck_every <= 0:
-        raise _err(path, "recording.every must be >= 0 and recording.checkpoint_every > 0")
     traj = d / "trajectory.h5" if every > 0 else None
     with _progress.bar(duration, "run", unit="t", enable=progress) as bar:
         start = sim.time
@@ -278,9 +321,7 @@ def _run_simulation(scene: Mapping[str, Any], path: pathlib.Path, d: pathlib.Pat
     if output.get("vtk", False):
         io.to_vtk(final, d / "final.vtu", cell_data={"motility": sim.cell_motilities()})
         files.append("final.vtu")
-    if output.get("movie", False):
-        if traj is None:
-            raise _err(path, "output.movie needs a trajectory: set recording.every > 0")
+    if output.get("movie", False) and traj is not None:
         io.write_movie(traj, d / "movie.gif")
         files.append("movie.gif")
     return {"time": sim.time, "step": sim.step, "counters": sim.counters, "n_cells": final.n_cells,

@@ -9,15 +9,17 @@ from __future__ import annotations
 
 import math
 import secrets
+import warnings
 from collections.abc import Callable, Iterable
 from typing import Any, cast
 
 import numpy as np
 
 from activevertex import _core, _progress
-from activevertex._checks import finite, points
+from activevertex._checks import finite, points, stable_ids
+from activevertex.exceptions import StepSizeWarning
 from activevertex.model import Model
-from activevertex.motility import Field, as_field
+from activevertex.motility import Field, PerCell, as_field
 from activevertex.tissue import Tissue
 
 INTEGRATORS = ("euler", "heun", "leimkuhler_matthews", "implicit")
@@ -133,6 +135,7 @@ class Simulation:
         if not self.implicit_tol < 1:
             raise ValueError(f"implicit_tol must be in (0, 1), got {implicit_tol!r}")
         self._initial = tissue
+        _check_per_cell(self.motility, tissue)
         self._sim = _core.Simulation(
             tissue._mesh, model._core, dt=self.dt, eta=model.eta, motility=self.motility.to_core(),
             frame=frame, seed=self.seed, t1_length=self.t1_length, t1_reset_factor=self.t1_reset_factor,
@@ -144,6 +147,7 @@ class Simulation:
         self._external: tuple[list[int], np.ndarray] | None = None
         self._body: dict[str, float] | None = None
         self._shear: dict[str, Any] | None = None
+        self._warned_dt = False
 
     # ---- running --------------------------------------------------------------------------
     def steps_for(self, duration: float) -> int:
@@ -151,8 +155,10 @@ class Simulation:
         duration = finite("duration", duration, nonneg=True)
         n = round(duration / self.dt)
         if abs(n * self.dt - duration) > 1e-9 * max(1.0, duration):
+            lo = math.floor(duration / self.dt)
+            near = " or ".join(f"{k * self.dt:.12g}" for k in (lo, lo + 1) if k > 0)
             raise ValueError(f"duration {duration} is not a whole number of steps dt = {self.dt}; "
-                             f"use a multiple of dt, e.g. {n * self.dt}")
+                             f"use a multiple of dt, e.g. {near}")
         return n
 
     def run(self, duration: float, *, callback: Callable[[Simulation], None] | None = None,
@@ -162,6 +168,7 @@ class Simulation:
         given) runs after each chunk; ``progress=True`` shows a progress bar (tqdm). A divergence
         raises ``SimulationDivergedError`` and the state stays at the last valid step."""
         n = self.steps_for(duration)
+        before = self._retakes()
         with _progress.bar(n * self.dt, "run", unit="t", enable=progress) as bar:
             while n > 0:
                 k = min(n, chunk)
@@ -170,12 +177,37 @@ class Simulation:
                 bar.update(k * self.dt)
                 if callback is not None:
                     callback(self)
+        self._check_step_size(before)
 
     def run_steps(self, steps: int) -> None:
         """Advance by a whole number of steps."""
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
             raise ValueError(f"steps must be a non-negative integer, got {steps!r}")
+        before = self._retakes()
         self._sim.run_steps(int(steps))
+        self._check_step_size(before)
+
+    def _retakes(self) -> tuple[int, int, int]:
+        c = self._sim.counters
+        return int(self._sim.step), int(c["substeps"]), int(c["moves_rejected"])
+
+    def _check_step_size(self, before: tuple[int, int, int]) -> None:
+        """Issue a :class:`StepSizeWarning` (once per Simulation) if more than 1 % of the steps
+        since ``before`` needed a sub-step or a rejected move."""
+        if self._warned_dt:
+            return
+        (s0, sub0, rej0), (s1, sub1, rej1) = before, self._retakes()
+        steps, sub, rej = s1 - s0, sub1 - sub0, rej1 - rej0
+        if steps <= 0 or sub + rej <= 0.01 * steps:
+            return
+        self._warned_dt = True
+        smaller = self.dt / 2 ** max(1, math.ceil(math.log2(1 + (sub + rej) / steps)))
+        other = "" if self.integrator == "implicit" else ', or integrator="implicit" (stable at large dt)'
+        warnings.warn(f"dt = {self.dt:g} is too large for this tissue: in {steps} steps, {sub} moves were "
+                      f"retaken as sub-steps and {rej} rejected ({100 * (sub + rej) / steps:.3g} % of the "
+                      f"steps; more than 1 % makes the run slower and no longer one at this dt). Use a "
+                      f"smaller dt (e.g. dt = {smaller:.3g}){other}. Counts in Simulation.counters "
+                      "(substeps, moves_rejected).", StepSizeWarning, stacklevel=3)
 
     # ---- state ----------------------------------------------------------------------------
     @property
@@ -233,13 +265,13 @@ class Simulation:
     def clamp(self, vertex_ids: Iterable[int]) -> None:
         """Hold these vertices (stable ids) fixed; replaces any previous set. Clamped
         vertices take part in no T1/T2. Move them with :meth:`set_positions`."""
-        ids = [int(i) for i in vertex_ids]
+        ids = stable_ids("vertex_ids", vertex_ids)
         self._sim.set_clamped(ids)
         self._clamped = ids
 
     def set_external_forces(self, vertex_ids: Iterable[int], forces: Any) -> None:
         """Constant external force on each listed vertex (stable ids), ``(n, 2)``."""
-        ids = [int(i) for i in vertex_ids]
+        ids = stable_ids("vertex_ids", vertex_ids)
         f = points("forces", forces, len(ids))
         self._sim.set_external_forces(ids, f)
         self._external = (ids, f.copy()) if ids else None
@@ -365,3 +397,24 @@ class Simulation:
     def __repr__(self) -> str:
         return (f"<Simulation: {self.tissue.n_cells} cells, t={self.time:g}, dt={self.dt:g}, "
                 f"motility={self.motility}, integrator={self.integrator!r}, seed={self.seed}>")
+
+
+def _check_per_cell(field: Field, tissue: Tissue) -> None:
+    """A per-cell field must give every cell of the tissue a value and name no other cell."""
+    if not isinstance(field, PerCell):
+        return
+    have = {int(i) for i in tissue.cell_ids}
+    given = {int(k) for k in field.values}
+    extra, missing = sorted(given - have), sorted(have - given)
+
+    def show(x: list[int]) -> str:
+        return ", ".join(map(str, x[:10])) + (f" and {len(x) - 10} more" if len(x) > 10 else "")
+
+    parts = []
+    if extra:
+        parts.append(f"gives values for cell ids {show(extra)}, which are not in the tissue")
+    if missing:
+        parts.append(f"no motility given for cell ids {show(missing)} of the tissue")
+    if parts:
+        raise ValueError(f"motility: PerCell {'; '.join(parts)}; give one value per id in "
+                         f"tissue.cell_ids (here {min(have)}..{max(have)}, {len(have)} cells)")

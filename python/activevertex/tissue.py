@@ -71,10 +71,21 @@ class Tissue:
         v = points("vertices", vertices)
         if isinstance(cells, np.ndarray) and cells.ndim == 2:
             cells = list(cells)
-        try:
-            rings = [np.asarray(c, dtype=np.int64).ravel() for c in cells]
-        except (TypeError, ValueError) as e:
-            raise TypeError(f"cells must be a sequence of integer sequences: {e}") from None
+        rings = []
+        for k, c in enumerate(cells):
+            try:
+                r = np.asarray(c).ravel()
+            except (TypeError, ValueError) as e:
+                raise TypeError(f"cells[{k}] must be a sequence of integer vertex indices: {e}") from None
+            if r.size and r.dtype.kind not in "iu":
+                # Floats would be truncated silently, booleans read as 0/1.
+                raise TypeError(f"cells[{k}] must hold integer vertex indices, got dtype {r.dtype} "
+                                f"({r[:4].tolist()}...); pass integers, e.g. np.asarray(ring, dtype=int) "
+                                "if the values are whole")
+            if r.dtype.kind == "u" and r.size and r.max() > np.iinfo(np.int64).max:
+                raise ValueError(f"cells[{k}] has vertex index {int(r.max())}, outside 0..{len(v) - 1} "
+                                 "(the rows of vertices)")
+            rings.append(r.astype(np.int64))
         if not rings:
             raise ValueError("cells is empty; a tissue needs at least one cell")
         offsets = np.concatenate([[0], np.cumsum([len(r) for r in rings])]).astype(np.int64)

@@ -18,10 +18,10 @@ import json
 import logging
 import os
 import pathlib
-import tempfile
 import time
 from typing import Any
 
+from activevertex import _files
 from activevertex._json import jsonable
 
 __all__ = ["FIGURES", "TITLES", "finding", "main", "run", "write_json"]
@@ -42,17 +42,8 @@ def finding(holds: Any, study: str, figure: str, **numbers: Any) -> dict[str, An
 
 
 def write_json(path: pathlib.Path, data: dict[str, Any]) -> None:
-    """Write ``data`` as JSON atomically (temporary file in the same directory, then rename)."""
-    path = pathlib.Path(path)
-    text = json.dumps(jsonable(data), indent=1, allow_nan=False)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        pathlib.Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write ``data`` as JSON atomically (see :mod:`activevertex._files`)."""
+    _files.write_text(pathlib.Path(path), json.dumps(jsonable(data), indent=1, allow_nan=False))
 
 
 def run(name: str, out: str | os.PathLike, quick: bool = True, *, seed: int = 0,

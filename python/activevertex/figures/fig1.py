@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from activevertex import _files
 from activevertex._json import jsonable
 from activevertex._tasks import run_calls
 from activevertex.figures import finding, write_json
@@ -92,7 +93,7 @@ def _plot(bulge, rnd, ov, gk, t1, path: pathlib.Path, scale: str) -> None:
         axs[key].set_title("")
         axs[key].set_title(title + (f"\n{sub}" if sub else ""), loc="left", fontsize=9)
     fig.suptitle(f"Fig. 1 ({scale})", fontsize=11)
-    fig.savefig(path, dpi=130)
+    _files.save_figure(fig, path, dpi=130)
     plt.close(fig)
 
 
@@ -146,6 +147,6 @@ def run(out: pathlib.Path, quick: bool = True, *, seed: int = 0, workers: int | 
     write_json(out / "fig1.json", result)
     details = {"scale": scale, "bulging": bulge.to_dict(), "rounding": rnd.to_dict(), "overlap": ov.to_dict(),
                "green_kubo": gk.to_dict(), "t1": t1.to_dict()}
-    (out / "fig1_details.json").write_text(json.dumps(jsonable(details)))
+    _files.write_text(out / "fig1_details.json", json.dumps(jsonable(details)))
     _plot(bulge, rnd, ov, gk, t1, out / "fig1.png", scale)
     return jsonable(result)

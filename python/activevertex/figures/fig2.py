@@ -49,6 +49,7 @@ from typing import Any
 
 import numpy as np
 
+from activevertex import _files
 from activevertex._json import jsonable
 from activevertex._tasks import run_calls
 from activevertex.figures import finding, write_json
@@ -234,7 +235,7 @@ def plot(sr: rh.StressRelaxation, osc: rh.OscillatoryShear, path: pathlib.Path) 
     osc.plot(axes[1, 2], kind="tau_V")
     axes[1, 2].set_title(r"(f) crossover time $\tau_V = 1/\omega_c$", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=130)
+    _files.save_figure(fig, path, dpi=130)
     plt.close(fig)
 
 

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from activevertex import _files
 from activevertex._json import jsonable
 from activevertex.figures import finding, write_json
 from activevertex.protocols import pulsed
@@ -144,7 +145,7 @@ def _plot(pf: pulsed.PulsedForcing, rot: pulsed.BulkRotation, ts: dict[str, Any]
     pf.plot(b[1], kind="k0")
     b[1].set_title(r"d II  permanent $\hat u$ vs $k_0$", loc="left", fontsize=9)
     fig.suptitle(f"Fig. 3 ({scale})", fontsize=11)
-    fig.savefig(path, dpi=120)
+    _files.save_figure(fig, path, dpi=120)
     plt.close(fig)
 
 

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from activevertex import _files
 from activevertex._json import jsonable
 from activevertex.figures import finding, write_json
 from activevertex.protocols import limb
@@ -112,7 +113,7 @@ def plot(r: limb.LimbBudResult, path: pathlib.Path) -> None:
     ax.set_title(f"final smoothed profiles; peaks (dotted, prominence > {np.mean(r.prominence):.2f} "
                  "after quadratic detrend); ▼ hotspots", fontsize=8)
     ax.legend(fontsize=8)
-    fig.savefig(path, dpi=110)
+    _files.save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
