@@ -143,7 +143,12 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     r.add_argument("--rerun", action="store_true", help="run every figure again, even if finished before")
     r.add_argument("--quiet", action="store_true", help="warnings only, no progress bars")
-    s = sub.add_parser("run", help="run a scene file (see activevertex.scene)")
+    from activevertex.scene import FORMAT_SUMMARY
+
+    s = sub.add_parser("run", help="run a scene file (see activevertex.scene)", epilog=FORMAT_SUMMARY,
+                       formatter_class=argparse.RawDescriptionHelpFormatter,
+                       description="Run a scene file: a simulation or one of the study's protocols, "
+                                   "described in TOML. Sample scenes: examples/scenes/.")
     s.add_argument("scene", help="the scene file (TOML)")
     s.add_argument("--out", default=None, help="output directory (default: the scene's [output] dir)")
     s.add_argument("--quiet", action="store_true", help="warnings only, no progress bar")

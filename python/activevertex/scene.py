@@ -45,11 +45,19 @@ Protocol scene::
     name = "pulsed_forcing"   # a function of activevertex.protocols (see PROTOCOLS)
     [protocol.params]         # its keyword arguments
     motility = [0.001, 0.01]
+    [protocol.params.model]   # optional: the ``model`` argument, as Model keyword arguments
+    beta = 0.1
     [output]
-    dir = "out"
+    dir = "out"               # a protocol scene's [output] takes only dir
+
+``examples/scenes/`` has a commented file for a plain run (``plain.toml``) and one per
+protocol. :func:`load_scene` raises only :class:`SceneError`; :func:`run_scene` raises
+:class:`SceneError` for every mistake in the file (a bad value included) and lets the run's own
+errors (``SimulationDivergedError``, ``KeyboardInterrupt``, a full disk) through.
 
 Outputs go to ``dir``: ``result.json`` (always), ``trajectory.h5``, ``checkpoint.h5``,
-``final.vtu``, ``movie.gif`` (simulation scenes), ``result.png`` (protocol scenes).
+``final.vtu``, ``movie.gif`` (simulation scenes), ``result.png`` (protocol scenes whose result
+has a ``plot``).
 """
 
 from __future__ import annotations
@@ -59,6 +67,7 @@ import logging
 import math
 import pathlib
 import sys
+import textwrap
 import time
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -71,7 +80,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["PROTOCOLS", "SceneError", "load_scene", "run_scene"]
+__all__ = ["FORMAT_SUMMARY", "MOTILITY_TYPES", "PROTOCOLS", "SceneError", "load_scene", "run_scene"]
 
 log = logging.getLogger("activevertex.scene")
 
@@ -111,6 +120,34 @@ _KEYS: dict[str, dict[str, tuple[type, ...]]] = {
     "output": {"dir": (str,), "vtk": (bool,), "movie": (bool,)},
     "protocol": {"name": (str,), "params": (dict,)},
 }
+
+
+FORMAT_SUMMARY = f"""\
+scene files (TOML; every key checked, an unknown one is an error):
+  simulation scene           tables (all but [tissue] optional)
+    [tissue]                 builder = "voronoi" (n_cells, aspect, periodic, seed, relax, shape)
+                             or "hexagonal" (nx, ny, periodic)
+    [model]                  lam, A0, beta, gamma, eta, boundary_tension
+    [motility]               type = "Uniform" (m) | "ExponentialGradient" (m0, length, origin,
+                             direction) | "Hotspots" (centers, amplitudes, sigmas, background)
+    [forcing]                f0, k0 or wavelength, phase, tau_on, tau_off, t_start
+    [simulation]             duration (required), dt, integrator, seed, t1_length, t2_area,
+                             threads, frame, t1_reset_factor, validate, motility
+    [recording]              every (trajectory frames; 0: none), checkpoint_every
+    [output]                 dir, vtk, movie (needs recording.every > 0)
+  protocol scene
+{textwrap.fill("name = one of " + ", ".join(PROTOCOLS), 92, initial_indent="    [protocol]" + " " * 15,
+               subsequent_indent=" " * 29)}
+    [protocol.params]        the protocol's keyword arguments (help(activevertex.protocols.<name>))
+    [protocol.params.model]  optional Model arguments
+    [output]                 dir
+  outputs in dir: result.json; trajectory.h5, checkpoint.h5, final.vtu, movie.gif (simulation);
+  result.png (protocol, if its result plots). A killed simulation run started again resumes
+  from its checkpoint.
+
+examples: examples/scenes/plain.toml (every table, commented) and one file per protocol
+(examples/scenes/<protocol>.toml, e.g. limb_bud.toml); the full format: help(activevertex.scene).
+"""
 
 
 def _err(path: pathlib.Path, msg: str) -> SceneError:

@@ -166,7 +166,11 @@ class Simulation:
         """Advance by ``duration`` (time units). The loop runs in Rust without the GIL, in
         chunks of ``chunk`` steps; Ctrl-C stops it between chunks, and ``callback(self)`` (if
         given) runs after each chunk; ``progress=True`` shows a progress bar (tqdm). A divergence
-        raises ``SimulationDivergedError`` and the state stays at the last valid step."""
+        raises ``SimulationDivergedError`` and the state stays at the last valid step.
+
+        Warns :class:`~activevertex.exceptions.StepSizeWarning` (once per Simulation) if more than
+        1 % of the call's steps needed a sub-step or a rejected move (``counters["substeps"]``,
+        ``counters["moves_rejected"]``): ``dt`` is too large for the tissue."""
         n = self.steps_for(duration)
         before = self._retakes()
         with _progress.bar(n * self.dt, "run", unit="t", enable=progress) as bar:
@@ -180,7 +184,7 @@ class Simulation:
         self._check_step_size(before)
 
     def run_steps(self, steps: int) -> None:
-        """Advance by a whole number of steps."""
+        """Advance by a whole number of steps (warns as :meth:`run` does)."""
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
             raise ValueError(f"steps must be a non-negative integer, got {steps!r}")
         before = self._retakes()

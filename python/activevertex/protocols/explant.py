@@ -902,6 +902,10 @@ class BulkRecording:
     params: dict[str, Any] = field(repr=False)
     runs: list[dict[str, Any]] = field(repr=False)
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict of every field."""
+        return all_fields(self)
+
 
 def record_bulk(
     scale: str = "quick",
