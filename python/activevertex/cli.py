@@ -35,18 +35,30 @@ log = logging.getLogger("activevertex")
 
 
 def _figure(name: str, out: str, quick: bool, seed: int, workers: int | None, progress: bool = False,
-            code: str = "") -> dict[str, Any]:
+            code: str = "", progress_dir: str | None = None) -> dict[str, Any]:
     """One ensemble member: figure ``name`` into ``out`` (module level so workers can import it).
     ``progress``: the figure's own progress bars (off when figures run side by side); ``code``:
-    the :func:`code_digest` it runs with (part of the member's parameters, not used here)."""
+    the :func:`code_digest` it runs with (part of the member's parameters, not used here);
+    ``progress_dir``: where its processes report their progress (``activevertex._progress``)."""
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     logging.getLogger("activevertex.progress").setLevel(logging.INFO if progress else logging.WARNING)
-    from activevertex import figures
+    from activevertex import _progress, figures
 
-    t0 = time.perf_counter()
-    result = figures.run(name, out, quick, seed=seed, workers=workers)
-    result["wall_seconds"] = round(time.perf_counter() - t0, 1)
-    return result
+    saved = {k: os.environ.get(k) for k in (_progress.DIR_ENV, _progress.LABEL_ENV)}
+    if progress_dir is not None:  # inherited by the figure's worker processes
+        os.environ[_progress.DIR_ENV] = progress_dir
+        os.environ[_progress.LABEL_ENV] = name
+    try:
+        t0 = time.perf_counter()
+        result = figures.run(name, out, quick, seed=seed, workers=workers)
+        result["wall_seconds"] = round(time.perf_counter() - t0, 1)
+        return result
+    finally:  # in-process (serial) members leave the environment as it was
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def code_digest() -> str:
@@ -76,6 +88,7 @@ def reproduce(names: list[str], out: pathlib.Path, quick: bool, *, workers: int 
               scheduler: str | None = None, seed: int = 0, progress: bool = True, rerun: bool = False,
               command: str = "") -> int:
     """Run the figures, then write ``summary.json`` and ``report.md``; 0 if every figure ran."""
+    from activevertex._progress import Watcher
     from activevertex.ensemble import Member, run_ensemble
     from activevertex.report import environment, write_report
 
@@ -91,32 +104,42 @@ def reproduce(names: list[str], out: pathlib.Path, quick: bool, *, workers: int 
     scale = "quick" if quick else "full"
     code = code_digest()
 
-    def member(name: str, inner: int, alone: bool) -> Member:
+    # Progress: every figure's processes report to progress_dir; one watcher here prints a line
+    # per finished task and an overall bar (activevertex._progress).
+    progress_dir = members_dir / "progress"
+    shutil.rmtree(progress_dir, ignore_errors=True)
+    progress_dir.mkdir(parents=True)
+
+    def member(name: str, inner: int) -> Member:
         return Member(_figure, {"name": name, "out": str(out.resolve()), "quick": quick, "seed": seed,
-                                "workers": inner, "progress": progress and alone, "code": code},
+                                "workers": inner, "progress": False, "code": code,
+                                "progress_dir": str(progress_dir.resolve())},
                       key=f"{name}-{scale}-seed{seed}")
 
     first = [n for n in names if n != "fig3"]
-    alone = workers == 1 and scheduler is None
     # The figures of a phase all start at once; figs. 1 and 2 spread their own protocols and
     # members over every worker, so the cores stay busy to the end (processes on a local
     # machine; in sequence on a Dask worker, which may not start processes).
-    phases = [[member(n, 1 if n == "fig4" else workers, alone or len(first) == 1) for n in first]] if first else []
+    phases = [[member(n, 1 if n == "fig4" else workers) for n in first]] if first else []
     if "fig3" in names:  # after fig2 (its timescales); alone, so it gets every worker
-        phases.append([member("fig3", workers, True)])
+        phases.append([member("fig3", workers)])
     results: dict[str, Any] = {}
     failed: dict[str, str] = {}
-    for phase in phases:
-        many = len(phase) > 1 and (workers > 1 or scheduler)
-        res = run_ensemble(phase, members_dir, executor=None if many else "serial",
-                           workers=len(phase) if many else None, scheduler=scheduler if many else None,
-                           retries=0, progress=progress)
-        for m, r in zip(phase, res.results):
-            if r is not None:
-                results[m.params["name"]] = r
-        for f in res.failures:
-            failed[f.params["name"]] = f.error
-            log.error("%s failed: %s", f.params["name"], f.error)
+    watcher = Watcher(progress_dir, enable=progress).start()
+    try:
+        for phase in phases:
+            many = len(phase) > 1 and (workers > 1 or scheduler)
+            res = run_ensemble(phase, members_dir, executor=None if many else "serial",
+                               workers=len(phase) if many else None, scheduler=scheduler if many else None,
+                               retries=0, progress=False)
+            for m, r in zip(phase, res.results):
+                if r is not None:
+                    results[m.params["name"]] = r
+            for f in res.failures:
+                failed[f.params["name"]] = f.error
+                log.error("%s failed: %s", f.params["name"], f.error)
+    finally:
+        watcher.stop()
     order = [n for n in names if n in results]
     meta = {"quick": quick, "seed": seed, "workers": workers, "scheduler": scheduler, "command": command,
             "wall_seconds": round(time.perf_counter() - t0, 1),

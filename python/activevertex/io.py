@@ -78,6 +78,7 @@ import numpy as np
 
 from activevertex import _core, _files
 from activevertex import motility as _motility
+from activevertex._checks import stable_ids
 from activevertex.model import Model
 from activevertex.simulation import Simulation
 from activevertex.tissue import Tissue
@@ -161,14 +162,17 @@ def _open_checked(path: str | os.PathLike[str], kind: str) -> Any:
     return f
 
 
-def _json_attr(f: Any, name: str, path: Any) -> Any:
+def _json_attr(f: Any, name: str, path: Any, kind: type | tuple[type, ...] = object) -> Any:
     raw = f.attrs.get(name)
     if raw is None:
         raise FileFormatError(f"{path}: missing attribute {name!r}")
     try:
-        return json.loads(raw)
+        value = json.loads(raw)
     except (TypeError, ValueError) as e:
         raise FileFormatError(f"{path}: attribute {name!r} is not valid JSON: {e}") from None
+    if not isinstance(value, kind):
+        raise FileFormatError(f"{path}: attribute {name!r} has the wrong JSON type: {raw!r}")
+    return value
 
 
 def _now() -> str:
@@ -229,12 +233,16 @@ def _sim_json(sim: Simulation) -> dict[str, Any]:
 def _tissue_from_arrays(vertices: np.ndarray, offsets: np.ndarray, indices: np.ndarray, box: Any,
                         vertex_ids: np.ndarray, cell_ids: np.ndarray,
                         next_vertex_id: int | None = None) -> Tissue:
+    for name, a in (("offsets", offsets), ("indices", indices), ("vertices", vertices)):
+        if np.asarray(a).dtype.kind not in ("fiu" if name == "vertices" else "iu"):
+            raise ValueError(f"{name} must be {'numbers' if name == 'vertices' else 'integers'}, "
+                             f"got dtype {np.asarray(a).dtype}")
     mesh = _core.Mesh.from_arrays(np.ascontiguousarray(vertices, dtype=np.float64),
                                   np.ascontiguousarray(offsets, dtype=np.int64),
                                   np.ascontiguousarray(indices, dtype=np.int64),
                                   None if box is None else (float(box[0]), float(box[1]), float(box[2])))
-    return Tissue(mesh.with_ids([int(i) for i in vertex_ids], [int(i) for i in cell_ids],
-                                None if next_vertex_id is None else int(next_vertex_id)))
+    nv = None if next_vertex_id is None else stable_ids("next_vertex_id", [next_vertex_id])[0]
+    return Tissue(mesh.with_ids(stable_ids("vertex ids", vertex_ids), stable_ids("cell ids", cell_ids), nv))
 
 
 # ---- trajectories -------------------------------------------------------------------------------
@@ -533,7 +541,17 @@ class Trajectory:
 
 def read_trajectory(path: str | os.PathLike[str]) -> Trajectory:
     """Read a whole trajectory written by :class:`TrajectoryWriter`. Positions, ids and boxes
-    are bitwise those written. Raises :class:`FileFormatError` naming the file and the problem."""
+    are bitwise those written.
+
+    Raises
+    ------
+    FileNotFoundError
+        ``path`` does not exist.
+    FileFormatError
+        Anything else wrong with the file (not HDF5, not a trajectory, newer schema, truncated,
+        corrupt, datasets of the wrong dtype or shape, frames that are not valid tissues); the
+        message names the file and the problem.
+    """
     p = Path(path)
     with _open_checked(p, TRAJECTORY_FORMAT) as f:
         try:
@@ -551,8 +569,45 @@ def read_trajectory(path: str | os.PathLike[str]) -> Trajectory:
             raise
         except (OSError, KeyError, RuntimeError, ValueError, TypeError) as e:
             raise FileFormatError(f"{p}: truncated or corrupt trajectory: {e}") from None
+    names = attrs["counter_names"]
+    _check_layout(p, arr, counters, data, names)
+    try:
+        return _frames(p, arr, counters, data, names or [], attrs)
+    except FileFormatError:
+        raise
+    except (ValueError, TypeError, IndexError, OverflowError, _core.ActiveVertexError) as e:
+        raise FileFormatError(f"{p}: inconsistent trajectory: {e}") from None
+
+
+def _check_layout(p: Path, arr: Mapping[str, np.ndarray], counters: np.ndarray | None,
+                  data: Mapping[str, np.ndarray], names: Any) -> None:
+    """Raise FileFormatError unless every dataset has the schema's kind of dtype and shape."""
+    def bad(name: str, a: np.ndarray, want: str) -> FileFormatError:
+        return FileFormatError(f"{p}: {name} must be {want}, got dtype {a.dtype} and shape {a.shape}")
+
+    for name, (dtype, tail) in _FRAME_SETS.items():
+        a, kind = arr[name], "f" if np.dtype(dtype).kind == "f" else "iu"
+        if a.dtype.kind not in kind or a.shape[1:] != tail or a.ndim != 1 + len(tail):
+            raise bad(name, a, f"{'float' if kind == 'f' else 'integer'} of shape (n, {', '.join(map(str, tail))})"
+                      if tail else f"a 1-d {'float' if kind == 'f' else 'integer'} array")
+    for name in _STARTS:
+        a = arr[name]
+        if a.dtype.kind not in "iu" or a.ndim != 1 or (a.size and (a.min() < 0 or a.max() > 2**53)):
+            raise bad(name, a, "a 1-d array of non-negative integers")
+    if names is not None and not (isinstance(names, list) and all(isinstance(k, str) for k in names)):
+        raise FileFormatError(f"{p}: attribute 'counter_names' must be a JSON list of names, got {names!r}")
+    if counters is not None and (counters.dtype.kind not in "iu" or counters.ndim != 2
+                                 or counters.shape[1] != len(names or [])):
+        raise bad("frames/counters", counters, f"an integer array of shape (n, {len(names or [])})")
+    for k, v in data.items():
+        if v.dtype.kind not in "fiu" or v.ndim != 1:
+            raise bad(f"cells/data/{k}", v, "a 1-d array of numbers")
+
+
+def _frames(p: Path, arr: Mapping[str, np.ndarray], counters: np.ndarray | None, data: Mapping[str, np.ndarray],
+            names: list[str], attrs: dict[str, Any]) -> Trajectory:
     n = len(arr["frames/time"])
-    vs, cs, js = arr["frames/vertex_start"], arr["frames/cell_start"], arr["frames/index_start"]
+    vs, cs, js = (arr[k].astype(np.int64) for k in _STARTS)
     checks = [
         (len(arr["frames/step"]) == n and len(arr["frames/box"]) == n, "frames/* have different lengths"),
         (len(vs) == len(cs) == len(js) == n + 1, "frames/*_start must have one entry more than frames"),
@@ -568,7 +623,6 @@ def read_trajectory(path: str | os.PathLike[str]) -> Trajectory:
     for ok, what in checks:
         if not ok:
             raise FileFormatError(f"{p}: inconsistent trajectory: {what}")
-    names = attrs["counter_names"] or []
     frames, ctr, cdata = [], [], []
     for i in range(n):
         v0, v1, c0, c1, j0, j1 = vs[i], vs[i + 1], cs[i], cs[i + 1], js[i], js[i + 1]
@@ -643,7 +697,11 @@ def save_checkpoint(sim: Simulation, path: str | os.PathLike[str], *,
 
 
 def read_checkpoint(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """``(state, extra)`` from a checkpoint: ``state`` as ``Simulation.state()`` returns it."""
+    """``(state, extra)`` from a checkpoint: ``state`` as ``Simulation.state()`` returns it.
+
+    Raises ``FileNotFoundError`` if ``path`` does not exist and :class:`FileFormatError` for
+    anything else wrong with the file (as :func:`read_trajectory`; a checksum covers every
+    attribute and dataset)."""
     p = Path(path)
     with _open_checked(p, CHECKPOINT_FORMAT) as f:
         try:
@@ -651,11 +709,11 @@ def read_checkpoint(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[
                 raise FileFormatError(f"{p}: corrupt checkpoint: its content does not match its sha256 "
                                       "checksum; use an older checkpoint or start the run afresh")
             state = {
-                "config": _json_attr(f, "config", p),
-                "model": Model(**_json_attr(f, "model", p)),
-                "motility": motility_from_json(_json_attr(f, "motility", p)),
-                "counters": _json_attr(f, "counters", p),
-                "body_force": _json_attr(f, "body_force", p),
+                "config": _json_attr(f, "config", p, dict),
+                "model": Model(**_json_attr(f, "model", p, dict)),
+                "motility": motility_from_json(_json_attr(f, "motility", p, dict)),
+                "counters": _json_attr(f, "counters", p, dict),
+                "body_force": _json_attr(f, "body_force", p, (dict, type(None))),
                 "step": int(f.attrs["step"]),
                 "next_vertex_id": int(f.attrs["next_vertex_id"]),
                 "initial": _read_tissue(f["initial"]),
@@ -666,10 +724,11 @@ def read_checkpoint(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[
             if "external_forces" in f:
                 state["external_forces"] = ([int(i) for i in f["external_forces/ids"][()]],
                                             f["external_forces/forces"][()])
-            extra = _json_attr(f, "extra", p)
+            extra = _json_attr(f, "extra", p, dict)
         except FileFormatError:
             raise
-        except (OSError, KeyError, RuntimeError, ValueError, TypeError, _core.ActiveVertexError) as e:
+        except (OSError, KeyError, RuntimeError, ValueError, TypeError, IndexError, OverflowError,
+                _core.ActiveVertexError) as e:
             raise FileFormatError(f"{p}: truncated or corrupt checkpoint: {e}") from None
     return state, extra
 
@@ -695,11 +754,15 @@ def _digest(f: Any, datasets: bool = True) -> str:
 
 def load_checkpoint(path: str | os.PathLike[str], *, threads: int | None | str = "saved") -> Simulation:
     """A Simulation that continues from the checkpoint to the bitwise-same result as the run that
-    wrote it. ``threads`` overrides the saved thread count (results do not depend on it)."""
+    wrote it. ``threads`` overrides the saved thread count (results do not depend on it).
+
+    Raises as :func:`read_checkpoint`, and :class:`FileFormatError` if the saved state does not
+    make a valid simulation."""
     state, _ = read_checkpoint(path)
     try:
         return Simulation.from_state(state, threads=threads)
-    except (ValueError, TypeError, _core.ActiveVertexError) as e:
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError, OverflowError,
+            _core.ActiveVertexError) as e:
         raise FileFormatError(f"{path}: the checkpoint does not describe a valid simulation: {e}") from None
 
 

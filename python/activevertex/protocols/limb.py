@@ -143,6 +143,7 @@ from typing import Any
 
 import numpy as np
 
+from activevertex import _progress
 from activevertex._json import jsonable
 from activevertex.model import Model
 from activevertex.motility import Hotspots, evaluate
@@ -565,6 +566,7 @@ def limb_bud(
         if snapshots:
             snaps.append(snap())
         step = 0
+        bar = _progress.bar(n_frames, f"limb {kind} seed {seed}", unit="frame")
         for k in range(1, n_frames + 1):
             done = 0
             ok = True
@@ -592,8 +594,10 @@ def limb_bud(
                 break
             step += per
             H[k] = profile(run.tissue)
+            bar.update()
             if snapshots and k == n_frames // 2:
                 snaps.append(snap())
+        bar.close()
         if snapshots:
             snaps.append(snap())
         return run, H, snaps

@@ -139,7 +139,7 @@ from typing import Any
 
 import numpy as np
 
-from activevertex import analysis
+from activevertex import _progress, analysis
 from activevertex._json import jsonable
 from activevertex._tasks import map_tasks
 from activevertex.exceptions import SimulationDivergedError
@@ -884,6 +884,7 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
 
     curves, t1 = [], []
     failures = 0
+    bar = _progress.bar(sum(nmem), "stress relaxation", unit="run")
     for i, m in enumerate(mot):
         member_curves, t1_m = [], []
         for k in range(nmem[i]):
@@ -904,8 +905,10 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
             failures += f
             member_curves.append(curve)
             t1_m.append(rate)
+            bar.update()
         curves.append(np.array(member_curves))
         t1.append(float(np.mean(t1_m)))
+    bar.close()
 
     late = t >= t[-1] * (1.0 - late_window)
     rows = []
