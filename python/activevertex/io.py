@@ -3,9 +3,10 @@ r"""Files: HDF5 trajectories and checkpoints, VTK frames and time series for Par
 Tracked (unwrapped) cell centroids by cell id from a trajectory file: :func:`read_tracks`
 (from :mod:`activevertex.tracking`).
 
-Every file is written to a temporary file in the same directory and moved into place with
-``os.replace``, so a reader sees either the previous complete file or the new complete one,
-never a half-written one. Reading a file that is not ours, truncated or corrupt raises
+Every file is written to a temporary file in the same directory, flushed to disk and moved
+into place with ``os.replace``, so a reader sees either the previous complete file or the new
+complete one, never a half-written one; files get the mode the user's umask gives (as any file
+``open()`` creates). Reading a file that is not ours, truncated or corrupt raises
 :class:`FileFormatError` (a ``ValueError``) naming the file and what is wrong.
 
 Trajectory schema (``format = "activevertex.trajectory"``, ``schema_version = 1``)
@@ -71,7 +72,6 @@ import dataclasses
 import hashlib
 import json
 import os
-import tempfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from datetime import datetime, timezone
 from pathlib import Path
@@ -79,8 +79,9 @@ from typing import Any
 
 import numpy as np
 
-from activevertex import _core
+from activevertex import _core, _files
 from activevertex import motility as _motility
+from activevertex._checks import stable_ids
 from activevertex.model import Model
 from activevertex.simulation import Simulation
 from activevertex.tissue import Tissue
@@ -135,41 +136,6 @@ def _need_h5py() -> Any:
     return h5py
 
 
-# ---- atomic files -----------------------------------------------------------------------------
-def _temp_beside(path: Path) -> Path:
-    """A new empty temporary file next to ``path`` (same file system, so os.replace is atomic)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp" + path.suffix)
-    os.close(fd)
-    return Path(tmp)
-
-
-def _commit(tmp: Path, path: Path) -> None:
-    """fsync ``tmp`` and move it over ``path`` atomically."""
-    with open(tmp, "rb+") as f:
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    with contextlib.suppress(OSError):  # make the rename durable where directories can be opened
-        fd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
-@contextlib.contextmanager
-def _atomic(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path; on success it replaces ``path``, on error it is removed."""
-    target = Path(path)
-    tmp = _temp_beside(target)
-    try:
-        yield tmp
-        _commit(tmp, target)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
 def _open_checked(path: str | os.PathLike[str], kind: str) -> Any:
     """Open an HDF5 file for reading and check its ``format`` and ``schema_version``."""
     hp = _need_h5py()
@@ -202,14 +168,17 @@ def _open_checked(path: str | os.PathLike[str], kind: str) -> Any:
     return f
 
 
-def _json_attr(f: Any, name: str, path: Any) -> Any:
+def _json_attr(f: Any, name: str, path: Any, kind: type | tuple[type, ...] = object) -> Any:
     raw = f.attrs.get(name)
     if raw is None:
         raise FileFormatError(f"{path}: missing attribute {name!r}")
     try:
-        return json.loads(raw)
+        value = json.loads(raw)
     except (TypeError, ValueError) as e:
         raise FileFormatError(f"{path}: attribute {name!r} is not valid JSON: {e}") from None
+    if not isinstance(value, kind):
+        raise FileFormatError(f"{path}: attribute {name!r} has the wrong JSON type: {raw!r}")
+    return value
 
 
 def _now() -> str:
@@ -270,12 +239,16 @@ def _sim_json(sim: Simulation) -> dict[str, Any]:
 def _tissue_from_arrays(vertices: np.ndarray, offsets: np.ndarray, indices: np.ndarray, box: Any,
                         vertex_ids: np.ndarray, cell_ids: np.ndarray,
                         next_vertex_id: int | None = None) -> Tissue:
+    for name, a in (("offsets", offsets), ("indices", indices), ("vertices", vertices)):
+        if np.asarray(a).dtype.kind not in ("fiu" if name == "vertices" else "iu"):
+            raise ValueError(f"{name} must be {'numbers' if name == 'vertices' else 'integers'}, "
+                             f"got dtype {np.asarray(a).dtype}")
     mesh = _core.Mesh.from_arrays(np.ascontiguousarray(vertices, dtype=np.float64),
                                   np.ascontiguousarray(offsets, dtype=np.int64),
                                   np.ascontiguousarray(indices, dtype=np.int64),
                                   None if box is None else (float(box[0]), float(box[1]), float(box[2])))
-    return Tissue(mesh.with_ids([int(i) for i in vertex_ids], [int(i) for i in cell_ids],
-                                None if next_vertex_id is None else int(next_vertex_id)))
+    nv = None if next_vertex_id is None else stable_ids("next_vertex_id", [next_vertex_id])[0]
+    return Tissue(mesh.with_ids(stable_ids("vertex ids", vertex_ids), stable_ids("cell ids", cell_ids), nv))
 
 
 # ---- trajectories -------------------------------------------------------------------------------
@@ -338,7 +311,7 @@ class TrajectoryWriter:
         self.commit_every = commit_every
         self._since_commit = 0
         self._broken = False
-        self._tmp = _temp_beside(self.path)
+        self._tmp = _files.temp_beside(self.path)
         try:
             if mode == "a" and self.path.exists():
                 _open_checked(self.path, TRAJECTORY_FORMAT).close()
@@ -490,13 +463,13 @@ class TrajectoryWriter:
             raise RuntimeError(f"{self.path}: an earlier write failed; nothing to commit")
         self._f.attrs["sha256"] = _digest(self._f, datasets=False)
         self._f.flush()
-        staging = _temp_beside(self.path)
+        staging = _files.temp_beside(self.path)
         try:
             self._f.close()
             with open(self._tmp, "rb") as src, open(staging, "wb") as dst:
                 while chunk := src.read(1 << 22):
                     dst.write(chunk)
-            _commit(staging, self.path)
+            _files.commit(staging, self.path)
         except BaseException:
             staging.unlink(missing_ok=True)
             self._broken = True
@@ -511,7 +484,7 @@ class TrajectoryWriter:
             return
         self._f.attrs["sha256"] = _digest(self._f, datasets=False)
         self._f.close()
-        _commit(self._tmp, self.path)
+        _files.commit(self._tmp, self.path)
         self._broken = True  # closed
 
     def abort(self) -> None:
@@ -574,7 +547,17 @@ class Trajectory:
 
 def read_trajectory(path: str | os.PathLike[str]) -> Trajectory:
     """Read a whole trajectory written by :class:`TrajectoryWriter`. Positions, ids and boxes
-    are bitwise those written. Raises :class:`FileFormatError` naming the file and the problem."""
+    are bitwise those written.
+
+    Raises
+    ------
+    FileNotFoundError
+        ``path`` does not exist.
+    FileFormatError
+        Anything else wrong with the file (not HDF5, not a trajectory, newer schema, truncated,
+        corrupt, datasets of the wrong dtype or shape, frames that are not valid tissues); the
+        message names the file and the problem.
+    """
     p = Path(path)
     with _open_checked(p, TRAJECTORY_FORMAT) as f:
         try:
@@ -592,8 +575,45 @@ def read_trajectory(path: str | os.PathLike[str]) -> Trajectory:
             raise
         except (OSError, KeyError, RuntimeError, ValueError, TypeError) as e:
             raise FileFormatError(f"{p}: truncated or corrupt trajectory: {e}") from None
+    names = attrs["counter_names"]
+    _check_layout(p, arr, counters, data, names)
+    try:
+        return _frames(p, arr, counters, data, names or [], attrs)
+    except FileFormatError:
+        raise
+    except (ValueError, TypeError, IndexError, OverflowError, _core.ActiveVertexError) as e:
+        raise FileFormatError(f"{p}: inconsistent trajectory: {e}") from None
+
+
+def _check_layout(p: Path, arr: Mapping[str, np.ndarray], counters: np.ndarray | None,
+                  data: Mapping[str, np.ndarray], names: Any) -> None:
+    """Raise FileFormatError unless every dataset has the schema's kind of dtype and shape."""
+    def bad(name: str, a: np.ndarray, want: str) -> FileFormatError:
+        return FileFormatError(f"{p}: {name} must be {want}, got dtype {a.dtype} and shape {a.shape}")
+
+    for name, (dtype, tail) in _FRAME_SETS.items():
+        a, kind = arr[name], "f" if np.dtype(dtype).kind == "f" else "iu"
+        if a.dtype.kind not in kind or a.shape[1:] != tail or a.ndim != 1 + len(tail):
+            raise bad(name, a, f"{'float' if kind == 'f' else 'integer'} of shape (n, {', '.join(map(str, tail))})"
+                      if tail else f"a 1-d {'float' if kind == 'f' else 'integer'} array")
+    for name in _STARTS:
+        a = arr[name]
+        if a.dtype.kind not in "iu" or a.ndim != 1 or (a.size and (a.min() < 0 or a.max() > 2**53)):
+            raise bad(name, a, "a 1-d array of non-negative integers")
+    if names is not None and not (isinstance(names, list) and all(isinstance(k, str) for k in names)):
+        raise FileFormatError(f"{p}: attribute 'counter_names' must be a JSON list of names, got {names!r}")
+    if counters is not None and (counters.dtype.kind not in "iu" or counters.ndim != 2
+                                 or counters.shape[1] != len(names or [])):
+        raise bad("frames/counters", counters, f"an integer array of shape (n, {len(names or [])})")
+    for k, v in data.items():
+        if v.dtype.kind not in "fiu" or v.ndim != 1:
+            raise bad(f"cells/data/{k}", v, "a 1-d array of numbers")
+
+
+def _frames(p: Path, arr: Mapping[str, np.ndarray], counters: np.ndarray | None, data: Mapping[str, np.ndarray],
+            names: list[str], attrs: dict[str, Any]) -> Trajectory:
     n = len(arr["frames/time"])
-    vs, cs, js = arr["frames/vertex_start"], arr["frames/cell_start"], arr["frames/index_start"]
+    vs, cs, js = (arr[k].astype(np.int64) for k in _STARTS)
     checks = [
         (len(arr["frames/step"]) == n and len(arr["frames/box"]) == n, "frames/* have different lengths"),
         (len(vs) == len(cs) == len(js) == n + 1, "frames/*_start must have one entry more than frames"),
@@ -609,7 +629,6 @@ def read_trajectory(path: str | os.PathLike[str]) -> Trajectory:
     for ok, what in checks:
         if not ok:
             raise FileFormatError(f"{p}: inconsistent trajectory: {what}")
-    names = attrs["counter_names"] or []
     frames, ctr, cdata = [], [], []
     for i in range(n):
         v0, v1, c0, c1, j0, j1 = vs[i], vs[i + 1], cs[i], cs[i + 1], js[i], js[i + 1]
@@ -660,7 +679,7 @@ def save_checkpoint(sim: Simulation, path: str | os.PathLike[str], *,
     if not isinstance(sim, Simulation):
         raise TypeError(f"sim must be a Simulation, got {type(sim).__name__}")
     s = sim.state()
-    with _atomic(path) as tmp, hp.File(tmp, "w", libver=_LIBVER) as f:
+    with _files.atomic_path(path) as tmp, hp.File(tmp, "w", libver=_LIBVER) as f:
         a = f.attrs
         a["format"] = CHECKPOINT_FORMAT
         a["schema_version"] = SCHEMA_VERSION
@@ -684,7 +703,11 @@ def save_checkpoint(sim: Simulation, path: str | os.PathLike[str], *,
 
 
 def read_checkpoint(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """``(state, extra)`` from a checkpoint: ``state`` as ``Simulation.state()`` returns it."""
+    """``(state, extra)`` from a checkpoint: ``state`` as ``Simulation.state()`` returns it.
+
+    Raises ``FileNotFoundError`` if ``path`` does not exist and :class:`FileFormatError` for
+    anything else wrong with the file (as :func:`read_trajectory`; a checksum covers every
+    attribute and dataset)."""
     p = Path(path)
     with _open_checked(p, CHECKPOINT_FORMAT) as f:
         try:
@@ -692,11 +715,11 @@ def read_checkpoint(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[
                 raise FileFormatError(f"{p}: corrupt checkpoint: its content does not match its sha256 "
                                       "checksum; use an older checkpoint or start the run afresh")
             state = {
-                "config": _json_attr(f, "config", p),
-                "model": Model(**_json_attr(f, "model", p)),
-                "motility": motility_from_json(_json_attr(f, "motility", p)),
-                "counters": _json_attr(f, "counters", p),
-                "body_force": _json_attr(f, "body_force", p),
+                "config": _json_attr(f, "config", p, dict),
+                "model": Model(**_json_attr(f, "model", p, dict)),
+                "motility": motility_from_json(_json_attr(f, "motility", p, dict)),
+                "counters": _json_attr(f, "counters", p, dict),
+                "body_force": _json_attr(f, "body_force", p, (dict, type(None))),
                 "step": int(f.attrs["step"]),
                 "next_vertex_id": int(f.attrs["next_vertex_id"]),
                 "initial": _read_tissue(f["initial"]),
@@ -707,10 +730,11 @@ def read_checkpoint(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[
             if "external_forces" in f:
                 state["external_forces"] = ([int(i) for i in f["external_forces/ids"][()]],
                                             f["external_forces/forces"][()])
-            extra = _json_attr(f, "extra", p)
+            extra = _json_attr(f, "extra", p, dict)
         except FileFormatError:
             raise
-        except (OSError, KeyError, RuntimeError, ValueError, TypeError, _core.ActiveVertexError) as e:
+        except (OSError, KeyError, RuntimeError, ValueError, TypeError, IndexError, OverflowError,
+                _core.ActiveVertexError) as e:
             raise FileFormatError(f"{p}: truncated or corrupt checkpoint: {e}") from None
     return state, extra
 
@@ -736,11 +760,15 @@ def _digest(f: Any, datasets: bool = True) -> str:
 
 def load_checkpoint(path: str | os.PathLike[str], *, threads: int | None | str = "saved") -> Simulation:
     """A Simulation that continues from the checkpoint to the bitwise-same result as the run that
-    wrote it. ``threads`` overrides the saved thread count (results do not depend on it)."""
+    wrote it. ``threads`` overrides the saved thread count (results do not depend on it).
+
+    Raises as :func:`read_checkpoint`, and :class:`FileFormatError` if the saved state does not
+    make a valid simulation."""
     state, _ = read_checkpoint(path)
     try:
         return Simulation.from_state(state, threads=threads)
-    except (ValueError, TypeError, _core.ActiveVertexError) as e:
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError, OverflowError,
+            _core.ActiveVertexError) as e:
         raise FileFormatError(f"{path}: the checkpoint does not describe a valid simulation: {e}") from None
 
 
@@ -866,7 +894,7 @@ def to_vtk(tissue: Tissue, path: str | os.PathLike[str], cell_data: Mapping[str,
         for k, a in data.items():
             block_data[k].append(a[sel])
     target = Path(path)
-    with _atomic(target) as tmp:
+    with _files.atomic_path(target) as tmp:
         meshio.write(tmp, meshio.Mesh(points3, blocks, cell_data=block_data),
                      file_format=_meshio_format(target))
 
@@ -911,7 +939,7 @@ def to_vtk_series(trajectory: Trajectory | str | os.PathLike[str], path: str | o
                        f'file="{folder.name}/{name}"/>')
     text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
             "  <Collection>\n" + "".join(e + "\n" for e in entries) + "  </Collection>\n</VTKFile>\n")
-    with _atomic(index) as tmp:
+    with _files.atomic_path(index) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return index
 
@@ -992,7 +1020,7 @@ def write_movie(trajectory: Trajectory | str | os.PathLike[str] | Sequence[Tissu
     if vals[0] is not None and clim is not None:  # clim is set whenever there are values
         label = color_by if isinstance(color_by, str) else "value"
         fig.colorbar(ScalarMappable(Normalize(*clim), cmap), ax=ax, shrink=0.7, label=label)
-    with _atomic(p) as tmp, writer.saving(fig, str(tmp), dpi):
+    with _files.atomic_path(p) as tmp, writer.saving(fig, str(tmp), dpi):
         for i in range(len(frames)):
             ax.clear()
             plot.tissue(frames[i], ax, color_by=vals[i], cmap=cmap, clim=clim, colorbar=False)
