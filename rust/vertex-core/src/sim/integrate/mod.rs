@@ -45,10 +45,11 @@ pub(in crate::sim) fn advance<S: Space>(
     let bad = match integrator {
         Integrator::Euler | Integrator::LeimkuhlerMatthews => {
             let (bad, scan) = euler::fused_move(space, model, k, pos, ctx, cfg.t1_length, cfg.t2_area);
-            match bad {
-                None => return Ok(Some(scan)),
-                bad => bad,
+            if bad.is_none() {
+                return Ok(Some(scan));
             }
+            k.fresh = false; // the parts that moved have overwritten their cells' corner forces
+            bad
         }
         Integrator::Heun => heun::move_heun(space, model, k, pos, ctx)?,
         Integrator::Implicit => {
