@@ -256,9 +256,12 @@ def test_divergence_leaves_the_last_valid_step():
     kw = dict(dt=0.01, motility=0.0, seed=351946634, t1_length=0.0, threads=1)
     model = av.Model(beta=0.07599546972299694, gamma=-0.6220750298069957)
     sim = av.Simulation(t, model, **kw)
-    with pytest.raises(av.SimulationDivergedError, match=r"step \d+ \(time .*\): edge .* folded over"):
+    with pytest.raises(av.SimulationDivergedError, match=r"step \d+ \(time .*\): edge .* folded over") as info:
         sim.run_steps(100)
     assert 0 < sim.step < 100
+    # The step, time and cell as values: the failed step is the one after the last valid one,
+    # and a fold names an edge, not a cell.
+    assert (info.value.step, info.value.time, info.value.cell) == (sim.step, sim.step * 0.01, None)
     sim.tissue.validate()
     fresh = av.Simulation(t, model, **kw)
     with pytest.warns(StepSizeWarning):  # the steps before the fold needed many sub-steps

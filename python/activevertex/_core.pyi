@@ -14,7 +14,10 @@ I64 = npt.NDArray[np.int64]
 Box = tuple[float, float, float]
 
 class ActiveVertexError(Exception): ...
-class SimulationDivergedError(ActiveVertexError): ...
+class SimulationDivergedError(ActiveVertexError):
+    step: int
+    time: float
+    cell: int | None
 class InvalidMeshError(ActiveVertexError): ...
 
 class Mesh:

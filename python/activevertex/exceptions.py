@@ -5,8 +5,10 @@ argument's name and the fix. Failures of a run raise subclasses of
 :class:`ActiveVertexError`:
 
 - :class:`SimulationDivergedError` — a position became non-finite or a cell inverted; the
-  message names the step, the time and the cell or vertex (stable id). The simulation keeps
-  the state of the last valid step and everything recorded so far.
+  message names the step, the time and the cell or vertex (stable id), and the exception's
+  attributes ``step`` (int), ``time`` (float) and ``cell`` (the cell's stable id, or ``None``
+  when the cause names no cell) give them as values. The simulation keeps the state of the
+  last valid step and everything recorded so far.
 - :class:`InvalidMeshError` — a mesh invariant is violated (from ``Tissue.validate``).
 
 Warnings:

@@ -20,7 +20,13 @@ create_exception!(activevertex, InvalidMeshError, ActiveVertexError, "A mesh inv
 fn to_py(e: Error) -> PyErr {
     match &e {
         Error::InvalidParameter { .. } => PyValueError::new_err(e.to_string()),
-        Error::Diverged { .. } => SimulationDivergedError::new_err(e.to_string()),
+        // The divergence's step, time and cell id (or None) as attributes of the exception.
+        &Error::Diverged { step, time, cell, .. } => Python::attach(|py| {
+            let err = SimulationDivergedError::new_err(e.to_string());
+            let value = err.value(py);
+            let set = [value.setattr("step", step), value.setattr("time", time), value.setattr("cell", cell)];
+            set.into_iter().find_map(Result::err).unwrap_or(err)
+        }),
         _ => InvalidMeshError::new_err(e.to_string()),
     }
 }
