@@ -1,6 +1,9 @@
 //! The settings of a run and their validation, and what a run reports: counters and events.
 
-use super::*;
+use crate::error::{Result, check, invalid};
+use crate::mesh::Mesh;
+use crate::model::Model;
+use crate::motility::{Field, Frame};
 
 /// Time integrators.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -2,7 +2,13 @@
 //! (Lees–Edwards box or clamped layers) and their state, and the drive of one move (streaming,
 //! clamp targets, the box after it). Touches only the shear state.
 
-use super::*;
+use std::collections::HashMap;
+
+use crate::error::{Result, check};
+use crate::geometry::{PeriodicBox, Vec2};
+use crate::motility::{Field, Frame};
+
+use super::config::SimConfig;
 
 /// A body force `f(r, t) = f0 sin(k0 y + phase) x̂ Θ(t)`, with `Θ = 1` during the first
 /// `tau_on` of every period `tau_on + tau_off` after `t_start`, else 0.

@@ -2,7 +2,12 @@
 //! self-crossing rings, far contacts of the free boundary, and the tiling of a periodic box.
 //! Reads the mesh; adds what it finds to a scan or fails the move.
 
-use super::*;
+use crate::error::Result;
+use crate::geometry::{Vec2, segments_intersect, star_shaped};
+use crate::model::CellGeometry;
+
+use super::Simulation;
+use super::scan::CellScan;
 use crate::error::Divergence;
 use crate::topology::{BOUNDARY_FOLD_WINDOW, BOUNDARY_NEAR, boundary_crossing_far};
 
@@ -159,6 +164,10 @@ pub(super) const TILING_TOLERANCE: f64 = 1e-9;
 #[cfg(test)]
 mod guard_tests {
     use super::*;
+    use crate::mesh::Mesh;
+    use crate::model::{Model, cell_corner_forces};
+    use crate::motility::Field;
+    use crate::sim::{SimConfig, Simulation};
 
     fn ring(pts: &[(f64, f64)]) -> Vec<Vec2> {
         pts.iter().map(|&(x, y)| Vec2::new(x, y)).collect()

@@ -3,7 +3,18 @@
 //! and the drivers, patched in place after T1s, rebuilt after anything that shifts slots.
 //! Touches only the kernel; reads the mesh.
 
-use super::*;
+use std::collections::HashMap;
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, Mutex};
+
+use crate::geometry::Vec2;
+use crate::motility::{Field, Frame};
+
+use super::Simulation;
+use super::config::Integrator;
+use super::driving::{PulsedShearForce, ShearState};
+use super::parallel::Part;
+use super::scan::CellScan;
 
 /// Compiled flat arrays for the hot loop, rebuilt after each topology change.
 #[derive(Debug, Default)]
@@ -45,7 +56,7 @@ pub(super) struct Kernel {
     pub(super) cell_m_ids: Vec<u64>,
     pub(super) trial: Vec<Vec2>,
     /// Work arrays of the implicit integrator.
-    pub(super) implicit: implicit::Work,
+    pub(super) implicit: super::integrate::implicit::Work,
     /// The fused Euler pass (see [`Part`]): one part per worker thread; the local index of each
     /// ring corner's vertex (same layout as `cell_vtx`: below the part's own vertex count an own
     /// vertex, else a halo entry); the vertices whose cells span parts (every halo entry), their

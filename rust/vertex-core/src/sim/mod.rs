@@ -30,27 +30,18 @@ mod undo;
 pub use config::{Counters, Event, Integrator, SimConfig};
 pub use driving::{PulsedShearForce, ShearMode, ShearProtocol};
 
-use driving::*;
-use guard::*;
-use integrate::*;
-use kernel::*;
-use parallel::*;
-use scan::*;
-use undo::*;
+use driving::ShearState;
+use kernel::Kernel;
+use undo::{MoveUndo, Snapshot};
 
 use std::collections::{HashMap, HashSet};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex, MutexGuard, OnceLock, PoisonError};
+use std::sync::Arc;
 
-use rayon::prelude::*;
-
-use crate::error::{Error, Result, check, invalid};
-use crate::geometry::{PeriodicBox, Plane, Space, Vec2, segments_intersect, star_shaped};
+use crate::error::{Result, invalid};
+use crate::geometry::{PeriodicBox, Vec2};
 use crate::mesh::{Mesh, MeshCopy};
-use crate::model::{CellGeometry, Model, cell_corner_forces, corner_forces_of};
+use crate::model::Model;
 use crate::motility::{Field, Frame};
-use crate::rng::{StepKey, Stream};
-use crate::topology::{Rejected, apply_t1_at, apply_t2, detach_cell, locally_valid, merge_corner, star_edges_cross};
 
 /// An active vertex simulation.
 #[derive(Debug)]

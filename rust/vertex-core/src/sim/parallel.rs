@@ -2,7 +2,15 @@
 //! workers awake. Timing only: which thread does what changes no result (tested bitwise
 //! against one thread).
 
-use super::*;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock, PoisonError};
+
+use rayon::prelude::*;
+
+use crate::geometry::Vec2;
+
+use super::kernel::{CELL_CHUNK, VERTEX_CHUNK};
+use super::scan::CellScan;
 
 /// A fixed share of one Euler move (one per thread): one thread moves the vertex slots `verts`
 /// (its own, written to the new positions) and the `halo` (vertices of its cells owned by

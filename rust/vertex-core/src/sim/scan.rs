@@ -3,7 +3,15 @@
 //! short edges (T1 candidates), small triangles (T2), folded edges and self-crossings.
 //! Writes only corner forces and scans.
 
-use super::*;
+use rayon::prelude::*;
+
+use crate::error::Result;
+use crate::geometry::{Space, Vec2};
+use crate::model::{CellGeometry, Model, cell_corner_forces, corner_forces_of};
+
+use super::Simulation;
+use super::guard::{check_simple, folded_edges};
+use super::kernel::Kernel;
 use crate::model::terms::{EdgeTermList, EdgeTerms};
 
 /// What a cell pass found (cell and vertex slots).

@@ -3,7 +3,15 @@
 //! guard's last resorts; rescans of the touched cells until no fold remains. Changes the mesh
 //! and logs what its changes overwrite in the move's undo.
 
-use super::*;
+use std::collections::HashMap;
+
+use crate::error::Result;
+use crate::geometry::Space;
+use crate::topology::{Rejected, apply_t1_at, apply_t2, detach_cell, merge_corner};
+
+use super::Simulation;
+use super::config::Event;
+use super::scan::CellScan;
 use crate::error::Divergence;
 
 impl Simulation {

@@ -24,7 +24,16 @@
 //! step += 1
 //! ```
 
-use super::*;
+use std::sync::Arc;
+
+use crate::error::{Error, Result};
+use crate::geometry::{Plane, Space};
+use crate::mesh::MeshCopy;
+
+use super::Simulation;
+use super::driving::Drive;
+use super::integrate::{self, Interval, MoveFailure, VertexCtx};
+use super::undo::MoveUndo;
 use crate::error::Divergence;
 
 /// Deepest halving of a step when a move fails (a step can end up as 2^3 = 8 moves).

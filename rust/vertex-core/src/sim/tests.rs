@@ -1,8 +1,14 @@
 //! Tests of the step as a whole: thread independence, integrator identities, bitwise
 //! equality of the fast paths with the general ones.
 
+use super::guard::{fold_tests, folded_edges};
+use super::integrate::normals;
+use super::kernel::SlotIndex;
 use super::*;
+use crate::mesh::Mesh;
 use crate::model::Model;
+use crate::model::cell_corner_forces;
+use crate::motility::Field;
 use crate::rng::{CounterRng, Stream};
 use rand_core::RngCore;
 

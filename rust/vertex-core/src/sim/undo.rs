@@ -3,7 +3,12 @@
 //! first change that shifts slots), the step's snapshot, and the fold guard's local undo of a
 //! move around a crossing. Writes the mesh only through its undo API.
 
-use super::*;
+use crate::geometry::{PeriodicBox, Vec2};
+use crate::mesh::{Mesh, MeshCopy};
+use crate::topology::{locally_valid, star_edges_cross};
+
+use super::Simulation;
+use super::config::Counters;
 
 /// What undoes a move while its topology changes are made: the positions before it (by slot), the
 /// rings and vertex cell lists its topology changes overwrote (in order), and from the first

@@ -2,7 +2,15 @@
 //! averages two keys), fused with the cell pass at the moved positions: one parallel region per
 //! move instead of two (see [`Part`]).
 
-use super::*;
+use std::sync::PoisonError;
+use std::sync::atomic::Ordering;
+
+use crate::geometry::{Space, Vec2};
+use crate::model::Model;
+use crate::sim::integrate::{VertexCtx, nan_unless_finite};
+use crate::sim::kernel::{Gather, Kernel};
+use crate::sim::parallel::{Part, PartJob, keep_warm, share_parts, wait_awake};
+use crate::sim::scan::{CellScan, merge_scans, scan_cell_at};
 
 /// One Euler move fused with the cell pass at the moved positions, one [`Part`] per thread:
 /// new positions into `k.trial`, corner forces in place into `k.corner`. Returns the first

@@ -1,7 +1,14 @@
 //! Stochastic Heun (predictor–corrector, the same noise in both stages):
 //! `r* = r + dt F(r)/η + ξ`, `r' = r + dt (F(r) + F(r*))/(2η) + ξ`.
 
-use super::*;
+use rayon::prelude::*;
+
+use crate::geometry::{Space, Vec2};
+use crate::model::Model;
+use crate::sim::integrate::{MoveFailure, VertexCtx};
+use crate::sim::kernel::{Gather, Kernel};
+use crate::sim::parallel::par_vertices;
+use crate::sim::scan::cell_pass;
 
 /// One Heun move from `pos` into `k.trial`: the first vertex slot with a non-finite position,
 /// or a failure if a cell inverts at the predictor (then the corner forces are the predictor's

@@ -30,7 +30,10 @@ use rayon::prelude::*;
 use crate::error::ImplicitFailure;
 use crate::geometry::{Space, Vec2};
 use crate::model::{Model, cell_corner_force_jvp};
-use crate::sim::*;
+use crate::sim::config::Counters;
+use crate::sim::integrate::VertexCtx;
+use crate::sim::kernel::{Gather, Kernel, VERTEX_CHUNK};
+use crate::sim::scan::cell_pass;
 
 /// Newton iterations before a move counts as failed.
 pub(in crate::sim) const MAX_NEWTON: u32 = 25;

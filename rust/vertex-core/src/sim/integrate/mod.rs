@@ -15,8 +15,15 @@ mod euler;
 mod heun;
 pub(in crate::sim) mod implicit;
 
-use super::*;
 use crate::error::ImplicitFailure;
+use crate::geometry::{Space, Vec2};
+use crate::model::Model;
+use crate::motility::Field;
+use crate::rng::{StepKey, Stream};
+use crate::sim::config::{Counters, Integrator, SimConfig};
+use crate::sim::driving::{Drive, PulsedShearForce};
+use crate::sim::kernel::Kernel;
+use crate::sim::scan::CellScan;
 
 /// Why an integrator's move failed (slots; the caller names them by id).
 pub(in crate::sim) enum MoveFailure {
