@@ -19,8 +19,9 @@ from activevertex.scene import _KEYS, SceneError, load_scene, run_scene
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-FUZZ = settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
-                                                                          HealthCheck.too_slow])
+# Derandomized: the same examples every run, so a failure in CI is reproducible, not chance.
+FUZZ = settings(max_examples=200, deadline=None, derandomize=True,
+                suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 
 
 # ---- a TOML writer for generated scenes -----------------------------------------------------------
@@ -136,8 +137,8 @@ def near_valid(draw: st.DrawFn) -> dict[str, dict[str, object]]:
     return scene
 
 
-@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
-                                                                   HealthCheck.too_slow])
+@settings(max_examples=120, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(scene=near_valid())
 def test_scene_run_near_valid(tmp_path, scene):
     d = tmp_path / "case"
@@ -208,7 +209,9 @@ arrays = st.one_of(
     st.just(np.array([b"ab", b"c"])),
     st.builds(lambda x: np.asarray(x, dtype="f8"), st.floats(allow_nan=True)),
 )
-attr_values = st.one_of(st.integers(-5, 2**40), st.floats(allow_nan=True), st.text(max_size=12),
+# HDF5 attribute strings cannot hold NUL (h5py refuses to write them), so none are drawn.
+attr_values = st.one_of(st.integers(-5, 2**40), st.floats(allow_nan=True),
+                        st.text(st.characters(exclude_characters="\x00"), max_size=12),
                         st.sampled_from(["null", "{}", "[]", '{"type": "Uniform"}', '{"m": 1}', "[1, 2]", "1e999",
                                          '"x"']),
                         st.builds(lambda x: np.asarray(x, dtype="u8"), st.integers(0, 2**64 - 1)))
