@@ -17,7 +17,7 @@ import numpy as np
 
 from activevertex import _core, _progress
 from activevertex._checks import finite, points, stable_ids
-from activevertex.exceptions import StepSizeWarning
+from activevertex.exceptions import SimulationDivergedError, StepSizeWarning
 from activevertex.model import Model
 from activevertex.motility import Field, PerCell, as_field
 from activevertex.tissue import Tissue
@@ -168,20 +168,23 @@ class Simulation:
         given) runs after each chunk; ``progress=True`` shows a progress bar (tqdm). A divergence
         raises ``SimulationDivergedError`` and the state stays at the last valid step.
 
-        Warns :class:`~activevertex.exceptions.StepSizeWarning` (once per Simulation) if more than
-        1 % of the call's steps needed a sub-step or a rejected move (``counters["substeps"]``,
-        ``counters["moves_rejected"]``): ``dt`` is too large for the tissue."""
+        If more than 1 % of a chunk's steps needed a sub-step or a rejected move
+        (``counters["substeps"]``, ``counters["moves_rejected"]``), ``dt`` is too large for the
+        tissue: with an explicit integrator whose ``dt`` exceeds :meth:`explicit_step_limit`, the
+        step is unstable and the run stops with ``SimulationDivergedError`` (naming a stable
+        ``dt``; the state is kept); otherwise a :class:`~activevertex.exceptions.StepSizeWarning`
+        is issued (once per Simulation)."""
         n = self.steps_for(duration)
-        before = self._retakes()
         with _progress.bar(n * self.dt, "run", unit="t", enable=progress) as bar:
             while n > 0:
                 k = min(n, chunk)
+                before = self._retakes()
                 self._sim.run_steps(k, chunk=k)
+                self._check_step_size(before)
                 n -= k
                 bar.update(k * self.dt)
                 if callback is not None:
                     callback(self)
-        self._check_step_size(before)
 
     def run_steps(self, steps: int) -> None:
         """Advance by a whole number of steps (warns as :meth:`run` does)."""
@@ -195,14 +198,43 @@ class Simulation:
         c = self._sim.counters
         return int(self._sim.step), int(c["substeps"]), int(c["moves_rejected"])
 
+    def stiffness(self) -> float:
+        r"""The largest eigenvalue :math:`\lambda_{max}` of the energy's Hessian
+        :math:`\partial^2 U / \partial r^2` over the free (not clamped) vertices at the current
+        state (energy per length²), by power iteration with the analytic force derivative; an
+        estimate from below. External and body forces are not included."""
+        return float(self._sim.stiffness())
+
+    def explicit_step_limit(self) -> float:
+        r"""The largest stable time step of the explicit integrators (``"euler"``, ``"heun"``,
+        ``"leimkuhler_matthews"``) at the current state, :math:`2\eta / \lambda_{max}`
+        (:meth:`stiffness`): a mode of the Hessian with eigenvalue λ is multiplied by
+        :math:`1 - \lambda\, dt / \eta` per Euler step (Heun: :math:`1 - z + z^2/2`,
+        :math:`z = \lambda\, dt/\eta`). ``inf`` if the energy has no positive curvature."""
+        top = self.stiffness()
+        return 2.0 * self.model.eta / top if top > 0 else math.inf
+
     def _check_step_size(self, before: tuple[int, int, int]) -> None:
-        """Issue a :class:`StepSizeWarning` (once per Simulation) if more than 1 % of the steps
-        since ``before`` needed a sub-step or a rejected move."""
-        if self._warned_dt:
-            return
+        """After a stretch of steps since ``before`` in which more than 1 % needed a sub-step or
+        a rejected move: raise ``SimulationDivergedError`` if the step is explicit and above its
+        stability limit, else issue a :class:`StepSizeWarning` (once per Simulation)."""
         (s0, sub0, rej0), (s1, sub1, rej1) = before, self._retakes()
         steps, sub, rej = s1 - s0, sub1 - sub0, rej1 - rej0
         if steps <= 0 or sub + rej <= 0.01 * steps:
+            return
+        if self.integrator != "implicit":
+            top = self.stiffness()
+            limit = 2.0 * self.model.eta / top if top > 0 else math.inf
+            if self.dt > limit:
+                err = SimulationDivergedError(
+                    f"the explicit step is unstable at step {s1} (time {self.time:.6g}): dt = {self.dt:g} exceeds "
+                    f"the stability limit 2η/λ_max = {limit:.3g} of this tissue (λ_max = {top:.3g}, the stiffest "
+                    f"mode of the energy's Hessian); {sub} moves were retaken as sub-steps and {rej} rejected in "
+                    f"the last {steps} steps. Use dt ≤ {0.8 * limit:.2g}, or integrator=\"implicit\" (stable at "
+                    "large dt)")
+                err.step, err.time, err.cell = s1, self.time, None
+                raise err
+        if self._warned_dt:
             return
         self._warned_dt = True
         smaller = self.dt / 2 ** max(1, math.ceil(math.log2(1 + (sub + rej) / steps)))

@@ -319,6 +319,11 @@ impl PySim {
     fn mesh(&self) -> PyMesh {
         PyMesh(self.0.mesh().clone())
     }
+    /// Largest eigenvalue of the energy's Hessian over the free vertices (power iteration).
+    fn stiffness(&mut self, py: Python<'_>) -> f64 {
+        let s = &mut self.0;
+        py.detach(|| s.stiffness())
+    }
     #[getter]
     fn step(&self) -> u64 {
         self.0.step()

@@ -13,6 +13,7 @@
 //! | `step` | the recovery ladder of a step (sub-steps, rejected moves) | the whole state |
 //! | `undo` | what returns a failed move or step to its start | the mesh, counters, events |
 //! | `settle` | the topology policy: T1, corner merges, detachment, T2, in id order | the mesh |
+//! | `stability` | the stiffness `λ_max` and the explicit step limit `2η/λ_max` | nothing |
 
 mod config;
 mod driving;
@@ -22,6 +23,7 @@ mod kernel;
 mod parallel;
 mod scan;
 mod settle;
+mod stability;
 mod step;
 #[cfg(test)]
 mod tests;

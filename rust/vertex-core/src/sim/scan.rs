@@ -7,12 +7,12 @@ use rayon::prelude::*;
 
 use crate::error::Result;
 use crate::geometry::{Space, Vec2};
-use crate::model::{CellGeometry, Model, cell_corner_forces, corner_forces_of};
+use crate::model::terms::{EdgeTermList, EdgeTerms};
+use crate::model::{CellGeometry, Model, cell_corner_force_jvp, cell_corner_forces, corner_forces_of};
 
 use super::Simulation;
 use super::guard::{check_simple, folded_edges};
 use super::kernel::Kernel;
-use crate::model::terms::{EdgeTermList, EdgeTerms};
 
 /// What a cell pass found (cell and vertex slots).
 #[derive(Debug, Default)]
@@ -265,4 +265,35 @@ pub(super) fn merge_scans(scans: impl IntoIterator<Item = impl std::ops::Deref<T
         all.area_sum += s.area_sum;
     }
     all
+}
+
+/// The force derivative's cell pass: `corner_jv` gets, for every cell, the derivative of its
+/// corner forces along the displacement `z` at positions `p` ([`cell_corner_force_jvp`],
+/// edge terms included), in the kernel's corner layout; the caller gathers it per vertex.
+pub(super) fn jvp_pass<S: Space>(space: S, model: &Model, k: &Kernel, p: &[Vec2], z: &[Vec2], corner_jv: &mut [Vec2]) {
+    let mut slices = Vec::with_capacity(k.chunks.len());
+    let mut rest = &mut corner_jv[..];
+    for &(s, e) in &k.chunks {
+        let (head, tail) = rest.split_at_mut(k.cell_off[e] - k.cell_off[s]);
+        slices.push(head);
+        rest = tail;
+    }
+    k.chunks.par_iter().zip(slices).for_each(|(&(s, e), out)| {
+        let (mut ring, mut dir, mut scratch) = (Vec::with_capacity(16), Vec::with_capacity(16), Vec::with_capacity(32));
+        let base = k.cell_off[s];
+        for c in s..e {
+            let vs = &k.cell_vtx[k.cell_off[c]..k.cell_off[c] + k.cell_len[c] as usize];
+            ring.clear();
+            dir.clear();
+            let mut r = p[vs[0] as usize];
+            ring.push(r);
+            for w in vs.windows(2) {
+                r += space.delta(p[w[0] as usize], p[w[1] as usize]);
+                ring.push(r);
+            }
+            dir.extend(vs.iter().map(|&v| z[v as usize]));
+            let o = k.cell_off[c] - base;
+            cell_corner_force_jvp(model, k.cell_bnd[c], &ring, &dir, &mut scratch, &mut out[o..o + vs.len()]);
+        }
+    });
 }

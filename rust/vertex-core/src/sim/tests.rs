@@ -183,3 +183,43 @@ fn fold_masks_skip_no_fold() {
     }
     assert!(with_folds > rings / 20, "too few folded rings to be a test: {with_folds} of {rings}");
 }
+
+/// The stiffness is the largest eigenvalue of the energy's Hessian: against a dense Hessian by
+/// central differences of the model's forces (a jittered free honeycomb with a boundary
+/// tension, and a periodic one), from below and within 2 %.
+#[test]
+fn stiffness_is_the_hessians_top_eigenvalue() {
+    for periodic in [false, true] {
+        let mut mesh = Mesh::hexagonal(4, 4, periodic).unwrap();
+        let pos: Vec<Vec2> = mesh
+            .positions()
+            .iter()
+            .enumerate()
+            .map(|(i, p)| p + Vec2::new(0.06 * (i as f64 * 1.3).sin(), 0.05 * (i as f64 * 0.7).cos()))
+            .collect();
+        mesh.set_positions(&pos).unwrap();
+        let model = Model::new(1.0, 1.0, 0.5, -3.5).unwrap().with_boundary_tension(0.2).unwrap();
+        let n = 2 * mesh.n_vertices();
+        let h = 1e-6;
+        let mut hess = nalgebra::DMatrix::<f64>::zeros(n, n);
+        for j in 0..n {
+            let moved = |d: f64| {
+                let mut p = mesh.positions().to_vec();
+                p[j / 2][j % 2] += d;
+                let mut t = mesh.clone();
+                t.set_positions(&p).unwrap();
+                model.forces(&t)
+            };
+            let (fp, fm) = (moved(h), moved(-h));
+            for i in 0..n {
+                hess[(i, j)] = -(fp[i / 2][i % 2] - fm[i / 2][i % 2]) / (2.0 * h);
+            }
+        }
+        let sym = (&hess + hess.transpose()) * 0.5;
+        let top = sym.symmetric_eigenvalues().max();
+        let mut sim = Simulation::new(mesh, model, SimConfig { threads: Some(2), t1_length: 0.0, ..SimConfig::default() }).unwrap();
+        let est = sim.stiffness();
+        assert!(est <= top * (1.0 + 1e-6) && est >= 0.98 * top, "periodic {periodic}: {est} vs {top}");
+        assert_eq!(sim.explicit_step_limit(), Some(2.0 * sim.config().eta / est));
+    }
+}

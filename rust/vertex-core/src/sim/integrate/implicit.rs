@@ -16,7 +16,7 @@
 //! Newton's method starts from the explicit Euler predictor `x = b + h F(x0)` (or from `b`
 //! when the predictor inverts a cell or is no closer), and solves each linear system
 //! `J δ = −R`, `J = I − h ∂F/∂x`, with restarted GMRES. `J` is applied matrix-free with the
-//! analytic derivative of the forces ([`cell_corner_force_jvp`], one pass over the cells
+//! analytic derivative of the forces ([`jvp_pass`], one pass over the cells
 //! and one per-vertex gather in fixed order, like the force). A backtracking line search on
 //! `‖R‖₂` rejects steps that invert a cell. The solve stops when
 //! `‖R‖∞ ≤ implicit_tol · h · max(‖F(x0)‖∞, λ A0^{3/2} + β A0^{1/2} + |γ|)` — `implicit_tol` times the length an
@@ -29,11 +29,11 @@ use rayon::prelude::*;
 
 use crate::error::ImplicitFailure;
 use crate::geometry::{Space, Vec2};
-use crate::model::{Model, cell_corner_force_jvp};
+use crate::model::Model;
 use crate::sim::config::Counters;
 use crate::sim::integrate::VertexCtx;
 use crate::sim::kernel::{Gather, Kernel, VERTEX_CHUNK};
-use crate::sim::scan::cell_pass;
+use crate::sim::scan::{cell_pass, jvp_pass};
 
 /// Newton iterations before a move counts as failed.
 pub(in crate::sim) const MAX_NEWTON: u32 = 25;
@@ -143,32 +143,7 @@ impl<S: Space> Problem<'_, S> {
 
     /// `out = J z = z − h ∂F/∂x z` at positions `p` (identity on clamped vertices).
     fn apply(&self, k: &Kernel, p: &[Vec2], free: &[bool], corner_jv: &mut [Vec2], z: &[Vec2], out: &mut [Vec2]) {
-        let mut slices = Vec::with_capacity(k.chunks.len());
-        let mut rest = &mut corner_jv[..];
-        for &(s, e) in &k.chunks {
-            let (head, tail) = rest.split_at_mut(k.cell_off[e] - k.cell_off[s]);
-            slices.push(head);
-            rest = tail;
-        }
-        let (space, model) = (self.space, self.model);
-        k.chunks.par_iter().zip(slices).for_each(|(&(s, e), out)| {
-            let (mut ring, mut dir, mut scratch) = (Vec::with_capacity(16), Vec::with_capacity(16), Vec::with_capacity(32));
-            let base = k.cell_off[s];
-            for c in s..e {
-                let vs = &k.cell_vtx[k.cell_off[c]..k.cell_off[c] + k.cell_len[c] as usize];
-                ring.clear();
-                dir.clear();
-                let mut r = p[vs[0] as usize];
-                ring.push(r);
-                for w in vs.windows(2) {
-                    r += space.delta(p[w[0] as usize], p[w[1] as usize]);
-                    ring.push(r);
-                }
-                dir.extend(vs.iter().map(|&v| z[v as usize]));
-                let o = k.cell_off[c] - base;
-                cell_corner_force_jvp(model, k.cell_bnd[c], &ring, &dir, &mut scratch, &mut out[o..o + vs.len()]);
-            }
-        });
+        jvp_pass(self.space, self.model, k, p, z, corner_jv);
         let corner_jv = &*corner_jv;
         let (h, body) = (self.h, self.ctx.body);
         out.par_iter_mut().enumerate().for_each(|(v, o)| {
