@@ -1,9 +1,8 @@
 """The explicit step's stability limit 2η/λ_max, and the error an unstable explicit run stops with."""
 
+import activevertex as av
 import numpy as np
 import pytest
-
-import activevertex as av
 
 
 def _stiff_tissue():
