@@ -47,7 +47,6 @@ impl Simulation {
         Err(self.diverged(Divergence::FoldsRemain))
     }
 
-    /// T1 and T2 on the flagged candidates, in sorted stable-id order. Returns whether the mesh changed.
     /// T1 (or a corner merge) on the edge between stable ids `e`. `Ok(changed)`; an `Err`
     /// only for a fold that could not be resolved (ordinary refusals are counted).
     pub(super) fn t1_on(&mut self, e: (u64, u64), is_fold: bool) -> std::result::Result<bool, Rejected> {
@@ -161,6 +160,8 @@ impl Simulation {
         Ok(())
     }
 
+    /// T1 and T2 on the flagged candidates, in sorted stable-id order. Returns whether the mesh
+    /// changed.
     pub(super) fn topology(&mut self, scan: &CellScan) -> Result<bool> {
         let mut changed = false;
         let ids = self.mesh.vertex_ids();
