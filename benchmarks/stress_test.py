@@ -37,6 +37,7 @@ whatever ``--n`` is; rerun one with ``--only i``.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -247,7 +248,8 @@ def run_scene(scene: dict[str, Any], steps: int, check_every: int, threads: int 
         problems += divergence_problems(str(e), sim, validate)
         if not problems:  # the state must be the last valid step: a fresh run of sim.step steps
             fresh = build(scene, validate=False, threads=threads)
-            fresh.run_steps(sim.step)
+            with contextlib.suppress(SimulationDivergedError):  # an unstable explicit step stops it after its steps
+                fresh.run_steps(sim.step)
             if not np.array_equal(fresh.tissue.vertices, sim.tissue.vertices):
                 problems.append(f"state after the divergence differs from a fresh run of {sim.step} steps")
     except Exception as e:  # noqa: BLE001 - any other exception is a failure to report

@@ -128,12 +128,22 @@ def test_duration_not_a_multiple_suggests_a_positive_multiple():
 
 
 def test_large_dt_warns_once_naming_dt():
-    sim = av.Simulation(av.Tissue.hexagonal(4, 4), av.Model(), dt=5.0)
-    with pytest.warns(StepSizeWarning, match=r"dt = 5") as rec:
-        sim.run(50.0)
-        sim.run(50.0)
+    # Noise-driven folds at a dt below the explicit stability limit: sub-steps, not instability.
+    sim = av.Simulation(av.Tissue.hexagonal(4, 4), av.Model(), dt=0.01, motility=0.5, seed=1, t1_length=0.04)
+    assert sim.dt < sim.explicit_step_limit()
+    with pytest.warns(StepSizeWarning, match=r"dt = 0\.01") as rec:
+        sim.run(2.0)
+        sim.run(2.0)
     assert len([w for w in rec if issubclass(w.category, StepSizeWarning)]) == 1
     assert "integrator" in str(rec[0].message)
+
+
+def test_an_unstable_large_dt_stops_with_an_error():
+    # dt = 5 is far above the explicit limit (about 0.3 here): 10 steps needed 72 rejected moves
+    # and 63 sub-steps, and the run went on without a word.
+    sim = av.Simulation(av.Tissue.hexagonal(4, 4), av.Model(), dt=5.0)
+    with pytest.raises(av.SimulationDivergedError, match=r"explicit step is unstable.*dt = 5 exceeds"):
+        sim.run(50.0)
 
 
 def test_small_dt_does_not_warn():
@@ -145,9 +155,9 @@ def test_small_dt_does_not_warn():
 
 
 def test_large_dt_warns_in_run_steps():
-    sim = av.Simulation(av.Tissue.hexagonal(4, 4), av.Model(), dt=5.0)
+    sim = av.Simulation(av.Tissue.hexagonal(4, 4), av.Model(), dt=0.01, motility=0.5, seed=1, t1_length=0.04)
     with pytest.warns(StepSizeWarning):
-        sim.run_steps(10)
+        sim.run_steps(200)
 
 
 # ---- bad ids and indices -----------------------------------------------------------------------

@@ -17,7 +17,7 @@ def test_an_unstable_explicit_step_stops_with_a_stable_dt_named():
     # without a word; implicit Euler at the same dt relaxes it.
     t, m = _stiff_tissue()
     sim = av.Simulation(t, m, dt=0.5, motility=0.0, t1_length=0.0, seed=0)
-    with pytest.raises(av.SimulationDivergedError, match=r"explicit step is unstable .* dt = 0\.5 exceeds the "
+    with pytest.raises(av.SimulationDivergedError, match=r"explicit step is unstable: dt = 0\.5 exceeds the "
                        r"stability limit .* Use dt ≤ 0\.\d+, or integrator=\"implicit\"") as info:
         sim.run(60.0)
     assert info.value.step == sim.step > 0 and info.value.cell is None

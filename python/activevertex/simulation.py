@@ -203,7 +203,7 @@ class Simulation:
         :math:`\partial^2 U / \partial r^2` over the free (not clamped) vertices at the current
         state (energy per length²), by power iteration with the analytic force derivative; an
         estimate from below. External and body forces are not included."""
-        return float(self._sim.stiffness())
+        return float(self._sim.stiffest_mode()[0])
 
     def explicit_step_limit(self) -> float:
         r"""The largest stable time step of the explicit integrators (``"euler"``, ``"heun"``,
@@ -223,15 +223,15 @@ class Simulation:
         if steps <= 0 or sub + rej <= 0.01 * steps:
             return
         if self.integrator != "implicit":
-            top = self.stiffness()
+            top, vertex = self._sim.stiffest_mode()
             limit = 2.0 * self.model.eta / top if top > 0 else math.inf
             if self.dt > limit:
                 err = SimulationDivergedError(
-                    f"the explicit step is unstable at step {s1} (time {self.time:.6g}): dt = {self.dt:g} exceeds "
-                    f"the stability limit 2η/λ_max = {limit:.3g} of this tissue (λ_max = {top:.3g}, the stiffest "
-                    f"mode of the energy's Hessian); {sub} moves were retaken as sub-steps and {rej} rejected in "
-                    f"the last {steps} steps. Use dt ≤ {0.8 * limit:.2g}, or integrator=\"implicit\" (stable at "
-                    "large dt)")
+                    f"simulation diverged at step {s1} (time {self._sim.time}): the explicit step is unstable: "
+                    f"dt = {self.dt:g} exceeds the stability limit 2η/λ_max = {limit:.3g} of this tissue (λ_max = "
+                    f"{top:.3g}, the stiffest mode of the energy's Hessian, largest at vertex {vertex}); {sub} "
+                    f"moves were retaken as sub-steps and {rej} rejected in the last {steps} steps. Use dt ≤ "
+                    f"{0.8 * limit:.2g}, or integrator=\"implicit\" (stable at large dt)")
                 err.step, err.time, err.cell = s1, self.time, None
                 raise err
         if self._warned_dt:

@@ -319,10 +319,11 @@ impl PySim {
     fn mesh(&self) -> PyMesh {
         PyMesh(self.0.mesh().clone())
     }
-    /// Largest eigenvalue of the energy's Hessian over the free vertices (power iteration).
-    fn stiffness(&mut self, py: Python<'_>) -> f64 {
+    /// Largest eigenvalue of the energy's Hessian over the free vertices (power iteration),
+    /// and the vertex id where its mode is largest.
+    fn stiffest_mode(&mut self, py: Python<'_>) -> (f64, u64) {
         let s = &mut self.0;
-        py.detach(|| s.stiffness())
+        py.detach(|| s.stiffest_mode())
     }
     #[getter]
     fn step(&self) -> u64 {

@@ -21,11 +21,18 @@ impl Simulation {
     /// number for any thread count. An estimate from below (a Rayleigh quotient). External and
     /// body forces are not part of it.
     pub fn stiffness(&mut self) -> f64 {
+        self.stiffest_mode().0
+    }
+
+    /// [`Self::stiffness`] and the vertex (stable id) where the stiffest mode's amplitude is
+    /// largest: where the tissue is stiffest.
+    pub fn stiffest_mode(&mut self) -> (f64, u64) {
         let (model, k, pos) = (&self.model, &self.kernel, self.mesh.positions());
-        match self.mesh.periodic_box() {
+        let (top, v) = match self.mesh.periodic_box() {
             None => top_eigenvalue(crate::geometry::Plane, model, k, pos),
             Some(b) => top_eigenvalue(b, model, k, pos),
-        }
+        };
+        (top, self.mesh.vertex_ids()[v])
     }
 
     /// The explicit integrators' stability limit `2η/λ_max` of the time step at the current
@@ -57,8 +64,8 @@ fn dot(a: &[Vec2], b: &[Vec2]) -> f64 {
 
 /// Power iteration for the largest eigenvalue of the (symmetric) Hessian; if the dominant one
 /// is negative (an unstable tissue), again on `H + μ I` with `μ` its magnitude, whose dominant
-/// eigenvalue is `λ_max + μ`.
-fn top_eigenvalue<S: Space>(space: S, model: &Model, k: &Kernel, pos: &[Vec2]) -> f64 {
+/// eigenvalue is `λ_max + μ`. With the vertex slot of the mode's largest amplitude.
+fn top_eigenvalue<S: Space>(space: S, model: &Model, k: &Kernel, pos: &[Vec2]) -> (f64, usize) {
     let n = pos.len();
     let mut corner_jv = vec![Vec2::zeros(); k.corner.len()];
     let free = |v: usize| k.clamped.is_empty() || !k.clamped[v];
@@ -71,8 +78,8 @@ fn top_eigenvalue<S: Space>(space: S, model: &Model, k: &Kernel, pos: &[Vec2]) -
         let mut rayleigh = 0.0;
         for _ in 0..POWER_ITERATIONS {
             let norm = dot(&z, &z).sqrt();
-            if !(norm > 0.0) {
-                return 0.0;
+            if norm.is_nan() || norm <= 0.0 {
+                return (0.0, 0);
             }
             z.iter_mut().for_each(|x| *x /= norm);
             hessian_times(space, model, k, pos, &z, &mut corner_jv, &mut hz);
@@ -80,8 +87,9 @@ fn top_eigenvalue<S: Space>(space: S, model: &Model, k: &Kernel, pos: &[Vec2]) -
             rayleigh = dot(&z, &hz);
             std::mem::swap(&mut z, &mut hz);
         }
-        rayleigh - shift
+        let peak = (0..n).max_by(|&a, &b| z[a].norm().total_cmp(&z[b].norm())).unwrap_or(0);
+        (rayleigh - shift, peak)
     };
     let dominant = power(0.0);
-    if dominant >= 0.0 { dominant } else { power(-dominant) }
+    if dominant.0 >= 0.0 { dominant } else { power(-dominant.0) }
 }
