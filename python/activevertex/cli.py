@@ -1,4 +1,4 @@
-"""The ``activevertex`` command line.
+"""The ``activevertex`` command line::
 
     activevertex reproduce [all|fig1|fig2|fig3|fig4 ...] [--quick] [--out DIR] [--workers N]
                            [--scheduler ADDRESS] [--seed S] [--quiet] [--rerun]

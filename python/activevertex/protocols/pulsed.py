@@ -536,7 +536,7 @@ class BulkRotation:
 
     @property
     def final(self) -> np.ndarray:
-        """|angle| at the end of the forcing, forced minus control (per motility)."""
+        """The absolute angle at the end of the forcing, forced minus control (per motility)."""
         return np.abs(self.angle[:, self.n_forced]) - np.abs(self.angle_control[:, self.n_forced])
 
     def to_dict(self) -> dict[str, Any]:
