@@ -1,6 +1,9 @@
 """Ten-line tour: a free Voronoi explant with a posterior→anterior motility gradient.
 
-    python examples/quickstart.py --out out
+The README's "Ten lines" example, as a script: it writes ``quickstart.json`` and the README's
+picture, ``quickstart.png`` (the final tissue, cells coloured by shape index)::
+
+    python examples/quickstart.py --out docs/_static
 """
 
 import argparse
@@ -8,7 +11,10 @@ import json
 import pathlib
 
 import activevertex as av
+import matplotlib
 from activevertex import analysis
+
+matplotlib.use("Agg")
 
 p = argparse.ArgumentParser()
 p.add_argument("--out", default="out")
@@ -28,4 +34,8 @@ result = {"time": sim.time, "t1": sim.t1_count, "t1_boundary": sim.counters["t1_
           "circularity_start": float(c0), "circularity_end": float(analysis.hull_circularity(t.centroids())),
           "energy": sim.energy()}
 (out / "quickstart.json").write_text(json.dumps(result, indent=2))
+ax = av.plot.tissue(t, color_by="shape_index", boundary=True)
+ax.set_title(f"t = {sim.time:g}: {sim.t1_count} T1 transitions, motility falling from the left")
+ax.figure.set_size_inches(9, 3.6)
+ax.figure.savefig(out / "quickstart.png", dpi=100, bbox_inches="tight")
 print(json.dumps(result, indent=2))
