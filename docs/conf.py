@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import os
 import sys
-import tempfile
 from pathlib import Path
 
 import activevertex
@@ -18,6 +17,7 @@ import activevertex
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
+sys.path.insert(0, str(HERE / "_ext"))
 
 import tables  # noqa: E402  (benchmarks/tables.py)
 
@@ -57,13 +57,8 @@ numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
 
-def _gallery_argv(gallery_conf, script_vars):  # noqa: ANN001
-    """Arguments of a gallery script run by the build: its files go to a temporary directory."""
-    return ["--out", tempfile.mkdtemp(prefix="activevertex-gallery-")]
-
-
 sphinx_gallery_conf = {
-    "reset_argv": _gallery_argv,
+    "reset_argv": "gallery_args.reset_argv",  # docs/_ext: a script's files go to a temp dir
     "examples_dirs": str(ROOT / "examples" / "gallery"),
     "gallery_dirs": "gallery",
     "filename_pattern": r".*\.py$",  # run every example (each takes a few seconds)
