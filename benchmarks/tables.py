@@ -122,10 +122,13 @@ def scaling() -> str:
     d = _load("scaling")
     if d is None:
         return _missing("scaling", "scaling.py")
-    keys = {k: v for k, v in d.items() if not isinstance(v, (list, dict))}
-    lines = ["| quantity | value |", "|---|---|"]
-    for k, v in keys.items():
-        lines.append(f"| {k.replace('_', ' ')} | {_e(v) if isinstance(v, float) else v} |")
+    n = len(d["wall"]["1"])
+    lines = [f"The fluid profiling workload (4096 cells, M = 0.01, T1 at 0.04), {n} alternated rounds; medians.", "",
+             "| threads | vertex-steps/s (wall) | per CPU-second |", "|---|---|---|"]
+    for th in ("1", "2"):
+        lines.append(f"| {th} | {_e(d['wall_median'][th])} | {_e(d['cpu_median'][th])} |")
+    lines += ["", f"Two-thread speed-up **{d['speed_up_2_threads']:.2f}×**, against the host's ceiling in the same "
+                  f"rounds (two one-thread processes at once over one alone) of {d['ceiling_2_processes']:.2f}×."]
     return "\n".join(lines + ["", provenance("scaling")])
 
 
