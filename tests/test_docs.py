@@ -14,7 +14,7 @@ matplotlib.use("Agg")
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
-PAGES = sorted(p for p in DOCS.rglob("*.md") if not p.relative_to(DOCS).parts[0].startswith(("_", "generated")))
+PAGES = sorted(p for p in DOCS.rglob("*.md") if not p.relative_to(DOCS).parts[0].startswith(("_", "generated", "gallery")))
 FENCE = re.compile(r"^```python\n(.*?)^```", flags=re.S | re.M)
 
 
