@@ -37,7 +37,17 @@ RENAMED: dict[str, dict[str, str]] = {
     "pulsed_forcing": {"relax_time": "recovery_time"},
     "stress_stop": {"relax_time": "recovery_time"},
     "limb_bud": {"relax": "relax_time"},
+    "stress_rewind_limb": {"relax": "relax_time"},
+    "stress_rerun_oscillatory": {"sample_every": "interval"},
+    "bulging": {"seeds": "members"},
+    "rounding": {"seeds": "members"},
+    "t1_counts": {"seeds": "members"},
+    "stress_rewind": {"seeds": "members"},
 }
+#: ``params`` keys added with the vocabulary (the ``members`` argument beside the list of
+#: member seeds that ``params["seeds"]`` already gave), per case prefix.
+ADDED: dict[str, set[str]] = {p: {"members"} for p in ("record_bulk", "overlap", "green_kubo", "limb_bud",
+                                                         "stress_rewind_limb")}
 
 
 def _cases() -> dict[str, Callable[[], Any]]:
@@ -251,7 +261,9 @@ def compare(before: str, after: str) -> int:
             bad += 1
             continue
         diffs: list[str] = []
+        added = set().union(*(v for k, v in ADDED.items() if name.startswith(k)))
         _diff(a[name], b[name], name, diffs)
+        diffs = [d for d in diffs if not any(d == f"{name}.params.{k}: only in after" for k in added)]
         print(f"{name}: {'bitwise equal' if not diffs else f'{len(diffs)} differences'}")
         for line in diffs[:20]:
             print("   ", line)

@@ -1,4 +1,9 @@
-"""Argument checks shared by the public classes: messages name the argument and the fix."""
+"""Argument checks shared by the package: messages name the argument and the fix.
+
+One behaviour everywhere: a value of the wrong type raises :class:`TypeError`, a value of the
+right type that makes no sense raises :class:`ValueError`; both name the argument, say what it
+must be and what was given.
+"""
 
 from __future__ import annotations
 
@@ -20,6 +25,30 @@ def finite(name: str, value: Any, *, positive: bool = False, nonneg: bool = Fals
     if nonneg and v < 0:
         raise ValueError(f"{name} must be >= 0, got {v}")
     return v
+
+
+def positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
+    """A finite number > 0 (``>= 0`` with ``allow_zero``) as a float, or raise naming ``name``."""
+    return finite(name, value, positive=not allow_zero, nonneg=allow_zero)
+
+
+def integer(name: str, value: Any, *, minimum: int = 1) -> int:
+    """An integer >= ``minimum``, or raise naming ``name`` (a float, even a whole one, is the
+    wrong type: counts are integers)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be an integer, got {type(value).__name__} {value!r}")
+    if value < minimum:
+        raise ValueError(f"{name} must be >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def choice(name: str, value: Any, options: tuple[str, ...]) -> str:
+    """One of ``options``, or raise naming ``name`` and the options."""
+    if not isinstance(value, str):
+        raise TypeError(f"{name} must be one of {options}, got {type(value).__name__} {value!r}")
+    if value not in options:
+        raise ValueError(f"{name} must be one of {options}, got {value!r}")
+    return value
 
 
 def points(name: str, value: Any, n: int | None = None) -> np.ndarray:

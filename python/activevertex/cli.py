@@ -116,13 +116,14 @@ def reproduce(names: list[str], out: pathlib.Path, quick: bool, *, workers: int 
                                 "progress_dir": str(progress_dir.resolve())},
                       key=f"{name}-{scale}-seed{seed}")
 
-    first = [n for n in names if n != "fig3"]
-    # The figures of a phase all start at once; figs. 1 and 2 spread their own protocols and
-    # members over every worker, so the cores stay busy to the end (processes on a local
-    # machine; in sequence on a Dask worker, which may not start processes).
-    phases = [[member(n, 1 if n == "fig4" else workers) for n in first]] if first else []
-    if "fig3" in names:  # after fig2 (its timescales); alone, so it gets every worker
-        phases.append([member("fig3", workers)])
+    # The figures of a phase all start at once (figures.phases: a figure runs after those it reads,
+    # figures.AFTER); a parallel figure spreads its own protocols and members over every worker,
+    # so the cores stay busy to the end (processes on a local machine; in sequence on a Dask
+    # worker, which may not start processes).
+    from activevertex.figures import SERIAL
+    from activevertex.figures import phases as figure_phases
+
+    phases = [[member(n, 1 if n in SERIAL else workers) for n in phase] for phase in figure_phases(names)]
     results: dict[str, Any] = {}
     failed: dict[str, str] = {}
     watcher = Watcher(progress_dir, enable=progress).start()

@@ -76,6 +76,7 @@ from typing import Any
 import numpy as np
 
 from activevertex import _files
+from activevertex._checks import integer
 from activevertex._json import jsonable
 from activevertex.exceptions import ActiveVertexError
 
@@ -515,17 +516,10 @@ def _wait_any(futures: Sequence[Any]) -> list[Any]:
         time.sleep(0.02)
 
 
-def _check_positive_int(value: Any, name: str) -> None:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name} must be an int, got {value!r}")
-
-
 def _resolve(executor: Any, workers: int | None) -> tuple[Any, Callable[[], Any] | None, str, int | None]:
     """(executor, factory if owned, label, max in flight)."""
     if workers is not None:
-        _check_positive_int(workers, "workers")
-        if workers < 1:
-            raise ValueError(f"workers must be >= 1 or None, got {workers}")
+        integer("workers", workers, minimum=1)
     if executor is None:
         executor = "serial" if workers == 1 else "process"
     if isinstance(executor, str):
@@ -615,9 +609,7 @@ def run_ensemble(
         if m.key in seen:
             raise ValueError(f"members[{seen[m.key]}] and members[{i}] have the same key {m.key!r}")
         seen[m.key] = i
-    _check_positive_int(retries, "retries")
-    if retries < 0:
-        raise ValueError(f"retries must be >= 0, got {retries}")
+    integer("retries", retries, minimum=0)
     if not isinstance(out_dir, (str, os.PathLike)):
         raise TypeError(f"out_dir must be a path, got {out_dir!r}")
     if scheduler is not None:

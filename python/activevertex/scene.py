@@ -74,6 +74,7 @@ from typing import Any
 
 from activevertex import _files, _progress
 from activevertex._json import jsonable
+from activevertex.protocols import _registry
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -90,13 +91,13 @@ class SceneError(ValueError):
 
 
 def _protocols() -> dict[str, Callable[..., Any]]:
-    from activevertex import protocols
+    from activevertex.protocols import REGISTRY
 
-    return {name: getattr(protocols, name) for name in PROTOCOLS}
+    return {name: REGISTRY[name].function for name in PROTOCOLS}
 
 
-PROTOCOLS = ("bulging", "rounding", "t1_counts", "record_bulk", "overlap", "green_kubo", "stress_relaxation",
-             "oscillatory_shear", "pulsed_forcing", "bulk_rotation", "limb_bud")
+#: The protocols a scene can run: every protocol of the registry (activevertex.protocols._registry).
+PROTOCOLS = _registry.names()
 
 # Motility types of a [motility] table: (required keys, optional keys).
 MOTILITY_TYPES: dict[str, tuple[frozenset[str], frozenset[str]]] = {

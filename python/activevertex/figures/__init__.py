@@ -24,7 +24,7 @@ from typing import Any
 from activevertex import _files
 from activevertex._json import jsonable
 
-__all__ = ["FIGURES", "TITLES", "finding", "main", "run", "write_json"]
+__all__ = ["AFTER", "FIGURES", "SERIAL", "TITLES", "finding", "main", "phases", "protocols_of", "run", "write_json"]
 
 FIGURES = ("fig1", "fig2", "fig3", "fig4")
 TITLES = {
@@ -33,7 +33,34 @@ TITLES = {
     "fig3": "Timescales and pulsed patterned forcing",
     "fig4": "Limb-bud motility hotspots",
 }
+#: Figures a figure reads the results of, so it runs after them (Fig. 3 uses Fig. 2's timescales).
+AFTER: dict[str, tuple[str, ...]] = {"fig3": ("fig2",)}
+#: Figures whose protocols run in one process (they take no ``workers``).
+SERIAL = ("fig4",)
 log = logging.getLogger("activevertex.figures")
+
+
+def protocols_of(name: str) -> tuple[str, ...]:
+    """The registered protocols of figure ``name`` (:mod:`activevertex.protocols._registry`)."""
+    from activevertex.protocols import REGISTRY
+
+    return tuple(n for n, spec in REGISTRY.items() if spec.figure == name)
+
+
+def phases(names: list[str]) -> list[list[str]]:
+    """``names`` in phases: each figure after the figures of :data:`AFTER` it needs (those
+    that are among ``names``); the figures of a phase can run side by side."""
+    done: set[str] = set()
+    out: list[list[str]] = []
+    left = list(names)
+    while left:
+        ready = [n for n in left if all(d in done or d not in names for d in AFTER.get(n, ()))]
+        if not ready:
+            raise ValueError(f"figures {left} need each other (AFTER): a cycle")
+        out.append(ready)
+        done.update(ready)
+        left = [n for n in left if n not in ready]
+    return out
 
 
 def finding(holds: Any, study: str, figure: str, **numbers: Any) -> dict[str, Any]:

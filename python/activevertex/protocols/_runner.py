@@ -1,4 +1,28 @@
-"""A recorded run that survives an unresolvable fold by rewinding, and says so.
+"""How protocol runs meet a divergence, and the layer their members run on.
+
+Divergence policies
+-------------------
+Every protocol declares one (``policy=`` of :func:`activevertex.protocols.protocol`), with
+``retries`` as its failure budget:
+
+``"rewind"`` (:class:`RecordedRun`: explants, periodic bulk, limb bud)
+    back to the last recorded frame with a fresh noise stream, at most ``retries`` times; then
+    the run stops for good and keeps what it recorded. Described below.
+``"rerun"`` (:func:`rerun`: shear protocols)
+    the member starts again from its prepared tissue with a fresh seed
+    (:func:`~activevertex.protocols._base.derive_seed` of ``(seed, 7919, failures)``), at most
+    ``retries`` times; then the error propagates. A shear record is one response curve, so a
+    part of it cannot be kept.
+``"stop"`` (pulsed forcing, bulk rotation)
+    the run stops at the divergence and keeps its record up to the last cycle end; the
+    result's ``messages`` say which run stopped and why. Every cycle end is an amplitude, so
+    a shortened run still gives its early cycles.
+
+Members run on :func:`run_members` (in order in this process, or on worker processes with
+``workers > 1``: the results do not depend on it, each member seeds its own simulations).
+
+Rewinds
+-------
 
 Protocols advance a simulation in Python-side chunks (one chunk per recorded frame; the
 steps of a chunk run in Rust). The engine stops with :class:`SimulationDivergedError` when an
@@ -7,11 +31,11 @@ stuck (it is flagged again whatever the noise), so :class:`RecordedRun` instead 
 the last recorded frame** and continues from it with a fresh noise stream (seed derived from
 the run's seed and the rewind number, so a rerun is identical). The discarded chunk's frames
 and events are dropped; every rewind is counted and its time and message are kept. After
-``max_rewinds`` the run stops for good and keeps what was recorded (``stopped_at``).
+``retries`` rewinds the run stops for good and keeps what was recorded (``stopped_at``).
 
 A rewind conditions the trajectory on not folding in that chunk; with rewinds rarer than one
 per few hundred recorded frames this is a negligible bias, and the count is reported with
-every result so that it can be judged. ``max_rewinds=0`` gives the strict behaviour (stop at
+every result so that it can be judged. ``retries=0`` gives the strict behaviour (stop at
 the first fold).
 
 Motility stays attached to cells across a rewind (material frame): the new simulation gets a
@@ -20,14 +44,17 @@ Motility stays attached to cells across a rewind (material frame): the new simul
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from activevertex._tasks import map_tasks
 from activevertex.exceptions import SimulationDivergedError
 from activevertex.model import Model
 from activevertex.motility import PerCell
+from activevertex.protocols._base import derive_seed, rewind_seed
 from activevertex.simulation import Simulation
 from activevertex.tissue import Tissue
 
@@ -70,7 +97,7 @@ class RecordedRun:
     ----------
     tissue, model, motility, seed
         As for :class:`Simulation`.
-    max_rewinds : int
+    retries : int
         Rewinds allowed before the run stops for good.
     label : float or str
         Motility label for the log.
@@ -85,13 +112,13 @@ class RecordedRun:
         motility: Any,
         seed: int,
         *,
-        max_rewinds: int = 20,
+        retries: int = 20,
         label: float | str = "",
         **sim_kwargs: Any,
     ) -> None:
         self.model = model
         self.seed = int(seed)
-        self.max_rewinds = int(max_rewinds)
+        self.retries = int(retries)
         self.kwargs = sim_kwargs
         self.sim = Simulation(tissue, model, motility=motility, seed=self.seed, **sim_kwargs)
         self.field = motility
@@ -145,7 +172,7 @@ class RecordedRun:
                 self.sim.run_steps(int(steps))
             except SimulationDivergedError as err:
                 self.sim.take_events()
-                if self.log.rewinds >= self.max_rewinds:
+                if self.log.rewinds >= self.retries:
                     self.stopped = True
                     self.log.stopped_at = self._frame[1] * self.dt
                     self.log.message = str(err)
@@ -154,7 +181,7 @@ class RecordedRun:
                 self.log.rewinds += 1
                 self.log.rewind_times.append(self._frame[1] * self.dt)
                 self.log.message = str(err)
-                self._restore(_derived_seed(self.seed, self.log.rewinds))
+                self._restore(rewind_seed(self.seed, self.log.rewinds))
                 continue
             ev = self.sim.take_events()
             t1 = ev[ev[:, 0] == 1] if len(ev) else ev
@@ -174,8 +201,21 @@ class RecordedRun:
         self._offset = (step, t1, t2)
 
 
-def _derived_seed(seed: int, k: int) -> int:
-    return int(
-        np.random.SeedSequence([int(seed), int(k)]).generate_state(2, dtype=np.uint32).view(np.uint64)[0]
-        % (2**63)
-    )
+POLICIES = ("rewind", "rerun", "stop")
+
+#: Run members: ``run_members(fn, tasks, workers, desc)`` is ``[fn(**t) for t in tasks]``, in
+#: order, on ``workers`` processes if ``workers > 1`` (:func:`activevertex._tasks.map_tasks`).
+run_members = map_tasks
+
+
+def rerun(fn: Callable[[int], Any], seed: int, retries: int) -> tuple[Any, int]:
+    """The ``"rerun"`` policy: ``fn(seed)``; on divergence ``fn`` again with a fresh seed, at
+    most ``retries`` times (then the error propagates). Returns (result, failures)."""
+    failures = 0
+    while True:
+        try:
+            return fn(derive_seed(seed, 7919, failures) if failures else seed), failures
+        except SimulationDivergedError:
+            failures += 1
+            if failures > retries:
+                raise

@@ -18,10 +18,12 @@ Five protocols, each returning a frozen result with the time series, ``.plot(ax=
 =====================  ==================================================================
 
 :func:`record_bulk` runs the periodic tissues once; pass its result as ``recording=`` to both
-:func:`overlap` and :func:`green_kubo`. Every protocol takes ``scale="quick"`` (the whole of
+:func:`overlap` and :func:`green_kubo` (the three live in :mod:`activevertex.protocols.bulk` and
+are importable from here too). Every protocol takes ``scale="quick"`` (the whole of
 Fig. 1 in about a minute on two cores) or ``scale="paper"`` (study-scale sizes and ensembles,
 about a quarter of an hour), and any size, duration or ensemble can be overridden by keyword.
-``seeds`` is a number of ensemble members or a list of seeds; a curve from an ensemble
+``members`` is a number of ensemble members (seeds ``seed``, ``seed + 1``, ...) or a list of
+member seeds; a curve from an ensemble
 carries ``<name>_err``, the standard error of the mean over members (``None`` for a single
 member). Runs are advanced in Python-side chunks of one recorded frame (the steps of a chunk
 run in Rust); cell centres are stored by stable cell id, and a cell removed by a T2 becomes a
@@ -130,36 +132,40 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, fields
-from typing import Any, cast
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from activevertex import _progress, analysis, plot
 from activevertex._json import jsonable
+from activevertex.analysis.stats import first_crossing, mean_err, running_mean
 from activevertex.model import Model
 from activevertex.motility import ExponentialGradient
+from activevertex.protocols._base import (
+    Result,
+    Snapshot,
+    colours,
+    member_seeds,
+    new_axes,
+    old_keywords,
+    scaled,
+    whole_steps,
+)
+from activevertex.protocols._registry import protocol
 from activevertex.protocols._runner import RecordedRun
-from activevertex.protocols._stats import mean_err
 from activevertex.tissue import Tissue
-from activevertex.tracking import CentroidTracker
 
 __all__ = [
     "EXPLANT_MODEL",
     "T1_LENGTH",
     "BulgingResult",
-    "BulkRecording",
-    "OverlapResult",
     "RoundingResult",
     "Snapshot",
     "T1CountResult",
-    "ViscosityResult",
     "bulging",
     "explant_tissue",
-    "green_kubo",
     "jsonable",
-    "overlap",
-    "record_bulk",
     "rounding",
     "t1_counts",
 ]
@@ -171,27 +177,27 @@ T1_LENGTH = 0.15
 
 _SCALES: dict[str, dict[str, dict[str, Any]]] = {
     "bulging": {
-        "quick": {"n_cells": 60, "aspect": 3.0, "duration": 2000.0, "seeds": 3, "interval": 50.0},
-        "paper": {"n_cells": 200, "aspect": 3.5, "duration": 6000.0, "seeds": 4, "interval": 50.0},
+        "quick": {"n_cells": 60, "aspect": 3.0, "duration": 2000.0, "members": 3, "interval": 50.0},
+        "paper": {"n_cells": 200, "aspect": 3.5, "duration": 6000.0, "members": 4, "interval": 50.0},
     },
     "rounding": {
-        "quick": {"n_cells": 40, "aspect": 3.0, "duration": 2000.0, "seeds": 3, "interval": 20.0},
-        "paper": {"n_cells": 100, "aspect": 3.0, "duration": 6000.0, "seeds": 4, "interval": 20.0},
+        "quick": {"n_cells": 40, "aspect": 3.0, "duration": 2000.0, "members": 3, "interval": 20.0},
+        "paper": {"n_cells": 100, "aspect": 3.0, "duration": 6000.0, "members": 4, "interval": 20.0},
     },
     "bulk": {
         "quick": {
             "motilities": (0.01, 0.015, 0.02, 0.03),
             "n_cells": 48,
             "duration": 400.0,
-            "seeds": 3,
-            "equilibrate": 20.0,
+            "members": 3,
+            "age_time": 20.0,
         },
         "paper": {
             "motilities": (0.005, 0.0075, 0.01, 0.015, 0.02, 0.03),
             "n_cells": 144,
             "duration": 1500.0,
-            "seeds": 4,
-            "equilibrate": 50.0,
+            "members": 4,
+            "age_time": 50.0,
         },
     },
 }
@@ -205,58 +211,8 @@ REGION_NAMES = ("anterior", "middle", "posterior")
 # ------------------------------------------------------------------------------------------
 
 
-def _settings(protocol: str, scale: str, overrides: dict[str, Any]) -> dict[str, Any]:
-    if scale not in ("quick", "paper"):
-        raise ValueError(f"scale must be 'quick' or 'paper', got {scale!r}")
-    s = dict(_SCALES[protocol][scale])
-    s.update({k: v for k, v in overrides.items() if v is not None})
-    return s
-
-
-def _seed_list(seeds: int | Sequence[int]) -> list[int]:
-    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
-        if seeds < 1:
-            raise ValueError(f"seeds must be >= 1 or a list of seeds, got {seeds}")
-        return list(range(int(seeds)))
-    out = [int(s) for s in cast(Sequence[int], seeds)]
-    if not out:
-        raise ValueError("seeds is empty")
-    return out
-
-
 def _model(model: Model | None) -> Model:
     return Model(**EXPLANT_MODEL) if model is None else model
-
-
-def _steps(duration: float, dt: float, name: str) -> int:
-    n = round(duration / dt)
-    if n < 1 or abs(n * dt - duration) > 1e-9 * max(1.0, duration):
-        raise ValueError(f"{name} = {duration} must be a positive whole number of steps dt = {dt}")
-    return int(n)
-
-
-def all_fields(obj: Any) -> dict[str, Any]:
-    """Every field of a result dataclass, JSON-ready."""
-    return jsonable({f.name: getattr(obj, f.name) for f in fields(obj)})
-
-
-def _new_axes(ax: Any):
-    import matplotlib.pyplot as plt
-
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(5, 3.6))
-        return fig, ax
-    return ax.figure, ax
-
-
-def _colours(motilities: Sequence[float] | np.ndarray) -> list[Any]:
-    import matplotlib
-
-    if len(motilities) == 3:
-        return ["tab:blue", "tab:green", "tab:red"]
-    cmap = matplotlib.colormaps["coolwarm"]
-    lo, hi = np.log(min(motilities)), np.log(max(motilities))
-    return [cmap(0.5 if hi == lo else (np.log(m) - lo) / (hi - lo)) for m in motilities]
 
 
 def explant_tissue(n_cells: int, aspect: float, seed: int = 0, stretch: float = 1.1) -> Tissue:
@@ -272,55 +228,9 @@ def explant_tissue(n_cells: int, aspect: float, seed: int = 0, stretch: float = 
     return t
 
 
-@dataclass(frozen=True, eq=False)
-class Snapshot:
-    """A tissue at one time, with the motility of each cell (for drawing)."""
-
-    time: float
-    vertices: np.ndarray = field(repr=False)
-    cells: list[np.ndarray] = field(repr=False)
-    motility: np.ndarray = field(repr=False)
-
-    @classmethod
-    def of(cls, run: RecordedRun) -> Snapshot:
-        t = run.tissue
-        return cls(run.time, t.vertices, t.cells, run.motilities_of(t))
-
-    @property
-    def tissue(self) -> Tissue:
-        """The snapshot as a (free-boundary) :class:`Tissue`."""
-        return Tissue.from_arrays(self.vertices, self.cells)
-
-    def draw(
-        self,
-        ax: Any,
-        offset: tuple[float, float] = (0.0, 0.0),
-        norm: Any = None,
-        cmap: str = "coolwarm",
-        edgecolor: str = "k",
-        linewidth: float = 0.3,
-    ):
-        """Draw the cells coloured by motility (:func:`activevertex.plot.tissue`); returns
-        their PolyCollection."""
-        plot.tissue(self.tissue, ax, color_by=self.motility, cmap=cmap, norm=norm, colorbar=False,
-                    edgecolor=edgecolor, linewidth=linewidth, offset=offset)
-        return ax.collections[-1]
-
-    def to_dict(self) -> dict[str, Any]:
-        """Vertices, rings and per-cell motility."""
-        return jsonable(
-            {
-                "time": self.time,
-                "vertices": self.vertices,
-                "cells": [r.tolist() for r in self.cells],
-                "motility": self.motility,
-            }
-        )
-
-
 def _times(duration: float, interval: float, dt: float) -> tuple[np.ndarray, int]:
-    per = _steps(interval, dt, "interval")
-    total = _steps(duration, dt, "duration")
+    per = whole_steps(interval, dt, "interval")
+    total = whole_steps(duration, dt, "duration")
     if total % per:
         raise ValueError(f"duration {duration} must be a whole number of intervals {interval}")
     n = total // per
@@ -341,10 +251,10 @@ def _run_explant(
     per: int,
     label: Any,
     sim_kwargs: dict[str, Any],
-    max_rewinds: int,
+    retries: int,
 ):
     """Record centres (by stable id), T1 event times and cell counts at ``times``."""
-    run = RecordedRun(tissue, model, motility, seed=seed, max_rewinds=max_rewinds, label=label, **sim_kwargs)
+    run = RecordedRun(tissue, model, motility, seed=seed, retries=retries, label=label, **sim_kwargs)
     ids = {int(i): k for k, i in enumerate(tissue.cell_ids)}
     pos = np.full((len(times), tissue.n_cells, 2), np.nan)
     pos[0] = tissue.centroids()
@@ -374,7 +284,7 @@ def _run_explant(
 
 
 @dataclass(frozen=True, eq=False)
-class BulgingResult:
+class BulgingResult(Result):
     """Shape of an explant in a posterior→anterior motility gradient.
 
     Attributes
@@ -416,39 +326,11 @@ class BulgingResult:
     params: dict[str, Any] = field(repr=False)
     runs: list[dict[str, Any]] = field(repr=False)
 
-    def to_dict(self, snapshots: bool = False) -> dict[str, Any]:
-        """JSON-ready dict (``snapshots=True`` adds the drawn tissues)."""
-        d = {
-            k: getattr(self, k)
-            for k in (
-                "time",
-                "length",
-                "length_err",
-                "width_posterior",
-                "width_posterior_err",
-                "width_anterior",
-                "width_anterior_err",
-                "length_ratio",
-                "length_ratio_err",
-                "width_ratio",
-                "width_ratio_err",
-                "motility_posterior",
-                "motility_anterior",
-                "rotation",
-                "rotation_err",
-                "params",
-                "runs",
-            )
-        }
-        if snapshots:
-            d["snapshots"] = [s.to_dict() for s in self.snapshots]
-        return jsonable(d)
-
     def plot(self, ax: Any = None, colorbar: bool = True):
         """Initial (top) and final (bottom) explant, cells coloured by motility (log scale)."""
         from matplotlib.colors import LogNorm
 
-        fig, ax = _new_axes(ax)
+        ax = new_axes(ax)
         norm = LogNorm(self.motility_anterior, self.motility_posterior)
         first, last = self.snapshots[0], self.snapshots[-1]
         gap = np.ptp(first.vertices[:, 1]) * 1.15
@@ -464,17 +346,19 @@ class BulgingResult:
             fontsize=9,
         )
         if colorbar:
-            fig.colorbar(pc, ax=ax, label="motility M", shrink=0.7)
-        return fig
+            ax.figure.colorbar(pc, ax=ax, label="motility M", shrink=0.7)
+        return ax
 
 
+@protocol(figure="fig1", policy="rewind")
 def bulging(
     scale: str = "quick",
     *,
     n_cells: int | None = None,
     aspect: float | None = None,
     duration: float | None = None,
-    seeds: int | Sequence[int] | None = None,
+    members: int | Sequence[int] | None = None,
+    seed: int = 0,
     interval: float | None = None,
     m0: float = 0.02,
     decay_length: float | None = None,
@@ -483,8 +367,9 @@ def bulging(
     dt: float = 2.5e-3,
     t1_length: float = T1_LENGTH,
     t2_area: float = 0.05,
-    max_rewinds: int = 20,
+    retries: int = 20,
     threads: int | None = 1,
+    **deprecated: Any,
 ) -> BulgingResult:
     """Rectangular explant with motility ``m0 exp(−(x − x_posterior)/decay_length)``.
 
@@ -492,17 +377,22 @@ def bulging(
     defaults to a quarter of the initial length. Length and end widths are measured on cell centres
     every ``interval``. See the module docstring for the parameter choices.
     """
-    s = _settings(
-        "bulging",
+    if deprecated:
+        old = old_keywords(deprecated, {'seeds': 'members', 'max_rewinds': 'retries'}, "bulging")
+        members = old.get("members", members)
+        retries = old.get("retries", retries)
+
+    s = scaled(_SCALES["bulging"],
         scale,
-        {"n_cells": n_cells, "aspect": aspect, "duration": duration, "seeds": seeds, "interval": interval},
+        {"n_cells": n_cells, "aspect": aspect, "duration": duration, "members": members, "interval": interval},
     )
     model = _model(model)
     times, per = _times(s["duration"], s["interval"], dt)
     kwargs = {"dt": dt, "t1_length": t1_length, "t2_area": t2_area, "threads": threads}
     L, Wp, Wa, ratios_l, ratios_w, runs, snaps, angles = [], [], [], [], [], [], [], []
     m_post = m_ant = math.nan
-    for k, seed in enumerate(_seed_list(s["seeds"])):
+    seeds_ = member_seeds(s["members"], seed)
+    for k, seed in enumerate(seeds_):  # noqa: B020  (seed: the base, then each member's)
         tissue = explant_tissue(s["n_cells"], s["aspect"], seed=seed, stretch=stretch)
         v = tissue.vertices
         x0, length0 = float(v[:, 0].min()), float(np.ptp(v[:, 0]))
@@ -511,7 +401,7 @@ def bulging(
             m0=m0, length=ell, origin=(x0, float(v[:, 1].mean())), direction=(1.0, 0.0)
         )
         run, pos, _, _ = _run_explant(
-            tissue, model, gradient, 1000 + seed, times, per, "gradient", kwargs, max_rewinds
+            tissue, model, gradient, 1000 + seed, times, per, "gradient", kwargs, retries
         )
         if k == 0:
             m = run.motilities_of(tissue)
@@ -553,7 +443,7 @@ def bulging(
         "t1_length": t1_length,
         "t2_area": t2_area,
         "model": repr(model),
-        "max_rewinds": max_rewinds,
+        "retries": retries,
     }
     return BulgingResult(
         times,
@@ -583,7 +473,7 @@ def bulging(
 
 
 @dataclass(frozen=True, eq=False)
-class RoundingResult:
+class RoundingResult(Result):
     """Rounding of explants at uniform motilities.
 
     Attributes
@@ -622,35 +512,20 @@ class RoundingResult:
     def time_to(self, level: float) -> list[float]:
         """First time the smoothed ensemble-mean circularity reaches ``level`` (NaN if never)."""
         w = int(self.params.get("smooth", 1))
-        return [_crossing(self.time, _smooth(c, w), level) for c in self.circularity]
+        return [first_crossing(self.time, running_mean(c, w), level) for c in self.circularity]
 
-    def to_dict(self, snapshots: bool = False) -> dict[str, Any]:
-        """JSON-ready dict."""
-        d = {
-            "motility": self.motility,
-            "time": self.time,
-            "circularity": self.circularity,
-            "circularity_err": self.circularity_err,
-            "time_to_0.9": self.time_to_0_9,
-            "time_to_0.9_err": self.time_to_0_9_err,
-            "time_to_0.8": self.time_to(0.8),
-            "final_circularity": self.circularity[:, -1],
-            "threshold": self.threshold,
-            "t1": self.t1,
-            "t1_err": self.t1_err,
-            "n_cells": self.n_cells,
-            "params": self.params,
-            "runs": self.runs,
-        }
-        if snapshots:
-            d["snapshots"] = [s.to_dict() for s in self.snapshots]
-        return jsonable(d)
+    _KEYS = {"time_to_0_9": "time_to_0.9", "time_to_0_9_err": "time_to_0.9_err"}
+    _SKIP = ("snapshots", "threshold", "params", "runs")
+
+    def _derived(self) -> dict[str, Any]:
+        return {"time_to_0.8": self.time_to(0.8), "final_circularity": self.circularity[:, -1],
+                "threshold": self.threshold, "params": self.params, "runs": self.runs}
 
     def plot(self, ax: Any = None):
         """Circularity vs time per motility (band: standard error)."""
-        fig, ax = _new_axes(ax)
+        ax = new_axes(ax)
         for m, c, e, col in zip(
-            self.motility, self.circularity, self.circularity_err, _colours(self.motility)
+            self.motility, self.circularity, self.circularity_err, colours(self.motility)
         ):
             ax.plot(self.time, c, color=col, label=f"M = {m:g}")
             if np.isfinite(e).any():
@@ -659,13 +534,13 @@ class RoundingResult:
         ax.set_xlabel("time")
         ax.set_ylabel("hull circularity")
         ax.legend(fontsize=8)
-        return fig
+        return ax
 
     def plot_snapshots(self, ax: Any = None):
         """Final explants side by side (anterior → posterior), coloured by region."""
-        fig, ax = _new_axes(ax)
+        ax = new_axes(ax)
         x = 0.0
-        for snap, col, m in zip(self.snapshots, _colours(self.motility), self.motility):
+        for snap, col, m in zip(self.snapshots, colours(self.motility), self.motility):
             v = snap.vertices
             off = (x - v[:, 0].min(), -v[:, 1].mean())
             plot.tissue(snap.tissue, ax, facecolor=col, alpha=0.6, edgecolor="k", linewidth=0.3, offset=off)
@@ -682,7 +557,7 @@ class RoundingResult:
         ax.set_aspect("equal")
         ax.set_axis_off()
         ax.set_title(f"explants at t = {self.snapshots[0].time:g}", fontsize=9)
-        return fig
+        return ax
 
     def t1_counts(self) -> T1CountResult:
         """The T1 counts of these runs as a :class:`T1CountResult`."""
@@ -699,31 +574,7 @@ class RoundingResult:
         )
 
 
-def _smooth(y: np.ndarray, window: int) -> np.ndarray:
-    """Centred running mean over ``window`` frames (shorter at the ends), NaN-aware."""
-    if window <= 1:
-        return np.asarray(y, dtype=float)
-    y = np.asarray(y, dtype=float)
-    h = window // 2
-    out = np.full_like(y, np.nan)
-    for i in range(len(y)):
-        seg = y[max(0, i - h) : i + h + 1]
-        if np.isfinite(seg).any():
-            out[i] = np.nanmean(seg)
-    return out
-
-
-def _crossing(time: np.ndarray, y: np.ndarray, level: float) -> float:
-    hit = np.flatnonzero(np.nan_to_num(y, nan=-np.inf) >= level)
-    if hit.size == 0:
-        return math.nan
-    i = int(hit[0])
-    if i == 0:
-        return float(time[0])
-    y0, y1 = y[i - 1], y[i]
-    return float(time[i - 1] + (level - y0) * (time[i] - time[i - 1]) / (y1 - y0))
-
-
+@protocol(figure="fig1", policy="rewind")
 def rounding(
     scale: str = "quick",
     *,
@@ -731,7 +582,8 @@ def rounding(
     n_cells: int | None = None,
     aspect: float | None = None,
     duration: float | None = None,
-    seeds: int | Sequence[int] | None = None,
+    members: int | Sequence[int] | None = None,
+    seed: int = 0,
     interval: float | None = None,
     stretch: float = 1.1,
     threshold: float = 0.9,
@@ -740,8 +592,9 @@ def rounding(
     dt: float = 2.5e-3,
     t1_length: float = T1_LENGTH,
     t2_area: float = 0.05,
-    max_rewinds: int = 20,
+    retries: int = 20,
     threads: int | None = 1,
+    **deprecated: Any,
 ) -> RoundingResult:
     """Rectangular explants at uniform motilities (default anterior / middle / posterior =
     0.005 / 0.01 / 0.02): hull circularity and cumulative T1 count every ``interval``.
@@ -749,10 +602,14 @@ def rounding(
     ``time_to_0_9`` is the first time the ensemble-mean circularity, smoothed by a centred
     running mean over ``smooth`` frames (shape fluctuations of a small explant are large),
     reaches ``threshold``."""
-    s = _settings(
-        "rounding",
+    if deprecated:
+        old = old_keywords(deprecated, {'seeds': 'members', 'max_rewinds': 'retries'}, "rounding")
+        members = old.get("members", members)
+        retries = old.get("retries", retries)
+
+    s = scaled(_SCALES["rounding"],
         scale,
-        {"n_cells": n_cells, "aspect": aspect, "duration": duration, "seeds": seeds, "interval": interval},
+        {"n_cells": n_cells, "aspect": aspect, "duration": duration, "members": members, "interval": interval},
     )
     mot = np.array(sorted(float(m) for m in motilities))
     if len(mot) == 0 or np.any(mot < 0):
@@ -760,7 +617,7 @@ def rounding(
     model = _model(model)
     times, per = _times(s["duration"], s["interval"], dt)
     kwargs = {"dt": dt, "t1_length": t1_length, "t2_area": t2_area, "threads": threads}
-    seeds_ = _seed_list(s["seeds"])
+    seeds_ = member_seeds(s["members"], seed)
     circ = np.full((len(mot), len(seeds_), len(times)), np.nan)
     t1 = np.full_like(circ, np.nan)
     ncell = np.full_like(circ, np.nan)
@@ -769,7 +626,7 @@ def rounding(
         for j, seed in enumerate(seeds_):
             tissue = explant_tissue(s["n_cells"], s["aspect"], seed=seed, stretch=stretch)
             run, pos, nc, t1_ = _run_explant(
-                tissue, model, float(m), 2000 + 97 * i + seed, times, per, float(m), kwargs, max_rewinds
+                tissue, model, float(m), 2000 + 97 * i + seed, times, per, float(m), kwargs, retries
             )
             ok = np.isfinite(nc)
             circ[i, j, ok] = analysis.hull_circularity(pos[ok])
@@ -782,8 +639,8 @@ def rounding(
     ncm, _ = mean_err(ncell, axis=1)
     ttc, ttc_err = [], []
     for i in range(len(mot)):
-        ttc.append(_crossing(times, _smooth(cm[i], smooth), threshold))
-        own = np.array([_crossing(times, _smooth(circ[i, j], smooth), threshold) for j in range(len(seeds_))])
+        ttc.append(first_crossing(times, running_mean(cm[i], smooth), threshold))
+        own = np.array([first_crossing(times, running_mean(circ[i, j], smooth), threshold) for j in range(len(seeds_))])
         ttc_err.append(float(mean_err(own)[1]) if np.all(np.isfinite(own)) else math.nan)
     params = {
         **s,
@@ -794,7 +651,7 @@ def rounding(
         "t1_length": t1_length,
         "t2_area": t2_area,
         "model": repr(model),
-        "max_rewinds": max_rewinds,
+        "retries": retries,
         "regions": list(REGION_NAMES) if len(mot) == 3 else None,
     }
     return RoundingResult(
@@ -808,7 +665,7 @@ def rounding(
 
 
 @dataclass(frozen=True, eq=False)
-class T1CountResult:
+class T1CountResult(Result):
     """Cumulative T1 count vs time per motility.
 
     Attributes
@@ -833,23 +690,20 @@ class T1CountResult:
     params: dict[str, Any] = field(repr=False)
     runs: list[dict[str, Any]] = field(repr=False)
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict of every field."""
-        return all_fields(self)
-
     def plot(self, ax: Any = None):
         """Cumulative T1 count vs time (band: standard error)."""
-        fig, ax = _new_axes(ax)
-        for m, c, e, col in zip(self.motility, self.count, self.count_err, _colours(self.motility)):
+        ax = new_axes(ax)
+        for m, c, e, col in zip(self.motility, self.count, self.count_err, colours(self.motility)):
             ax.plot(self.time, c, color=col, label=f"M = {m:g}")
             if np.isfinite(e).any():
                 ax.fill_between(self.time, c - e, c + e, color=col, alpha=0.25, lw=0)
         ax.set_xlabel("time")
         ax.set_ylabel("cumulative T1 count")
         ax.legend(fontsize=8)
-        return fig
+        return ax
 
 
+@protocol(figure="fig1", policy="rewind")
 def t1_counts(
     scale: str = "quick", *, rounding_result: RoundingResult | None = None, **rounding_kwargs: Any
 ) -> T1CountResult:
@@ -865,255 +719,9 @@ def t1_counts(
 # ------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True, eq=False)
-class BulkRecording:
-    """Periodic tissues at uniform motilities: tracked centres and shear stress.
-
-    Attributes
-    ----------
-    motility : ndarray (n_m,)
-    positions : list of ndarray (n_seeds, n_frames, n_cells, 2)
-        Unwrapped cell centres every ``frame_interval`` (NaN: cell gone).
-    stress_xy : list of ndarray (n_seeds, n_samples)
-        Virial :math:`\\sigma_{xy}` every ``stress_interval`` (NaN after a run stopped).
-    area : float
-        Box area.
-    t1 : ndarray (n_m, n_seeds)
-        T1 count over the record.
-    """
-
-    motility: np.ndarray
-    positions: list[np.ndarray] = field(repr=False)
-    stress_xy: list[np.ndarray] = field(repr=False)
-    frame_interval: float
-    stress_interval: float
-    area: float
-    t1: np.ndarray
-    params: dict[str, Any] = field(repr=False)
-    runs: list[dict[str, Any]] = field(repr=False)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict of every field."""
-        return all_fields(self)
-
-
-def record_bulk(
-    scale: str = "quick",
-    *,
-    motilities: Sequence[float] | None = None,
-    n_cells: int | None = None,
-    duration: float | None = None,
-    seeds: int | Sequence[int] | None = None,
-    equilibrate: float | None = None,
-    frame_interval: float = 1.0,
-    stress_interval: float = 0.2,
-    model: Model | None = None,
-    dt: float = 2.5e-3,
-    t1_length: float = T1_LENGTH,
-    t2_area: float = 0.05,
-    max_rewinds: int = 20,
-    threads: int | None = 1,
-) -> BulkRecording:
-    """Run periodic Voronoi tissues (square box, ``n_cells`` unit cells) at each motility:
-    ``equilibrate`` unrecorded, then ``duration`` with stress every ``stress_interval`` and
-    centres every ``frame_interval``."""
-    s = _settings(
-        "bulk",
-        scale,
-        {
-            "motilities": motilities,
-            "n_cells": n_cells,
-            "duration": duration,
-            "seeds": seeds,
-            "equilibrate": equilibrate,
-        },
-    )
-    mot = np.array(sorted(float(m) for m in s["motilities"]))
-    if len(mot) == 0 or np.any(mot <= 0):
-        raise ValueError(f"motilities must be positive (Green-Kubo divides by M), got {s['motilities']!r}")
-    model = _model(model)
-    per_s = _steps(stress_interval, dt, "stress_interval")
-    per_f = _steps(frame_interval, dt, "frame_interval")
-    if per_f % per_s:
-        raise ValueError("frame_interval must be a whole number of stress_interval")
-    n_samples = _steps(s["duration"], dt, "duration") // per_s
-    every = per_f // per_s
-    n_frames = n_samples // every + 1
-    kwargs = {"dt": dt, "t1_length": t1_length, "t2_area": t2_area, "threads": threads}
-    seeds_ = _seed_list(s["seeds"])
-    positions, stresses, runs = [], [], []
-    t1 = np.zeros((len(mot), len(seeds_)))
-    area = math.nan
-    for i, m in enumerate(mot):
-        P = np.full((len(seeds_), n_frames, int(s["n_cells"]), 2), np.nan)
-        S = np.full((len(seeds_), n_samples), np.nan)
-        for j, seed in enumerate(seeds_):
-            tissue = Tissue.voronoi(int(s["n_cells"]), periodic=True, seed=seed)
-            assert tissue.box is not None  # a periodic box
-            box = np.array(tissue.box[:2])
-            area = float(box[0] * box[1])
-            run = RecordedRun(
-                tissue,
-                model,
-                float(m),
-                seed=3000 + 97 * i + seed,
-                max_rewinds=max_rewinds,
-                label=float(m),
-                **kwargs,
-            )
-            if s["equilibrate"] > 0 and run.advance(_steps(s["equilibrate"], dt, "equilibrate")) is None:
-                runs.append(run.log.to_dict())
-                continue
-            tracker = CentroidTracker(run.tissue, ids=tissue.cell_ids)
-            P[j, 0] = tracker.pos
-            t1_start = run.t1_count
-            bar = _progress.bar(n_samples, f"bulk M={m:g}", unit="sample")
-            for k in range(n_samples):
-                bar.update()
-                if run.advance(per_s) is None:
-                    break
-                t = run.tissue
-                S[j, k] = model.stress(t)[0, 1]
-                if (k + 1) % every == 0:
-                    P[j, (k + 1) // every] = tracker.update(t)
-            t1[i, j] = run.t1_count - t1_start
-            runs.append(run.log.to_dict())
-        positions.append(P)
-        stresses.append(S)
-    params = {
-        **s,
-        "motilities": list(mot),
-        "scale": scale,
-        "frame_interval": frame_interval,
-        "stress_interval": stress_interval,
-        "dt": dt,
-        "t1_length": t1_length,
-        "t2_area": t2_area,
-        "model": repr(model),
-        "max_rewinds": max_rewinds,
-        "seeds": seeds_,
-    }
-    return BulkRecording(mot, positions, stresses, frame_interval, stress_interval, area, t1, params, runs)
-
-
 # ------------------------------------------------------------------------------------------
 # overlap function
 # ------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class OverlapResult:
-    """Overlap function and alpha-relaxation time per motility.
-
-    Attributes
-    ----------
-    motility : ndarray (n_m,)
-    lag : ndarray (n_lag,)
-        Lag times.
-    Q, Q_err : ndarray (n_m, n_lag)
-        Ensemble mean of each member's :math:`Q(t)` and its standard error.
-    tau_alpha, tau_alpha_err : ndarray (n_m,)
-        :math:`\\tau_\\alpha` of the mean :math:`Q` (NaN: Q did not fall to 1/e within the
-        record, i.e. :math:`\\tau_\\alpha` exceeds ``lag[-1]``); error from the members' own
-        :math:`\\tau_\\alpha` (NaN unless all of them are finite).
-    msd, msd_err : ndarray (n_m, n_lag)
-        Mean square displacement (drift removed).
-    a : float
-        Probe length.
-    """
-
-    motility: np.ndarray
-    lag: np.ndarray
-    Q: np.ndarray
-    Q_err: np.ndarray
-    tau_alpha: np.ndarray
-    tau_alpha_err: np.ndarray
-    msd: np.ndarray
-    msd_err: np.ndarray
-    a: float
-    params: dict[str, Any] = field(repr=False)
-    runs: list[dict[str, Any]] = field(repr=False)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict of every field."""
-        return all_fields(self)
-
-    def plot(self, ax: Any = None):
-        """Q(t) per motility (log time), with the 1/e level dotted."""
-        fig, ax = _new_axes(ax)
-        for m, q, e, col in zip(self.motility, self.Q, self.Q_err, _colours(self.motility)):
-            ax.plot(self.lag[1:], q[1:], color=col, label=f"M = {m:g}")
-            if np.isfinite(e).any():
-                ax.fill_between(self.lag[1:], (q - e)[1:], (q + e)[1:], color=col, alpha=0.25, lw=0)
-        ax.axhline(1 / math.e, color="0.4", ls=":", lw=1)
-        ax.set_xscale("log")
-        ax.set_xlabel("lag time")
-        ax.set_ylabel("Q(t)")
-        ax.legend(fontsize=8)
-        return fig
-
-    def plot_tau(self, ax: Any = None, **kw: Any):
-        """tau_alpha vs motility."""
-        fig, ax = _new_axes(ax)
-        ax.errorbar(
-            self.motility,
-            self.tau_alpha,
-            yerr=np.nan_to_num(self.tau_alpha_err),
-            marker="o",
-            capsize=3,
-            **({"color": "k"} | kw),
-        )
-        ax.set_xlabel("motility M")
-        ax.set_ylabel(r"$\tau_\alpha$")
-        return fig
-
-
-def overlap(
-    scale: str = "quick",
-    *,
-    recording: BulkRecording | None = None,
-    a: float = 0.5,
-    origin_stride: int | None = None,
-    **record_kwargs: Any,
-) -> OverlapResult:
-    """:math:`Q(t)` (probe ``a``) and :math:`\\tau_\\alpha` per motility from periodic tissues
-    (:func:`record_bulk`; pass ``recording`` to reuse one)."""
-    rec = recording if recording is not None else record_bulk(scale, **record_kwargs)
-    n_frames = rec.positions[0].shape[1]
-    stride = origin_stride or max(1, n_frames // 100)
-    lag = np.arange(n_frames) * rec.frame_interval
-    Qs, Qe, Ms, Me, tau, tau_e = [], [], [], [], [], []
-    for P in rec.positions:
-        q = np.array([analysis.overlap_function(p, a=a, origins=stride, remove_drift=True) for p in P])
-        msd = np.array([analysis.mean_square_displacement(p, origins=stride, remove_drift=True) for p in P])
-        qm, qe = mean_err(q)
-        mm, me = mean_err(msd)
-        ok = np.isfinite(qm)
-        tau.append(analysis.tau_alpha(lag[ok], qm[ok]) if ok.sum() >= 2 else math.nan)
-        own = []
-        for row in q:
-            good = np.isfinite(row)
-            own.append(analysis.tau_alpha(lag[good], row[good]) if good.sum() >= 2 else math.nan)
-        own_arr = np.array(own)
-        tau_e.append(float(mean_err(own_arr)[1]) if np.all(np.isfinite(own_arr)) else math.nan)
-        Qs.append(qm)
-        Qe.append(qe)
-        Ms.append(mm)
-        Me.append(me)
-    params = {**rec.params, "a": a, "origin_stride": stride}
-    return OverlapResult(
-        rec.motility,
-        lag,
-        np.array(Qs),
-        np.array(Qe),
-        np.array(tau),
-        np.array(tau_e),
-        np.array(Ms),
-        np.array(Me),
-        float(a),
-        params,
-        rec.runs,
-    )
 
 
 # ------------------------------------------------------------------------------------------
@@ -1121,117 +729,15 @@ def overlap(
 # ------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True, eq=False)
-class ViscosityResult:
-    """Green–Kubo viscosity per motility.
 
-    Attributes
-    ----------
-    motility : ndarray (n_m,)
-    viscosity, viscosity_err : ndarray (n_m,)
-        :math:`\\eta_{GK}` and its standard error (ensemble members, or blocks for one member).
-    cutoff_time : ndarray (n_m,)
-    cutoff_rule : list of str
-        ``"auto"`` (Sokal window reached) or ``"quarter-record"`` (not reached: a lower bound).
-    lag, acf : ndarray (n_lag,), (n_m, n_lag)
-        Normalised stress autocorrelation :math:`C(t)/C(0)` up to three cut-off times of the
-        largest (for plotting).
-    """
-
-    motility: np.ndarray
-    viscosity: np.ndarray
-    viscosity_err: np.ndarray
-    cutoff_time: np.ndarray
-    cutoff_rule: list[str]
-    lag: np.ndarray
-    acf: np.ndarray
-    params: dict[str, Any] = field(repr=False)
-    runs: list[dict[str, Any]] = field(repr=False)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict."""
-        return jsonable(
-            {
-                "motility": self.motility,
-                "viscosity": self.viscosity,
-                "viscosity_err": self.viscosity_err,
-                "cutoff_time": self.cutoff_time,
-                "cutoff_rule": self.cutoff_rule,
-                "lag": self.lag,
-                "acf": self.acf,
-                "params": self.params,
-                "runs": self.runs,
-            }
-        )
-
-    def plot(self, ax: Any = None, **kw: Any):
-        """eta_GK vs motility (open markers: lower bounds)."""
-        fig, ax = _new_axes(ax)
-        ax.errorbar(
-            self.motility,
-            self.viscosity,
-            yerr=np.nan_to_num(self.viscosity_err),
-            marker="s",
-            capsize=3,
-            **({"color": "tab:purple"} | kw),
-        )
-        low = np.array([r != "auto" for r in self.cutoff_rule])
-        if low.any():
-            ax.plot(
-                self.motility[low],
-                self.viscosity[low],
-                "^",
-                mfc="none",
-                color="tab:purple",
-                ms=10,
-                label="lower bound",
-            )
-            ax.legend(fontsize=8)
-        ax.set_xlabel("motility M")
-        ax.set_ylabel(r"$\eta_{GK}$")
-        return fig
+_BULK = ("BulkRecording", "OverlapResult", "ViscosityResult", "green_kubo", "overlap", "record_bulk")
 
 
-def green_kubo(
-    scale: str = "quick",
-    *,
-    recording: BulkRecording | None = None,
-    window_factor: float = 5.0,
-    **record_kwargs: Any,
-) -> ViscosityResult:
-    """:math:`\\eta_{GK} = (A/M)\\int \\langle\\delta\\sigma_{xy}(0)\\delta\\sigma_{xy}(t)\\rangle dt` per
-    motility from periodic tissues (:func:`record_bulk`; pass ``recording`` to reuse one)."""
-    rec = recording if recording is not None else record_bulk(scale, **record_kwargs)
-    eta, err, tc, rules, acfs = [], [], [], [], []
-    dts = rec.stress_interval
-    for m, S in zip(rec.motility, rec.stress_xy):
-        complete = S[np.all(np.isfinite(S), axis=1)]
-        if len(complete) == 0:  # every member stopped early: the common finite prefix
-            n = min(int(np.argmin(np.isfinite(row))) if not np.isfinite(row).all() else len(row) for row in S)
-            complete = S[:, :n]
-        data = complete if len(complete) > 1 else complete[0]
-        blocks = {"n_blocks": 2} if data.ndim == 1 else {}
-        try:
-            g = analysis.green_kubo_viscosity(
-                data, dts, rec.area, float(m), cutoff="auto", window_factor=window_factor, **blocks
-            )
-            rule = "auto"
-        except ValueError:
-            quarter = dts * max(1, data.shape[-1] // 4)
-            g = analysis.green_kubo_viscosity(
-                data, dts, rec.area, float(m), cutoff=quarter, **({"n_blocks": 2} if data.ndim == 1 else {})
-            )
-            rule = "quarter-record"
-        eta.append(g.value)
-        err.append(g.error)
-        tc.append(g.cutoff_time)
-        rules.append(rule)
-        acfs.append(g.acf / g.acf[0])
-    n_lag = min(len(acfs[0]), round(3 * max(tc) / dts) + 1)
-    stride = max(1, n_lag // 300)
-    lag = np.arange(n_lag)[::stride] * dts
-    acf = np.array([a[:n_lag:stride] for a in acfs])
-    params = {**rec.params, "window_factor": window_factor}
-    return ViscosityResult(
-        rec.motility, np.array(eta), np.array(err), np.array(tc), rules, lag, acf, params, rec.runs
-    )
+def __getattr__(name: str) -> Any:
+    """The periodic-box protocols, importable from here too (they live in
+    :mod:`activevertex.protocols.bulk`, which imports this module)."""
+    if name in _BULK:
+        from activevertex.protocols import bulk
+
+        return getattr(bulk, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

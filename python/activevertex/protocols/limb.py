@@ -17,7 +17,7 @@ left/right end layers, and every cell touching the free boundary below mid-heigh
 is thus a trough: it can only extend upward, through its free top edge. The clamped frame can
 also converge laterally, :math:`x \to x_c + (x - x_c)(1 - \varepsilon(t))` with
 :math:`\varepsilon(t) = \text{convergence}\cdot t/T` (default 0: a static compression). A
-noise-free relaxation of ``relax`` time units with the clamps on precedes the record, so that
+noise-free relaxation of ``relax_time`` time units with the clamps on precedes the record, so that
 :math:`t = 0` is the elastically relaxed compressed sheet and what follows is motility-driven.
 A honeycomb (not a Voronoi sheet) gives a flat free edge and a homogeneous control, so that
 any structure in the control's profile is noise, not initial disorder.
@@ -130,7 +130,7 @@ does not produce buds; it would need a mechanism the study does not specify, suc
 cells that also grow (larger A0) or a lower line tension where M is high.
 
 Units: lengths :math:`\sqrt{A_0}`, time :math:`\eta/(\lambda A_0)`, motility
-:math:`\lambda A_0^2`. Ensembles over ``seeds``: ``*_err`` is the standard error over members.
+:math:`\lambda A_0^2`. Ensembles over ``members``: ``*_err`` is the standard error over members.
 """
 
 from __future__ import annotations
@@ -138,25 +138,27 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, fields
+from typing import Any, ClassVar
 
 import numpy as np
 
 from activevertex import _progress
-from activevertex._json import jsonable
+from activevertex._checks import integer, positive
+from activevertex.analysis.stats import mean_err
 from activevertex.model import Model
 from activevertex.motility import Hotspots, evaluate
+from activevertex.protocols._base import Config, Result, Snapshot, member_seeds
+from activevertex.protocols._registry import protocol
 from activevertex.protocols._runner import RecordedRun
-from activevertex.protocols._stats import mean_err
-from activevertex.protocols.explant import EXPLANT_MODEL, T1_LENGTH, Snapshot, _seed_list
+from activevertex.protocols.explant import EXPLANT_MODEL, T1_LENGTH
 from activevertex.tissue import Tissue
 
-__all__ = ["LimbBudResult", "detect_protrusions", "limb_bud", "limb_sheet"]
+__all__ = ["LimbBudConfig", "LimbBudResult", "detect_protrusions", "limb_bud", "limb_sheet"]
 
 _SCALES: dict[str, dict[str, Any]] = {
-    "quick": {"nx": 24, "ny": 8, "duration": 400.0, "interval": 20.0, "seeds": 2},
-    "paper": {"nx": 40, "ny": 12, "duration": 1500.0, "interval": 25.0, "seeds": 3},
+    "quick": {"nx": 24, "ny": 8, "duration": 400.0, "interval": 20.0, "members": 2},
+    "paper": {"nx": 40, "ny": 12, "duration": 1500.0, "interval": 25.0, "members": 3},
 }
 
 
@@ -165,27 +167,14 @@ _SCALES: dict[str, dict[str, Any]] = {
 # ------------------------------------------------------------------------------------------
 
 
-def _check_positive(name: str, value: Any, *, integer: bool = False, minimum: float = 0.0,
-                    strict: bool = True) -> Any:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a number, got {value!r}")
-    if integer and int(value) != value:
-        raise ValueError(f"{name} must be an integer, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v) or (v <= minimum if strict else v < minimum):
-        rel = ">" if strict else ">="
-        raise ValueError(f"{name} must be finite and {rel} {minimum:g}, got {value!r}")
-    return int(v) if integer else v
-
-
 def limb_sheet(nx: int, ny: int, compression: float = 0.93) -> tuple[Tissue, list[int]]:
     """The compressed honeycomb sheet and the stable ids of its clamped vertices.
 
     Cells start at ``compression² A0``; clamped: bottom layer, end layers and every cell on
     the free boundary below mid-height or within 0.6 of an end (see the module docstring)."""
-    nx = _check_positive("nx", nx, integer=True, minimum=3, strict=False)
-    ny = _check_positive("ny", ny, integer=True, minimum=3, strict=False)
-    compression = _check_positive("compression", compression)
+    nx = integer("nx", nx, minimum=3)
+    ny = integer("ny", ny, minimum=3)
+    compression = positive("compression", compression)
     if compression > 1.0:
         raise ValueError(f"compression must be in (0, 1] (cells start at compression² A0), got {compression}")
     t = Tissue.hexagonal(nx, ny)
@@ -249,8 +238,8 @@ def detect_protrusions(x: Any, h: Any, prominence: float, *, smooth: float = 1.0
     h = np.asarray(h, dtype=float)
     if x.ndim != 1 or h.shape != x.shape or len(x) < 3:
         raise ValueError(f"x and h must be 1-d arrays of the same length >= 3, got shapes {x.shape}, {h.shape}")
-    prominence = _check_positive("prominence", prominence)
-    smooth = _check_positive("smooth", smooth, strict=False)
+    prominence = positive("prominence", prominence)
+    smooth = positive("smooth", smooth, allow_zero=True)
     dx = float(np.mean(np.diff(x)))
     if not dx > 0:
         raise ValueError("x must be increasing")
@@ -326,7 +315,7 @@ def _amplitudes(xm: np.ndarray, h: np.ndarray, centres: np.ndarray, sigma: float
 
 
 @dataclass(frozen=True, eq=False)
-class LimbBudResult:
+class LimbBudResult(Result):
     """Free-edge outgrowth of a compressed sheet with motility hotspots, and its control.
 
     Attributes
@@ -398,21 +387,12 @@ class LimbBudResult:
     params: dict[str, Any] = field(default_factory=dict, repr=False)
     runs: list[dict[str, Any]] = field(default_factory=list, repr=False)
 
-    def to_dict(self, snapshots: bool = False) -> dict[str, Any]:
-        """JSON-ready dict (NaN → None); ``snapshots=True`` adds the drawn tissues."""
-        d = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "snapshots"}
-        if snapshots:
-            d["snapshots"] = [s.to_dict() for s in self.snapshots]
-        return jsonable(d)
-
     def plot(self, ax: Any = None):
         """Protrusion amplitude vs time, hotspots against control (band: standard error)."""
         import matplotlib.pyplot as plt
 
         if ax is None:
-            fig, ax = plt.subplots(figsize=(5, 3.6))
-        else:
-            fig = ax.figure
+            _, ax = plt.subplots(figsize=(5, 3.6))
         for y, e, col, lab in ((self.amplitude_t, self.amplitude_t_err, "tab:red", "hotspots"),
                                (self.amplitude_t_control, self.amplitude_t_control_err, "tab:blue", "control")):
             ax.plot(self.time, y, color=col, label=lab)
@@ -422,7 +402,7 @@ class LimbBudResult:
         ax.set_xlabel("time")
         ax.set_ylabel("protrusion amplitude")
         ax.legend(fontsize=8)
-        return fig
+        return ax
 
     def draw_snapshot(self, ax: Any, index: int, norm: Any = None, cmap: str = "coolwarm"):
         """Draw snapshot ``index`` coloured by motility / motility_max; returns the collection."""
@@ -441,14 +421,65 @@ class LimbBudResult:
 # ------------------------------------------------------------------------------------------
 
 
-def limb_bud(
+@dataclass(frozen=True)
+class LimbBudConfig(Config):
+    """Settings of :func:`limb_bud` (None: the scale's value; see the module docstring).
+
+    >>> LimbBudConfig(members=4).replace(amplitude=0.04).amplitude
+    0.04
+    """
+
+    RENAMED: ClassVar[dict[str, str]] = {"seeds": "members", "relax": "relax_time", "max_rewinds": "retries"}
+
+    nx: int | None = None
+    ny: int | None = None
+    duration: float | None = None
+    interval: float | None = None
+    members: int | Sequence[int] | None = None
+    seed: int = 0
+    compression: float = 0.93
+    convergence: float = 0.0
+    n_hotspots: int = 4
+    amplitude: float = 0.02
+    background: float = 0.002
+    sigma: float = 1.2
+    depth: float = 1.5
+    frame: str = "material"
+    relax_time: float = 20.0
+    bin_width: float = 1.0
+    average: int = 3
+    smooth: float = 1.0
+    prominence_factor: float = 3.0
+    min_prominence: float = 0.3
+    model: Model | None = None
+    dt: float = 2.5e-3
+    t1_length: float = T1_LENGTH
+    t2_area: float = 0.05
+    retries: int = 20
+    threads: int | None = 1
+
+
+@protocol(figure="fig4", policy="rewind")
+def limb_bud(scale: str = "quick", *, config: LimbBudConfig | None = None, **settings: Any) -> LimbBudResult:
+    """Compressed, one-axis-constrained sheet with ``n_hotspots`` Gaussian motility hotspots
+    near its free edge, and the control without them (see the module docstring).
+
+    ``scale="quick"``: 24 × 8 honeycomb, 400 time units, 2 members (about 25 s for the four
+    runs on one core); ``"paper"``: 40 × 12, 1500, 3 members. Any setting can be overridden, by
+    keyword or in ``config`` (a :class:`LimbBudConfig`; keywords override it)."""
+    cfg = LimbBudConfig.merged(config, settings, "limb_bud")
+    return _limb_bud(scale, **{f.name: getattr(cfg, f.name) for f in fields(cfg)})
+
+
+def _limb_bud(
     scale: str = "quick",
     *,
     nx: int | None = None,
     ny: int | None = None,
     duration: float | None = None,
     interval: float | None = None,
-    seeds: int | Sequence[int] | None = None,
+    members: int | Sequence[int] | None = None,
+    seed: int = 0,
     compression: float = 0.93,
     convergence: float = 0.0,
     n_hotspots: int = 4,
@@ -457,7 +488,7 @@ def limb_bud(
     sigma: float = 1.2,
     depth: float = 1.5,
     frame: str = "material",
-    relax: float = 20.0,
+    relax_time: float = 20.0,
     bin_width: float = 1.0,
     average: int = 3,
     smooth: float = 1.0,
@@ -467,39 +498,35 @@ def limb_bud(
     dt: float = 2.5e-3,
     t1_length: float = T1_LENGTH,
     t2_area: float = 0.05,
-    max_rewinds: int = 20,
+    retries: int = 20,
     threads: int | None = 1,
 ) -> LimbBudResult:
-    """Compressed, one-axis-constrained sheet with ``n_hotspots`` Gaussian motility hotspots
-    near its free edge, and the control without them (see the module docstring).
-
-    ``scale="quick"``: 24 × 8 honeycomb, 400 time units, 2 members (about 25 s for the four
-    runs on one core); ``"paper"``: 40 × 12, 1500, 3 members. Any setting can be overridden."""
+    """:func:`limb_bud` with every setting given."""
     if scale not in _SCALES:
         raise ValueError(f"scale must be 'quick' or 'paper', got {scale!r}")
     s = dict(_SCALES[scale])
     s.update({k: v for k, v in {"nx": nx, "ny": ny, "duration": duration, "interval": interval,
-                                "seeds": seeds}.items() if v is not None})
-    seeds_ = _seed_list(s["seeds"])
-    n_hotspots = _check_positive("n_hotspots", n_hotspots, integer=True)
-    amplitude = _check_positive("amplitude", amplitude)
-    background = _check_positive("background", background, strict=False)
-    sigma = _check_positive("sigma", sigma)
-    depth = _check_positive("depth", depth, strict=False)
-    relax = _check_positive("relax", relax, strict=False)
-    bin_width = _check_positive("bin_width", bin_width)
-    average = _check_positive("average", average, integer=True)
-    smooth = _check_positive("smooth", smooth, strict=False)
-    prominence_factor = _check_positive("prominence_factor", prominence_factor, strict=False)
-    min_prominence = _check_positive("min_prominence", min_prominence)
-    dt = _check_positive("dt", dt)
-    convergence = _check_positive("convergence", convergence, strict=False)
+                                "members": members}.items() if v is not None})
+    seeds_ = member_seeds(s["members"], seed)
+    n_hotspots = integer("n_hotspots", n_hotspots)
+    amplitude = positive("amplitude", amplitude)
+    background = positive("background", background, allow_zero=True)
+    sigma = positive("sigma", sigma)
+    depth = positive("depth", depth, allow_zero=True)
+    relax_time = positive("relax_time", relax_time, allow_zero=True)
+    bin_width = positive("bin_width", bin_width)
+    average = integer("average", average)
+    smooth = positive("smooth", smooth, allow_zero=True)
+    prominence_factor = positive("prominence_factor", prominence_factor, allow_zero=True)
+    min_prominence = positive("min_prominence", min_prominence)
+    dt = positive("dt", dt)
+    convergence = positive("convergence", convergence, allow_zero=True)
     if convergence >= 0.5:
         raise ValueError(f"convergence must be in [0, 0.5) (lateral strain of the clamped frame), got {convergence}")
     if frame not in ("material", "lab"):
         raise ValueError(f"frame must be 'material' or 'lab', got {frame!r}")
-    duration_ = _check_positive("duration", s["duration"])
-    interval_ = _check_positive("interval", s["interval"])
+    duration_ = positive("duration", s["duration"])
+    interval_ = positive("interval", s["interval"])
     per = round(interval_ / dt)
     total = round(duration_ / dt)
     if per < 1 or abs(per * dt - interval_) > 1e-9 * max(1.0, interval_):
@@ -516,9 +543,9 @@ def limb_bud(
     # the sheet, relaxed (noise-free) with its clamps on
     sheet, clamped = limb_sheet(s["nx"], s["ny"], compression)
     kwargs = {"dt": dt, "t1_length": t1_length, "t2_area": t2_area, "threads": threads, "frame": frame}
-    if relax > 0:
-        pre = _ClampedRun(sheet, model, 0.0, 0, max_rewinds=max_rewinds, clamped=clamped, **kwargs)
-        if pre.advance(round(relax / dt)) is None:
+    if relax_time > 0:
+        pre = _ClampedRun(sheet, model, 0.0, 0, retries=retries, clamped=clamped, **kwargs)
+        if pre.advance(round(relax_time / dt)) is None:
             raise RuntimeError(f"the noise-free relaxation failed: {pre.log.message}")
         sheet = pre.tissue
     v = sheet.vertices
@@ -552,7 +579,7 @@ def limb_bud(
 
     def run_one(kind: str, seed: int, snapshots: bool):
         fld = fields_[kind]
-        run = _ClampedRun(sheet, model, fld, seed, max_rewinds=max_rewinds, clamped=clamped,
+        run = _ClampedRun(sheet, model, fld, seed, retries=retries, clamped=clamped,
                           label=kind, **kwargs)
         H = np.full((n_frames + 1, n_bins), np.nan)
         H[0] = profile(sheet)
@@ -676,7 +703,7 @@ def limb_bud(
         "sigma": sigma,
         "depth": depth,
         "frame": frame,
-        "relax": relax,
+        "relax_time": relax_time,
         "bin_width": bw,
         "average": average,
         "smooth": smooth,
@@ -686,7 +713,7 @@ def limb_bud(
         "dt": dt,
         "t1_length": t1_length,
         "t2_area": t2_area,
-        "max_rewinds": max_rewinds,
+        "retries": retries,
         "n_cells": sheet.n_cells,
         "n_clamped_vertices": len(clamped),
         "free_width": width,

@@ -9,7 +9,7 @@ with :math:`\Theta` on for :math:`\tau_{on}`, then off for :math:`\tau_{off}`, r
 step). The response is the displacement field of the cells, tracked by stable id from the
 state when the forcing starts, and its Fourier amplitude at :math:`k_0`
 (:func:`activevertex.analysis.fourier_amplitude`): :math:`\hat u_n` at the end of the n-th cycle.
-After the last cycle the force stays off for ``relax_time`` and the amplitude left then is the
+After the last cycle the force stays off for ``recovery_time`` and the amplitude left then is the
 **permanent** (imprinted) deformation: what an elastic tissue gives back and a fluid keeps.
 
 Geometry: a periodic box, tall along y (``aspect`` = Lx/Ly), so that :math:`k_0 = 2\pi m/L_y`
@@ -52,14 +52,16 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import stats
 
 from activevertex import analysis, plot, theory
+from activevertex._checks import integer, positive
 from activevertex._json import jsonable
 from activevertex._tasks import map_tasks
+from activevertex.analysis.stats import fit_line, mean_err, power_law_fit
 from activevertex.exceptions import SimulationDivergedError
 from activevertex.model import Model
-from activevertex.protocols._stats import mean_err
+from activevertex.protocols._base import Result, old_keywords
+from activevertex.protocols._registry import protocol
 from activevertex.simulation import Simulation
 from activevertex.tissue import Tissue
 from activevertex.tracking import CentroidTracker
@@ -70,9 +72,9 @@ __all__ = ["F0", "PULSED_SETTINGS", "TAU_OFF", "TAU_ON", "BulkRotation", "Pulsed
 TAU_ON, TAU_OFF, F0 = 2.0, 8.0, 0.05  # pulse, pause, force per vertex (module docstring)
 PULSED_SETTINGS: dict[str, dict[str, Any]] = {
     "quick": {"n_cells": 256, "aspect": 0.25, "motility": (0.001, 0.003, 0.01), "modes": (2, 4, 8, 16),
-              "cycles": 10, "relax_time": 100.0, "members": 1, "age_time": 20.0},
+              "cycles": 10, "recovery_time": 100.0, "members": 1, "age_time": 20.0},
     "paper": {"n_cells": 1024, "aspect": 0.25, "motility": (0.001, 0.002, 0.003, 0.005, 0.01),
-              "modes": (2, 4, 8, 16), "cycles": 30, "relax_time": 200.0, "members": 2, "age_time": 50.0},
+              "modes": (2, 4, 8, 16), "cycles": 30, "recovery_time": 200.0, "members": 2, "age_time": 50.0},
 }
 
 
@@ -96,11 +98,11 @@ class _Tracker(CentroidTracker):
 
 
 def _run_one(tissue: Tissue, model: Model, motility: float, seed: int, k0: float | None, k_all: Sequence[float],
-             f0: float, tau_on: float, tau_off: float, cycles: int, relax_time: float, age_time: float,
-             record_every: float, dt: float, t1_length: float, threads: int | None,
+             f0: float, tau_on: float, tau_off: float, cycles: int, recovery_time: float, age_time: float,
+             interval: float, dt: float, t1_length: float, threads: int | None,
              free: bool = False) -> dict[str, Any]:
     """Age, then force (``k0``) or not (``None``); records at every cycle end (and, for the
-    control, cell tracks every ``record_every``)."""
+    control, cell tracks every ``interval``)."""
     kw: dict[str, Any] = {"dt": dt, "t1_length": t1_length, "threads": threads}
     age = Simulation(tissue, model, motility=motility, seed=seed, **kw)
     age.run(age_time)
@@ -110,8 +112,8 @@ def _run_one(tissue: Tissue, model: Model, motility: float, seed: int, k0: float
         y_min = float(base.vertices[:, 1].min()) if free else 0.0
         sim.set_body_force(f0, k0, phase=-k0 * y_min, tau_on=tau_on, tau_off=tau_off)
     period = tau_on + tau_off
-    n_forced, n_relax = int(cycles), int(round(relax_time / period))
-    per_record = max(1, int(round(period / record_every)))
+    n_forced, n_relax = int(cycles), int(round(recovery_time / period))
+    per_record = max(1, int(round(period / interval)))
     sub = period / per_record
     control = k0 is None
     tracker = _Tracker(base)
@@ -155,24 +157,8 @@ def _run_one(tissue: Tissue, model: Model, motility: float, seed: int, k0: float
 # ------------------------------------------------------------------------------------------
 
 
-def _fit_line(x: np.ndarray, y: np.ndarray) -> dict[str, float]:
-    ok = np.isfinite(y)
-    if ok.sum() < 3:
-        return {"slope": math.nan, "intercept": math.nan, "r2": math.nan}
-    r = stats.linregress(x[ok], y[ok])
-    return {"slope": float(r.slope), "intercept": float(r.intercept), "r2": float(r.rvalue**2)}
-
-
-def _fit_power(k: np.ndarray, u: np.ndarray) -> tuple[float, float]:
-    ok = np.isfinite(u) & (u > 0)
-    if ok.sum() < 3:
-        return math.nan, math.nan
-    r = stats.linregress(np.log(k[ok]), np.log(u[ok]))
-    return float(-r.slope), float(r.stderr)
-
-
 @dataclass(frozen=True, eq=False)
-class PulsedForcing:
+class PulsedForcing(Result):
     r"""Result of :func:`pulsed_forcing`. Arrays are indexed ``[motility, mode, ...]``.
 
     Attributes
@@ -181,7 +167,7 @@ class PulsedForcing:
     cycle_time : (n,) times of the records (cycle ends; the last ``relax`` ones with the force off).
     amplitude_cycles, amplitude_cycles_err : (m, k, n) :math:`|\hat u|` at every record [length].
     amplitude_end : (m, k) :math:`\hat u_n` at the end of the last forced cycle.
-    amplitude, amplitude_err : (m, k) the permanent amplitude, after ``relax_time`` unforced.
+    amplitude, amplitude_err : (m, k) the permanent amplitude, after ``recovery_time`` unforced.
     control, control_err : (m, k) the control's amplitude at the same time (noise floor).
     tau_alpha : (m,) from the control runs (NaN: Q stays above 1/e over the record).
     viscosity_fit : (m,) :math:`\eta_s` of the friction theory fitted to ``amplitude_end`` over k0.
@@ -237,16 +223,17 @@ class PulsedForcing:
 
     def to_dict(self, snapshots: bool = False) -> dict[str, Any]:
         """JSON-ready fields (snapshots only if asked: they are large)."""
-        d = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "snapshots"}
-        d["amplitude_vs_motility"] = self.amplitude[:, self.long_index]
-        d["amplitude_vs_motility_err"] = self.amplitude_err[:, self.long_index]
-        d["amplitude_vs_k0"] = self.amplitude[-1]
-        d["amplitude_vs_k0_err"] = self.amplitude_err[-1]
-        d["exponent_at_highest_motility"] = self.exponent[-1]
-        d["exponent_at_highest_motility_err"] = self.exponent_err[-1]
+        d = super().to_dict()
         if snapshots:
-            d["snapshots"] = self.snapshots
-        return jsonable(d)
+            d["snapshots"] = jsonable(self.snapshots)
+        return d
+
+    def _derived(self) -> dict[str, Any]:
+        return {"amplitude_vs_motility": self.amplitude[:, self.long_index],
+                "amplitude_vs_motility_err": self.amplitude_err[:, self.long_index],
+                "amplitude_vs_k0": self.amplitude[-1], "amplitude_vs_k0_err": self.amplitude_err[-1],
+                "exponent_at_highest_motility": self.exponent[-1],
+                "exponent_at_highest_motility_err": self.exponent_err[-1]}
 
     def plot(self, ax: Any = None, kind: str = "motility"):
         """``kind``: "motility" (permanent û vs M, long wavelength, with the control and the
@@ -261,7 +248,7 @@ class PulsedForcing:
         if kind == "motility":
             i = self.long_index
             ax.errorbar(self.motility, self.amplitude[:, i], self.amplitude_err[:, i], fmt="o-", color="C3",
-                        label=f"permanent (after {self.params['relax_time']:g} off)")
+                        label=f"permanent (after {self.params['recovery_time']:g} off)")
             ax.errorbar(self.motility, self.amplitude_end[:, i], self.amplitude_end_err[:, i], fmt="s--",
                         color="C1", ms=4, label=f"end of forcing (n={self.n_forced})")
             if np.isfinite(self.predicted_end[:, i]).any():
@@ -344,33 +331,21 @@ def _fit_viscosity(drift, u: np.ndarray) -> float:
     return math.exp(res.x)
 
 
-def _check_positive(name: str, x: Any, integer: bool = False) -> Any:
-    if integer:
-        if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or x < 1:
-            raise ValueError(f"{name} must be a positive integer, got {x!r}")
-        return int(x)
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive number, got {x!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be a positive number, got {x!r}")
-    return v
-
-
+@protocol(figure="fig3", policy="stop")
 def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = None,
                    modes: Sequence[int] | None = None, n_cells: int | None = None, aspect: float | None = None,
-                   cycles: int | None = None, relax_time: float | None = None, members: int | None = None,
+                   cycles: int | None = None, recovery_time: float | None = None, members: int | None = None,
                    age_time: float | None = None, f0: float = F0, tau_on: float = TAU_ON, tau_off: float = TAU_OFF,
                    long_mode: int = 4, short_mode: int = 16, model: Model | None = None, dt: float = 2.5e-3,
-                   t1_length: float = 0.04, record_every: float = 1.0, viscosity: ArrayLike | None = None,
-                   seed: int = 0, threads: int | None = 1, workers: int | None = None) -> PulsedForcing:
+                   t1_length: float = 0.04, interval: float = 1.0, viscosity: ArrayLike | None = None,
+                   seed: int = 0, threads: int | None = 1, workers: int | None = None,
+                   **deprecated: Any) -> PulsedForcing:
     r"""Pulsed sinusoidal forcing of a periodic tissue over motilities × wavelengths (Fig. 3c,d).
 
     For each motility and member: a prepared tissue (:func:`pulsed_tissue`, one per member) is
     aged at the motility for ``age_time``, then forced for ``cycles`` cycles
     :math:`(\tau_{on}, \tau_{off})` at each :math:`k_0 = 2\pi m / L_y` (``modes``) and left
-    unforced for ``relax_time``; plus one unforced control (module docstring). Defaults
+    unforced for ``recovery_time``; plus one unforced control (module docstring). Defaults
     come from ``PULSED_SETTINGS[scale]``; keyword arguments override them.
 
     Parameters
@@ -383,18 +358,22 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
     f0 : float
         Force per vertex (default 0.05).
     tau_on, tau_off : float
-        Pulse and pause (default 2 and 8); ``record_every`` must divide their sum.
+        Pulse and pause (default 2 and 8); ``interval`` must divide their sum.
     viscosity : sequence of float, optional
         An independent shear viscosity :math:`\eta_s` per motility (same order as the sorted
         motilities; NaN where unknown) for the parameter-free prediction ``predicted_end``.
     workers : int, optional
         Worker processes over the runs (results do not depend on it).
     """
+    if deprecated:
+        old = old_keywords(deprecated, {"relax_time": "recovery_time", "record_every": "interval"}, "pulsed_forcing")
+        recovery_time = old.get("recovery_time", recovery_time)
+        interval = old.get("interval", interval)
     if scale not in PULSED_SETTINGS:
         raise ValueError(f"scale must be one of {sorted(PULSED_SETTINGS)}, got {scale!r}")
     cfg = dict(PULSED_SETTINGS[scale])
     for k, v in dict(motility=motility, modes=modes, n_cells=n_cells, aspect=aspect, cycles=cycles,
-                     relax_time=relax_time, members=members, age_time=age_time).items():
+                     recovery_time=recovery_time, members=members, age_time=age_time).items():
         if v is not None:
             cfg[k] = v
     mot = np.sort(np.asarray(cfg["motility"], dtype=float))
@@ -407,21 +386,21 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
     for name, m in (("long_mode", long_mode), ("short_mode", short_mode)):
         if m not in mode_arr:
             raise ValueError(f"{name}={m} is not among modes {mode_arr.tolist()}; add it or choose another")
-    n_members = _check_positive("members", cfg["members"], integer=True)
-    n_cyc = _check_positive("cycles", cfg["cycles"], integer=True)
+    n_members = integer("members", cfg["members"])
+    n_cyc = integer("cycles", cfg["cycles"])
     f0 = float(f0)
     if not math.isfinite(f0) or f0 == 0:
         raise ValueError(f"f0 must be a non-zero finite force, got {f0!r}")
-    tau_on, tau_off = _check_positive("tau_on", tau_on), float(tau_off)
+    tau_on, tau_off = positive("tau_on", tau_on), float(tau_off)
     if not (math.isfinite(tau_off) and tau_off >= 0):
         raise ValueError(f"tau_off must be >= 0, got {tau_off!r}")
     period = tau_on + tau_off
-    record_every = _check_positive("record_every", record_every)
-    if abs(period / record_every - round(period / record_every)) > 1e-9:
-        raise ValueError(f"record_every={record_every} must divide the cycle tau_on + tau_off = {period}")
-    relax_time = float(cfg["relax_time"])
-    if not (math.isfinite(relax_time) and relax_time >= 0) or abs(relax_time / period - round(relax_time / period)) > 1e-9:
-        raise ValueError(f"relax_time must be a non-negative multiple of the cycle {period}, got {relax_time!r}")
+    interval = positive("interval", interval)
+    if abs(period / interval - round(period / interval)) > 1e-9:
+        raise ValueError(f"interval={interval} must divide the cycle tau_on + tau_off = {period}")
+    recovery_time = float(cfg["recovery_time"])
+    if not (math.isfinite(recovery_time) and recovery_time >= 0) or abs(recovery_time / period - round(recovery_time / period)) > 1e-9:
+        raise ValueError(f"recovery_time must be a non-negative multiple of the cycle {period}, got {recovery_time!r}")
     model = Model() if model is None else model
     if viscosity is None:
         visc = np.full(mot.size, np.nan)
@@ -435,8 +414,8 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
     assert box is not None  # pulsed tissues are periodic
     lx, ly = box[:2]
     k0 = 2 * np.pi * mode_arr / ly
-    common = dict(model=model, f0=f0, tau_on=tau_on, tau_off=tau_off, cycles=n_cyc, relax_time=relax_time,
-                  age_time=float(cfg["age_time"]), record_every=record_every, dt=dt, t1_length=t1_length, threads=threads, k_all=k0)
+    common = dict(model=model, f0=f0, tau_on=tau_on, tau_off=tau_off, cycles=n_cyc, recovery_time=recovery_time,
+                  age_time=float(cfg["age_time"]), interval=interval, dt=dt, t1_length=t1_length, threads=threads, k_all=k0)
     tasks, index = [], []
     for j, m in enumerate(mot):
         for b in range(n_members):
@@ -447,7 +426,7 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
                 index.append((j, b, i - 1))
     runs = map_tasks(_run_one, tasks, workers, "pulsed forcing")
 
-    n_rec = n_cyc + int(round(relax_time / period)) + 1
+    n_rec = n_cyc + int(round(recovery_time / period)) + 1
     nm, nk = mot.size, k0.size
     cyc = np.full((nm, n_members, nk, n_rec), np.nan)
     ctrl = np.full((nm, n_members, nk), np.nan)
@@ -486,7 +465,7 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
     fit_end = np.array([drift(e) if math.isfinite(e) else np.full(nk, np.nan) for e in eta_fit])
     predicted = np.array([drift(e) if math.isfinite(e) and e > 0 else np.full(nk, np.nan) for e in visc])
     li = int(np.flatnonzero(mode_arr == long_mode)[0])
-    exps = [_fit_power(k0, amp[j]) for j in range(nm)]
+    exps = [power_law_fit(k0, amp[j]) for j in range(nm)]
     th_exp = theory.scaling_exponent(k0, theory.TwoTimescaleModel(E=1.0, eta1=10.0, eta2=1.0),
                                      tau_on=tau_on, tau_off=tau_off, n_cycles=n_cyc)
     th_fric = np.array([float(np.mean(theory.friction_exponent(k0, 2 * e, zeta))) if math.isfinite(e) else math.nan
@@ -498,13 +477,13 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
         amplitude_end_err=amp_end_err, amplitude=amp, amplitude_err=amp_err, control=control,
         control_err=control_err, tau_alpha=tau_a, viscosity_fit=eta_fit, fit_end=fit_end, viscosity=visc,
         predicted_end=predicted,
-        long_mode=int(long_mode), short_mode=int(short_mode), linear_fit=_fit_line(mot, amp[:, li]),
-        linear_fit_end=_fit_line(mot, amp_end[:, li]),
+        long_mode=int(long_mode), short_mode=int(short_mode), linear_fit=fit_line(mot, amp[:, li]),
+        linear_fit_end=fit_line(mot, amp_end[:, li]),
         exponent=np.array([e[0] for e in exps]), exponent_err=np.array([e[1] for e in exps]),
-        exponent_end=np.array([_fit_power(k0, amp_end[j])[0] for j in range(nm)]),
+        exponent_end=np.array([power_law_fit(k0, amp_end[j])[0] for j in range(nm)]),
         theory_exponent=float(th_exp), theory_exponent_friction=th_fric, t1=t1,
         params={"scale": scale, **{k: cfg[k] for k in ("n_cells", "aspect", "members", "age_time")},
-                "cycles": n_cyc, "relax_time": relax_time, "f0": f0, "tau_on": tau_on, "tau_off": tau_off,
+                "cycles": n_cyc, "recovery_time": recovery_time, "f0": f0, "tau_on": tau_on, "tau_off": tau_off,
                 "dt": dt, "t1_length": t1_length, "seed": seed, "vertex_density": vdens,
                 "model": {"lam": model.lam, "A0": model.A0, "beta": model.beta, "gamma": model.gamma,
                           "eta": model.eta}},
@@ -517,7 +496,7 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
 
 
 @dataclass(frozen=True, eq=False)
-class BulkRotation:
+class BulkRotation(Result):
     r"""Rigid rotation angle [rad] of a free tissue at each cycle end, forced and unforced.
 
     ``rigid_angle`` is what a rigid body with the same vertices would turn by per cycle under
@@ -539,10 +518,8 @@ class BulkRotation:
         """|angle| at the end of the forcing, forced minus control (per motility)."""
         return np.abs(self.angle[:, self.n_forced]) - np.abs(self.angle_control[:, self.n_forced])
 
-    def to_dict(self) -> dict[str, Any]:
-        d = {k: getattr(self, k) for k in self.__dataclass_fields__}
-        d["final"] = self.final
-        return jsonable(d)
+    def _derived(self) -> dict[str, Any]:
+        return {"final": self.final}
 
     def plot(self, ax: Any = None):
         import matplotlib.pyplot as plt
@@ -559,6 +536,7 @@ class BulkRotation:
         return ax
 
 
+@protocol(figure="fig3", policy="stop")
 def bulk_rotation(motility: Sequence[float] = (0.001, 0.01), *, n_cells: int = 256, aspect: float = 0.5,
                   mode: int = 4, cycles: int = 10, f0: float = F0, tau_on: float = TAU_ON, tau_off: float = TAU_OFF,
                   age_time: float = 20.0, boundary_tension: float = 0.2, dt: float = 2.5e-3, t1_length: float = 0.04,
@@ -573,7 +551,7 @@ def bulk_rotation(motility: Sequence[float] = (0.001, 0.01), *, n_cells: int = 2
     mot = np.sort(np.asarray(motility, dtype=float))
     if mot.ndim != 1 or mot.size < 1 or not np.all(np.isfinite(mot) & (mot >= 0)):
         raise ValueError(f"motility must be a non-empty sequence of non-negative numbers, got {motility!r}")
-    mode = _check_positive("mode", mode, integer=True)
+    mode = integer("mode", mode)
     model = Model(boundary_tension=float(boundary_tension))
     tissue = Tissue.voronoi(int(n_cells), aspect=float(aspect), seed=int(seed), relax=2)
     ly = float(np.ptp(tissue.vertices[:, 1]))
@@ -583,8 +561,8 @@ def bulk_rotation(motility: Sequence[float] = (0.001, 0.01), *, n_cells: int = 2
         for k in (k0, None):
             tasks.append(dict(tissue=tissue, model=model, motility=float(m), seed=seed + 31 * (j + 1), k0=k,
                               k_all=[k0], f0=float(f0), tau_on=float(tau_on), tau_off=float(tau_off),
-                              cycles=_check_positive("cycles", cycles, integer=True), relax_time=0.0,
-                              age_time=float(age_time), record_every=tau_on + tau_off,
+                              cycles=integer("cycles", cycles), recovery_time=0.0,
+                              age_time=float(age_time), interval=tau_on + tau_off,
                               dt=dt, t1_length=t1_length, threads=threads, free=True))
     runs = map_tasks(_run_one, tasks, workers, "bulk rotation")
     angle = np.array([r["rotation"] for r in runs[0::2]])

@@ -175,8 +175,9 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from scipy import stats
 from scipy.integrate import solve_ivp
+
+from activevertex.analysis.stats import power_law_fit
 
 __all__ = [
     "TwoTimescaleModel",
@@ -640,7 +641,7 @@ def power_law_exponent(x, y) -> float:
             raise ValueError(f"{name} must be a 1-D array of at least 2 positive finite values")
     if x.shape != y.shape:
         raise ValueError(f"x and y must have the same length, got {x.size} and {y.size}")
-    return float(-stats.linregress(np.log(x), np.log(y)).slope)
+    return power_law_fit(x, y, min_points=2)[0]
 
 
 def scaling_exponent(k0_values, model: TwoTimescaleModel, *, tau_on, tau_off, n_cycles=100, f0=1.0):
