@@ -86,7 +86,7 @@ modes = [1, 2]
 long_mode = 1
 short_mode = 2
 cycles = 1
-relax_time = 0.0
+recovery_time = 0.0
 age_time = 1.0
 """)
     r = run_scene(p, tmp_path / "out", progress=False)

@@ -75,10 +75,24 @@ def test_free_explant_survives_1e5_steps(motility):
     assert c["moves_rejected"] < 2e-2 * sim.step
 
 
-def test_debug_validation_mode_runs():
-    sim = av.Simulation(av.Tissue.voronoi(40, periodic=True, seed=1), av.Model(), motility=0.02, validate=True)
-    sim.run(2.0)
-    assert sim.t1_count > 0
+def test_debug_validation_mode_checks_without_changing_the_run():
+    # Validation only checks: the run with it is bitwise the run without it, T1s included.
+    t = av.Tissue.voronoi(40, periodic=True, seed=1)
+    runs = []
+    for validate in (False, True):
+        sim = av.Simulation(t, av.Model(), motility=0.02, validate=validate)
+        sim.run(2.0)
+        runs.append(sim)
+    assert runs[1].t1_count == runs[0].t1_count > 0
+    np.testing.assert_array_equal(runs[1].tissue.vertices, runs[0].tissue.vertices)
+    # and a broken mesh (a vertex pushed into another cell, so its own cell crosses itself) is
+    # refused, naming the cell, before any step is taken from it
+    sim = av.Simulation(av.Tissue.hexagonal(4, 4), av.Model(), motility=0.0, validate=True, dt=0.01)
+    v = sim.tissue.vertices
+    v[sim.tissue.cells[0][0]] = sim.tissue.centroids()[5]
+    with pytest.raises(ValueError, match=r"cell \d+ crosses itself"):
+        sim.set_positions(v)
+    assert sim.step == 0
 
 
 def test_motility_fields_in_both_frames():

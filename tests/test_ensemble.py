@@ -60,7 +60,7 @@ def tiny_rounding(seed, motility):
     """A protocol (frozen result with .to_dict()) as an ensemble member."""
     from activevertex.protocols import explant
 
-    return explant.rounding(motilities=(motility,), n_cells=20, duration=10.0, interval=5.0, seeds=[seed])
+    return explant.rounding(motilities=(motility,), n_cells=20, duration=10.0, interval=5.0, members=[seed])
 
 
 def returns_list(seed):

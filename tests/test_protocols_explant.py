@@ -23,9 +23,10 @@ def roundtrip(result):
     return again
 
 
-def plotted(fig):
-    assert isinstance(fig, matplotlib.figure.Figure)
-    plt.close(fig)
+def plotted(ax):
+    # single-panel plots return the Axes they drew on (activevertex.protocols._base.Result)
+    assert isinstance(ax, matplotlib.axes.Axes) and ax.has_data()
+    plt.close(ax.figure)
 
 
 def test_ensemble_mean_err_is_the_mean_and_sem_of_the_finite_members():
@@ -50,16 +51,16 @@ def test_ensemble_mean_err_is_the_mean_and_sem_of_the_finite_members():
 
 @pytest.fixture(scope="module")
 def rounding():
-    return explant.rounding(motilities=(0.02, 0.002), n_cells=20, duration=20.0, interval=5.0, seeds=2)
+    return explant.rounding(motilities=(0.02, 0.002), n_cells=20, duration=20.0, interval=5.0, members=2)
 
 
 @pytest.fixture(scope="module")
 def bulk():
-    return explant.record_bulk(motilities=(0.03, 0.004), n_cells=16, duration=30.0, equilibrate=2.0, seeds=2)
+    return explant.record_bulk(motilities=(0.03, 0.004), n_cells=16, duration=30.0, age_time=2.0, members=2)
 
 
 def test_bulging_structure_contraction_and_gradient():
-    r = explant.bulging(n_cells=24, aspect=3.0, duration=20.0, interval=5.0, seeds=2, stretch=1.2)
+    r = explant.bulging(n_cells=24, aspect=3.0, duration=20.0, interval=5.0, members=2, stretch=1.2)
     assert r.time.tolist() == [0.0, 5.0, 10.0, 15.0, 20.0]
     for name in ("length", "width_posterior", "width_anterior"):
         assert getattr(r, name).shape == r.time.shape and getattr(r, name + "_err").shape == r.time.shape
@@ -108,7 +109,7 @@ def test_rounding_structure_and_more_t1_at_higher_motility(rounding):
 
 
 def test_rounding_is_reproducible():
-    kw = {"motilities": (0.01,), "n_cells": 12, "duration": 5.0, "interval": 2.5, "seeds": 1}
+    kw = {"motilities": (0.01,), "n_cells": 12, "duration": 5.0, "interval": 2.5, "members": 1}
     a, b = explant.rounding(**kw), explant.rounding(**kw)
     np.testing.assert_array_equal(a.circularity, b.circularity)
     np.testing.assert_array_equal(a.t1, b.t1)
@@ -150,13 +151,13 @@ def test_bulk_recording_tracks_cells_by_id(bulk):
 def test_protocol_runs_its_own_recording():
     # Nine cells in a periodic box are too few for dt = 2.5e-3 at M = 0.02: the run says so.
     with pytest.warns(StepSizeWarning, match="dt = 0.0025"):
-        o = explant.overlap(motilities=(0.02,), n_cells=9, duration=4.0, equilibrate=0.0, seeds=1)
+        o = explant.overlap(motilities=(0.02,), n_cells=9, duration=4.0, age_time=0.0, members=1)
     assert o.Q.shape == (1, 5) and np.all(np.isnan(o.tau_alpha_err))  # one member: no error bar
 
 
 def test_divergence_keeps_what_was_recorded_and_reports_it():
     t = av.Tissue.voronoi(40, seed=1)
-    run = RecordedRun(t, av.Model(lam=50.0), motility=0.0, seed=0, max_rewinds=2, dt=0.2, threads=1)
+    run = RecordedRun(t, av.Model(lam=50.0), motility=0.0, seed=0, retries=2, dt=0.2, threads=1)
     assert run.advance(500) is None
     assert run.log.rewinds == 2 and run.log.stopped_at == 0.0 and "diverged" in run.log.message
     assert run.stopped and run.advance(1) is None and run.time == 0.0
@@ -165,10 +166,10 @@ def test_divergence_keeps_what_was_recorded_and_reports_it():
         n_cells=20,
         duration=20.0,
         interval=10.0,
-        seeds=1,
+        members=1,
         model=av.Model(lam=50.0),
         dt=0.2,
-        max_rewinds=1,
+        retries=1,
     )
     assert np.isfinite(r.circularity[0, 0]) and np.isnan(r.circularity[0, 1:]).all()
     assert r.runs[0]["stopped_at"] == 0.0 and r.runs[0]["rewinds"] == 1
@@ -180,8 +181,8 @@ def test_divergence_keeps_what_was_recorded_and_reports_it():
     "call, match",
     [
         (lambda: explant.rounding("huge"), "scale"),
-        (lambda: explant.rounding(n_cells=10, duration=5.0, interval=2.5, seeds=0), "seeds"),
-        (lambda: explant.rounding(n_cells=10, duration=5.0, interval=2.0, seeds=1), "whole number"),
+        (lambda: explant.rounding(n_cells=10, duration=5.0, interval=2.5, members=0), "members"),
+        (lambda: explant.rounding(n_cells=10, duration=5.0, interval=2.0, members=1), "whole number"),
         (lambda: explant.rounding(motilities=(-0.1,), n_cells=10, duration=5.0, interval=2.5), "motilities"),
         (lambda: explant.record_bulk(motilities=(0.0,), n_cells=9, duration=1.0), "positive"),
     ],

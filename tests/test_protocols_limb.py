@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from activevertex.protocols import limb
 
-TINY = {"nx": 16, "ny": 5, "duration": 40.0, "interval": 10.0, "seeds": 2}
+TINY = {"nx": 16, "ny": 5, "duration": 40.0, "interval": 10.0, "members": 2}
 
 
 @pytest.fixture(scope="module")
@@ -26,6 +26,10 @@ def test_result_shape_and_snapshots(tiny):
     assert r.height.shape == r.height_control.shape == (n_t, n_x)
     assert r.hotspot_x.shape == r.hotspot_y.shape == (4,)
     assert np.all(np.diff(r.hotspot_x) > 0) and r.x[0] < r.hotspot_x[0] and r.hotspot_x[-1] < r.x[-1]
+    np.testing.assert_allclose(np.diff(r.hotspot_x), np.diff(r.hotspot_x)[0])  # evenly spaced
+    # both runs start from the one noise-free relaxed sheet: the same edge at t = 0
+    np.testing.assert_array_equal(r.height[0], r.height_control[0])
+    assert r.amplitude_t[0] == r.amplitude_t_control[0]
     for name in ("amplitude_t", "amplitude_t_err", "amplitude_t_control", "amplitude_t_control_err"):
         assert getattr(r, name).shape == (n_t,)
     assert r.protrusion.shape == r.protrusion_control.shape == (4,)
@@ -39,9 +43,9 @@ def test_result_shape_and_snapshots(tiny):
     bg = r.params["background"]
     assert m0.max() / r.motility_max > 0.6 and bg <= m0.min() < 2 * bg  # Gaussian tails reach everywhere
     assert np.allclose(r.snapshots[-1].motility, r.params["background"])  # control: background only
-    fig = r.plot()
-    assert isinstance(fig, matplotlib.figure.Figure)
-    plt.close(fig)
+    ax = r.plot()
+    assert isinstance(ax, matplotlib.axes.Axes) and len(ax.lines) >= 2  # hotspots and control
+    plt.close(ax.figure)
 
 
 def test_hot_cells_become_contractile(tiny):
@@ -84,7 +88,7 @@ def test_clamped_frame_stays_and_only_top_edge_is_free():
     ({"average": 100}, "average"),
     ({"convergence": 0.7}, "convergence"),
     ({"nx": 2}, "nx"),
-    ({"seeds": 0}, "seeds"),
+    ({"members": 0}, "members"),
 ])
 def test_bad_arguments_name_the_argument(kwargs, name):
     args = {**TINY, **kwargs}
@@ -116,7 +120,7 @@ def test_strong_hotspots_raise_the_edge_above_the_control():
     # background: the free edge at the hotspots stands higher than the control's at the same x
     # (time mean of the amplitude over the second half of the record, over four seeds: the
     # difference of one pair of runs ranges from 0.01 to 0.1).
-    r = limb.limb_bud(nx=16, ny=5, duration=100.0, interval=5.0, seeds=4, amplitude=0.04,
+    r = limb.limb_bud(nx=16, ny=5, duration=100.0, interval=5.0, members=4, amplitude=0.04,
                       background=0.001, frame="lab", depth=1.0)
     half = len(r.time) // 2
     hot = float(np.nanmean(r.amplitude_t[half:]))

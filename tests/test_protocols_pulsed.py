@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from activevertex.protocols import pulsed
 
-TINY = dict(n_cells=64, aspect=0.25, modes=(1, 2, 4), long_mode=1, short_mode=4, cycles=3, relax_time=10.0,
+TINY = dict(n_cells=64, aspect=0.25, modes=(1, 2, 4), long_mode=1, short_mode=4, cycles=3, recovery_time=10.0,
             members=1, age_time=2.0)
 
 
@@ -49,7 +49,7 @@ def test_friction_theory_fit_reproduces_the_k_dependence(tiny):
 
 
 def test_deterministic_and_independent_of_workers():
-    kw = dict(TINY, cycles=1, relax_time=0.0)
+    kw = dict(TINY, cycles=1, recovery_time=0.0)
     a = pulsed.pulsed_forcing("quick", motility=(0.01,), **kw)
     b = pulsed.pulsed_forcing("quick", motility=(0.01,), workers=2, **kw)
     np.testing.assert_array_equal(a.amplitude_cycles, b.amplitude_cycles)
@@ -73,8 +73,11 @@ def test_tracker_unwraps_across_the_periodic_box():
 def test_bulk_rotation_runs_and_reports():
     r = pulsed.bulk_rotation((0.0,), n_cells=40, cycles=2, age_time=1.0)
     assert r.angle.shape == (1, 3) and r.angle[0, 0] == 0
-    # without noise the control only relaxes; the torque of the force adds a rotation
-    assert abs(r.angle[0, -1] - r.angle_control[0, -1]) > 1e-3
+    # without noise the control only relaxes; the torque of the force adds a rotation in its own
+    # sense, and no more than a rigid body with the same vertices would turn in those cycles
+    extra = (r.angle[0, -1] - r.angle_control[0, -1]) * np.sign(r.rigid_angle_per_cycle)
+    assert 1e-3 < extra <= 2 * abs(r.rigid_angle_per_cycle)
+    assert r.final[0] == pytest.approx(abs(r.angle[0, 2]) - abs(r.angle_control[0, 2]))
     json.dumps(r.to_dict(), allow_nan=False)
 
 
@@ -84,13 +87,13 @@ def test_bulk_rotation_runs_and_reports():
     (dict(modes=(2, 8)), "long_mode"),
     (dict(cycles=0), "cycles"),
     (dict(tau_on=0.0), "tau_on"),
-    (dict(record_every=3.0), "record_every"),
-    (dict(relax_time=5.0), "relax_time"),
+    (dict(interval=3.0), "interval"),
+    (dict(recovery_time=5.0), "recovery_time"),
     (dict(f0=math.nan), "f0"),
     (dict(viscosity=[1.0, 2.0]), "viscosity"),
 ])
 def test_bad_arguments(kw, match):
-    args = dict(motility=(0.0,), n_cells=64, aspect=0.25, cycles=1, relax_time=0.0, age_time=0.1)
+    args = dict(motility=(0.0,), n_cells=64, aspect=0.25, cycles=1, recovery_time=0.0, age_time=0.1)
     args.update(kw)
     with pytest.raises(ValueError, match=match):
         pulsed.pulsed_forcing("quick", **args)

@@ -108,7 +108,7 @@ def test_step_relaxation_at_zero_motility_is_the_exact_exponential():
     h = rh.honeycomb_moduli(STIFF)
     eps = 1e-3
     r = rh.stress_relaxation([0.0], strain=eps, duration=10 * h.tau, members=1, model=STIFF,
-                             tissues=[honeycomb()], n_samples=60, sample_every=0.1, split_time=0.5)
+                             tissues=[honeycomb()], n_samples=60, interval=0.1, split_time=0.5)
     t, s = r.time, r.stress[0]
     assert s[0] == pytest.approx(h.affine * eps, rel=1e-3)
     np.testing.assert_allclose(s, h.step_response(t, eps), rtol=0, atol=2e-3 * (h.affine - h.relaxed) * eps)
@@ -126,7 +126,7 @@ def test_step_relaxation_default_model_is_slow_and_exponential():
     h = rh.honeycomb_moduli(DEFAULT)
     eps = 1e-3
     r = rh.stress_relaxation(0.0, strain=eps, duration=8 * h.tau, members=1, tissues=[honeycomb()],
-                             n_samples=40, sample_every=1.0)
+                             n_samples=40, interval=1.0)
     np.testing.assert_allclose(r.stress[0], h.step_response(r.time, eps), rtol=0,
                                atol=3e-3 * (h.affine - h.relaxed) * eps)
 
@@ -156,7 +156,7 @@ def test_imposed_strain_is_exact_every_step(geometry):
         t = honeycomb()
     else:
         t = rh.prepare_tissue("clamped", 60, seed=3, relax_time=0.0)
-    cell = rh._Cell(t, geometry, STIFF, 1.0, 0.5)
+    cell = rh.ShearApparatus(t, geometry, STIFF, 1.0, 0.5)
     sim = cell.simulation(t, 0.0, 1, 2.5e-3, 0.0, 1)
     start = cell.impose_step(sim, 0.02)
     sim.run_steps(start)              # box: the first move applies the whole strain
@@ -219,7 +219,7 @@ def test_stress_relaxation_clamped_free_rectangle():
     assert r.geometry == "clamped" and np.isfinite(r.stress).all()
     assert r.stress[0, 0] > 0
     # clamped vertices did not move relative to the imposed affine map: rerun and check directly
-    cell = rh._Cell(t, "clamped", av.Model(), 1.0, 0.5)
+    cell = rh.ShearApparatus(t, "clamped", av.Model(), 1.0, 0.5)
     assert cell.clamped.size > 0 and cell.n_bulk >= 3
     sim = cell.simulation(t, 0.003, 5, 2.5e-3, 0.04, 1)
     ids = t.vertex_ids
@@ -281,9 +281,9 @@ def test_min_omega_skips_low_frequencies_of_one_motility(tiny_periodic):
 def test_crossover_uses_the_swept_frequencies_only():
     w = np.array([0.1, 0.2, 0.4, 0.8])
     g1, g2 = np.array([np.nan, 1.0, 2.0, 4.0]), np.array([np.nan, 2.0, 1.5, 1.0])
-    wc = rh._crossover(w, g1, g2)
+    wc = analysis.sweep_crossover(w, g1, g2)
     assert 0.2 < wc < 0.4
-    assert np.isnan(rh._crossover(w, np.array([1.0, np.nan, 2.0, 4.0]), np.array([2.0, 1.0, 1.5, 1.0])))
+    assert np.isnan(analysis.sweep_crossover(w, np.array([1.0, np.nan, 2.0, 4.0]), np.array([2.0, 1.0, 1.5, 1.0])))
 
 
 def test_bad_input_is_rejected(tiny_periodic):
@@ -318,14 +318,14 @@ def test_crossover_bootstrap_on_a_maxwell_fluid():
     g1 = (g * x**2 / (1 + x**2))[None, :]
     g2 = (g * x / (1 + x**2))[None, :]
     err = np.full_like(g1, 1e-4)
-    e, frac = rh._crossover_bootstrap(w, g1, g2, err, err, seed=1)
+    e, frac = analysis.crossover_bootstrap(w, g1, g2, err, err, seed=1)
     assert 1 / analysis.crossover_frequency(w, g1[0], g2[0]) == pytest.approx(tau, rel=0.02)
     assert frac[0] == 1.0 and 0 < e[0] < 0.05 * tau
     # noise at the lowest frequency adds a spurious crossing pair: "last" keeps the real one
     g1n, g2n = g1[0].copy(), g2[0].copy()
     g1n[0] = 1.5 * g2n[0]
-    assert rh._crossover(w, g1n, g2n, "last") == pytest.approx(1 / tau, rel=0.02)
-    assert rh._crossover(w, g1n, g2n, "first") < w[1]
+    assert analysis.sweep_crossover(w, g1n, g2n, "last") == pytest.approx(1 / tau, rel=0.02)
+    assert analysis.sweep_crossover(w, g1n, g2n, "first") < w[1]
 
 
 def test_motility_relaxes_the_stress_that_zero_motility_keeps():

@@ -23,8 +23,8 @@ else:  # pragma: no cover
 SCENES = Path(__file__).resolve().parents[1] / "examples" / "scenes"
 
 # Overrides per scene file: {table path: {key: value}}; "protocol.params" for protocol scenes.
-_BULK = {"motilities": [0.03], "n_cells": 16, "duration": 6.0, "equilibrate": 0.5, "seeds": 2}
-_EXPLANT = {"n_cells": 12, "duration": 4.0, "interval": 2.0, "seeds": 1}
+_BULK = {"motilities": [0.03], "n_cells": 16, "duration": 6.0, "age_time": 0.5, "members": 2}
+_EXPLANT = {"n_cells": 12, "duration": 4.0, "interval": 2.0, "members": 1}
 _SHEAR = {"n_cells": 16, "members": 1, "relax_time": 1.0, "age_time": 0.5}
 TINY: dict[str, dict[str, dict[str, object]]] = {
     "plain": {"tissue": {"n_cells": 16}, "simulation": {"duration": 0.5},
@@ -36,14 +36,14 @@ TINY: dict[str, dict[str, dict[str, object]]] = {
     "overlap": {"protocol.params": _BULK},
     "green_kubo": {"protocol.params": _BULK},
     "stress_relaxation": {"protocol.params": {**_SHEAR, "motility": [0.01], "duration": 8.0, "n_samples": 8,
-                                              "sample_every": 0.5, "split_time": 1.0}},
+                                              "interval": 0.5, "split_time": 1.0}},
     "oscillatory_shear": {"protocol.params": {**_SHEAR, "motility": [0.01], "omega": [1.0, 2.0],
                                               "transient": 1.0, "linear_check": False}},
     "pulsed_forcing": {"protocol.params": {"motility": [0.005], "n_cells": 64, "modes": [1, 2, 4], "long_mode": 1,
-                                           "short_mode": 4, "cycles": 2, "relax_time": 10.0, "members": 1,
+                                           "short_mode": 4, "cycles": 2, "recovery_time": 10.0, "members": 1,
                                            "age_time": 1.0}},
     "bulk_rotation": {"protocol.params": {"motility": [0.0], "n_cells": 40, "cycles": 2, "age_time": 1.0}},
-    "limb_bud": {"protocol.params": {"nx": 16, "ny": 5, "duration": 15.0, "interval": 5.0, "seeds": 1}},
+    "limb_bud": {"protocol.params": {"nx": 16, "ny": 5, "duration": 15.0, "interval": 5.0, "members": 1}},
 }
 
 

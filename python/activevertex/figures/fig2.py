@@ -52,8 +52,10 @@ import numpy as np
 from activevertex import _files
 from activevertex._json import jsonable
 from activevertex._tasks import run_calls
+from activevertex.analysis import log_binned
 from activevertex.figures import finding, write_json
 from activevertex.protocols import rheology as rh
+from activevertex.protocols._base import ramp
 
 log = logging.getLogger("activevertex.figures.fig2")
 
@@ -217,8 +219,8 @@ def plot(sr: rh.StressRelaxation, osc: rh.OscillatoryShear, path: pathlib.Path) 
     a.set_title("(a) stress relaxation after a step shear", fontsize=9)
     inset = a.inset_axes([0.55, 0.55, 0.42, 0.4])
     edges = np.linspace(0.3 * sr.time[-1], sr.time[-1] * 1.0001, 15)
-    for i, c in enumerate(rh._colors(sr.motility.size)):
-        tb, yb = rh._binned(sr.time, sr.stress[i], edges)
+    for i, c in enumerate(ramp(sr.motility.size)):
+        tb, yb = log_binned(sr.time, sr.stress[i], edges)
         inset.plot(tb, yb, color=c, lw=0.9)
         inset.axhline(sr.residual_stress[i], color=c, lw=0.6, ls=":")
     inset.axhline(0, color="k", lw=0.4)

@@ -127,7 +127,7 @@ def run(out: pathlib.Path, quick: bool = True, *, seed: int = 0, workers: int | 
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     seeds = [int(seed) + k for k in range(cfg["members"])]
-    r = limb.limb_bud(cfg["scale"], seeds=seeds)
+    r = limb.limb_bud(cfg["scale"], members=cfg["members"], seed=int(seed))
     wall = time.perf_counter() - t0
     d = r.to_dict()
     limb_json = {
