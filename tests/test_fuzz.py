@@ -240,5 +240,5 @@ def test_readers_on_wrong_structure(files, tmp_path, kind, data, redigest):
                 else:
                     g.attrs[key] = data.draw(attr_values)
         if redigest:
-            f.attrs["sha256"] = io._digest(f, datasets=kind == "checkpoint")
+            f.attrs["sha256"] = io.checkpoint._digest(f, datasets=kind == "checkpoint")
     _read(kind, p)

@@ -136,7 +136,7 @@ def test_a_failing_trajectory_write_leaves_the_previous_file_intact(tmp_path, mo
     write_frames(path, explant_sim(), n=2, steps=10)
     before = path.read_bytes()
     calls = {"n": 0}
-    real = avio._extend
+    real = avio.trajectory._extend
 
     def failing(ds, v):
         calls["n"] += 1
@@ -144,7 +144,7 @@ def test_a_failing_trajectory_write_leaves_the_previous_file_intact(tmp_path, mo
             raise OSError("disk full (simulated)")
         real(ds, v)
 
-    monkeypatch.setattr(avio, "_extend", failing)
+    monkeypatch.setattr(avio.trajectory, "_extend", failing)
     sim = explant_sim()
     with pytest.raises(OSError, match="disk full"), avio.TrajectoryWriter(path, sim) as w:
         w.append(sim)
@@ -163,7 +163,7 @@ def test_a_failing_checkpoint_write_leaves_the_previous_checkpoint_intact(tmp_pa
     def failing(g, t):
         raise OSError("disk full (simulated)")
 
-    monkeypatch.setattr(avio, "_write_tissue", failing)
+    monkeypatch.setattr(avio.checkpoint, "_write_tissue", failing)
     with pytest.raises(OSError, match="disk full"):
         avio.save_checkpoint(sim, path)
     assert avio.load_checkpoint(path).step == 50
