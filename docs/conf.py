@@ -9,12 +9,16 @@ pages are rendered at build time from the benchmark scripts' JSON files in
 from __future__ import annotations
 
 import os
+import shutil
 import sys
 from pathlib import Path
 
 import activevertex
 
 HERE = Path(__file__).resolve().parent
+# The API pages are generated afresh by every build: pages left by an earlier build of
+# modules since moved would be orphans (a warning, so an error).
+shutil.rmtree(HERE / "generated", ignore_errors=True)
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
 sys.path.insert(0, str(HERE / "_ext"))
