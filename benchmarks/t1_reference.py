@@ -16,6 +16,7 @@ Writes ``OUT/t1_reference.json`` (every member's count, each dt's mean and error
 
     python benchmarks/t1_reference.py --out out/t1_reference
     python benchmarks/t1_reference.py --scenes periodic --members 2 --duration 50 --out out/t1_quick
+    python benchmarks/t1_reference.py --crossing --out out/t1_crossing   # also with the detector
 """
 
 from __future__ import annotations
@@ -35,18 +36,20 @@ SCENES = {
 }
 
 
-def t1_rate(scene: str, dt: float, seed: int, warmup: float, duration: float) -> dict:
-    """Raw T1s per cell per time unit over ``duration`` after ``warmup``, one member."""
+def t1_rate(scene: str, dt: float, seed: int, warmup: float, duration: float, crossing: bool = False) -> dict:
+    """Raw T1s per cell per time unit over ``duration`` after ``warmup``, one member
+    (``crossing``: with the crossing detector, ``Simulation(t1_crossing=True)``)."""
     s = SCENES[scene]
     tissue = av.Tissue.voronoi(s["n_cells"], periodic=s["periodic"], seed=seed)
     model = av.Model(beta=s["beta"], gamma=s["gamma"])
-    sim = av.Simulation(tissue, model, dt=dt, motility=s["motility"], seed=seed, t1_length=s["t1_length"], threads=1)
+    sim = av.Simulation(tissue, model, dt=dt, motility=s["motility"], seed=seed, t1_length=s["t1_length"], threads=1,
+                        t1_crossing=crossing)
     sim.run_steps(round(warmup / dt))
     before = sim.counters
     t0 = time.perf_counter()
     sim.run_steps(round(duration / dt))
     c = sim.counters
-    return {"scene": scene, "dt": dt, "seed": seed, "t1": c["t1"] - before["t1"],
+    return {"scene": scene, "dt": dt, "seed": seed, "crossing": crossing, "t1": c["t1"] - before["t1"],
             "t1_boundary": c["t1_boundary"] - before["t1_boundary"], "cells": sim.tissue.n_cells,
             "rate": (c["t1"] - before["t1"]) / (sim.tissue.n_cells * duration),
             "substeps": c["substeps"] - before["substeps"], "seconds": time.perf_counter() - t0}
@@ -73,17 +76,20 @@ def main() -> None:
     p.add_argument("--warmup", type=float, default=40.0)
     p.add_argument("--duration", type=float, default=100.0)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--crossing", action="store_true",
+                   help="also measure each dt with the crossing detector (t1_crossing=True), against the reference")
     p.add_argument("--out", default="out/t1_reference")
     a = p.parse_args()
     os.makedirs(a.out, exist_ok=True)
-    jobs = [(s, dt, seed, a.warmup, a.duration) for s in a.scenes for dt in a.dts for seed in range(a.members)]
+    jobs = [(s, dt, seed, a.warmup, a.duration, c) for c in ([False, True] if a.crossing else [False])
+            for s in a.scenes for dt in a.dts for seed in range(a.members)]
     with ProcessPoolExecutor(a.workers) as pool:
         members = list(pool.map(t1_rate, *zip(*jobs)))
     result: dict = {"members": members, "scenes": {}}
     for s in a.scenes:
         rows = []
         for dt in sorted(a.dts):
-            r = np.array([m["rate"] for m in members if m["scene"] == s and m["dt"] == dt])
+            r = np.array([m["rate"] for m in members if m["scene"] == s and m["dt"] == dt and not m["crossing"]])
             err = float(r.std(ddof=1) / np.sqrt(len(r))) if len(r) > 1 else float("nan")
             rows.append({"dt": dt, "rate": float(r.mean()), "rate_err": err})
         fit_rows = rows[: a.fit]
@@ -91,11 +97,21 @@ def main() -> None:
                           np.array([max(x["rate_err"], 1e-12) for x in fit_rows]))
         for x in rows:
             x["bias"] = x["rate"] / fit["r0"] - 1
-        result["scenes"][s] = {"rows": rows, "fit": fit}
+        crossing_rows = []
+        if a.crossing:
+            for dt in sorted(a.dts):
+                r = np.array([m["rate"] for m in members if m["scene"] == s and m["dt"] == dt and m["crossing"]])
+                err = float(r.std(ddof=1) / np.sqrt(len(r))) if len(r) > 1 else float("nan")
+                crossing_rows.append({"dt": dt, "rate": float(r.mean()), "rate_err": err,
+                                      "bias": float(r.mean()) / fit["r0"] - 1})
+        result["scenes"][s] = {"rows": rows, "fit": fit, "crossing_rows": crossing_rows}
         print(f"{s}: dt → 0 rate {fit['r0']:.4f} ± {fit['r0_err']:.4f} T1 per cell per time unit "
               f"(χ² = {fit['chi2']:.2f} for {fit['dof']} dof)")
         for x in rows:
             print(f"  dt = {x['dt']:.3g}: {x['rate']:.4f} ± {x['rate_err']:.4f} ({100 * x['bias']:+.1f} %)")
+        for x in crossing_rows:
+            print(f"  with crossings, dt = {x['dt']:.3g}: {x['rate']:.4f} ± {x['rate_err']:.4f} "
+                  f"({100 * x['bias']:+.1f} %)")
     with open(os.path.join(a.out, "t1_reference.json"), "w") as f:
         json.dump(result, f, indent=1)
 

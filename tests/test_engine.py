@@ -282,3 +282,28 @@ def test_divergence_leaves_the_last_valid_step():
         fresh.run_steps(sim.step)
     np.testing.assert_array_equal(sim.tissue.vertices, fresh.tissue.vertices)
     assert sim.counters == fresh.counters
+
+
+def test_t1_crossing_finds_the_t1s_within_steps_and_resumes_bitwise():
+    # The crossing detector (the T1s of edges that dip below the threshold within a step) finds
+    # more T1s than the end-of-step test, and its state is a function of the mesh: a run
+    # resumed from state() continues bitwise.
+    t = av.Tissue.hexagonal(8, 8, periodic=True)
+    model = av.Model(beta=0.04, gamma=-0.3)
+    kw = dict(motility=0.02, seed=3, t1_length=0.04, threads=1)
+    plain = av.Simulation(t, model, **kw)
+    plain.run(10.0)
+    cross = av.Simulation(t, model, t1_crossing=True, **kw)
+    cross.run(5.0)
+    resumed = av.Simulation.from_state(cross.state())
+    cross.run(5.0)
+    resumed.run(5.0)
+    assert resumed.t1_crossing
+    np.testing.assert_array_equal(resumed.tissue.vertices, cross.tissue.vertices)
+    assert resumed.counters == cross.counters
+    assert cross.t1_count > plain.t1_count
+    with pytest.raises(TypeError, match="t1_crossing"):
+        av.Simulation(t, model, t1_crossing="yes")
+    with pytest.raises(ValueError, match="t1_crossing"):
+        av.Simulation(t, model, t1_crossing=True, frame="lab",
+                      motility=av.motility.ExponentialGradient(m0=0.02, length=3.0))

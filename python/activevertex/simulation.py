@@ -80,6 +80,13 @@ class Simulation:
         hexagon: 0.62).
     t1_reset_factor : float
         A new edge gets length ``t1_reset_factor · t1_length`` (> 1: hysteresis).
+    t1_crossing : bool
+        Also give a T1 to an edge whose length dipped below ``t1_length`` within a step but is
+        above it at both ends: from the step's ends, by the crossing probability of the edge
+        vector's Brownian bridge (one draw keyed by seed, step and edge), so the T1 rate does
+        not depend on dt (at the study's step the end-of-step test alone misses about a quarter
+        of the T1s of the dt → 0 limit). Needs a material-frame or uniform motility. Default
+        False: only edges below the threshold at the end of a step.
     t2_area : float
         Triangular cells smaller than this are removed by T2 (0 disables T2).
     threads : int or None
@@ -105,7 +112,8 @@ class Simulation:
     def __init__(self, tissue: Tissue, model: Model, dt: float = 2.5e-3, motility: Any = 0.0,
                  integrator: str = "euler", seed: int | None = 0, t1_length: float = 0.04,
                  t2_area: float = 0.05, threads: int | None = None, *, frame: str = "material",
-                 t1_reset_factor: float = 1.5, validate: bool = False, implicit_tol: float = 1e-10) -> None:
+                 t1_reset_factor: float = 1.5, validate: bool = False, implicit_tol: float = 1e-10,
+                 t1_crossing: bool = False) -> None:
         if not isinstance(tissue, Tissue):
             raise TypeError(f"tissue must be a Tissue, got {type(tissue).__name__}")
         if not isinstance(model, Model):
@@ -131,6 +139,9 @@ class Simulation:
         self.t1_length = finite("t1_length", t1_length, nonneg=True)
         self.t2_area = finite("t2_area", t2_area, nonneg=True)
         self.t1_reset_factor = finite("t1_reset_factor", t1_reset_factor, positive=True)
+        if not isinstance(t1_crossing, (bool, np.bool_)):
+            raise TypeError(f"t1_crossing must be True or False, got {t1_crossing!r}")
+        self.t1_crossing = bool(t1_crossing)
         self.implicit_tol = finite("implicit_tol", implicit_tol, positive=True)
         if not self.implicit_tol < 1:
             raise ValueError(f"implicit_tol must be in (0, 1), got {implicit_tol!r}")
@@ -140,7 +151,7 @@ class Simulation:
             tissue._mesh, model._core, dt=self.dt, eta=model.eta, motility=self.motility.to_core(),
             frame=frame, seed=self.seed, t1_length=self.t1_length, t1_reset_factor=self.t1_reset_factor,
             t2_area=self.t2_area, threads=threads, integrator=integrator, validate=bool(validate),
-            implicit_tol=self.implicit_tol)
+            implicit_tol=self.implicit_tol, t1_crossing=self.t1_crossing)
         # Settings made after construction, recorded for state() (checkpoints).
         self._validate = bool(validate)
         self._clamped: list[int] = []
@@ -396,7 +407,7 @@ class Simulation:
             "config": {"dt": self.dt, "integrator": self.integrator, "seed": self.seed, "frame": self.frame,
                        "t1_length": self.t1_length, "t1_reset_factor": self.t1_reset_factor,
                        "t2_area": self.t2_area, "threads": self.threads, "validate": self._validate,
-                       "implicit_tol": self.implicit_tol},
+                       "implicit_tol": self.implicit_tol, "t1_crossing": self.t1_crossing},
             "step": self.step, "counters": counters, "next_vertex_id": next_vid,
             "clamped": list(self._clamped),
             "external_forces": None if self._external is None else (list(self._external[0]),
@@ -416,7 +427,7 @@ class Simulation:
                   integrator=c["integrator"], seed=c["seed"], t1_length=c["t1_length"], t2_area=c["t2_area"],
                   threads=c.get("threads") if threads == "saved" else cast("int | None", threads), frame=c["frame"],
                   t1_reset_factor=c["t1_reset_factor"], validate=bool(c.get("validate", False)),
-                  implicit_tol=float(c.get("implicit_tol", 1e-10)))
+                  implicit_tol=float(c.get("implicit_tol", 1e-10)), t1_crossing=bool(c.get("t1_crossing", False)))
         mesh = state["tissue"]._mesh
         vids, cids = mesh.vertex_ids(), mesh.cell_ids()
         if state.get("next_vertex_id") is not None:

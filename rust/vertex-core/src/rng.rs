@@ -18,6 +18,8 @@ pub enum Stream {
     VertexNoiseStage2 = 2,
     /// Brownian-bridge draws that split a step's noise between sub-steps.
     Bridge = 3,
+    /// Draws of the T1 detector between the ends of a move (crossing of the threshold).
+    T1Crossing = 4,
 }
 
 /// SplitMix64 finaliser (Steele, Lea & Flood 2014): a bijective 64-bit mixer.

@@ -263,7 +263,7 @@ struct PySim(sim::Simulation);
 #[pymethods]
 impl PySim {
     #[new]
-    #[pyo3(signature = (mesh, model, *, dt, eta, motility, frame, seed, t1_length, t1_reset_factor, t2_area, threads, integrator, validate, implicit_tol=1e-10))]
+    #[pyo3(signature = (mesh, model, *, dt, eta, motility, frame, seed, t1_length, t1_reset_factor, t2_area, threads, integrator, validate, implicit_tol=1e-10, t1_crossing=false))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         mesh: &PyMesh,
@@ -280,6 +280,7 @@ impl PySim {
         integrator: &str,
         validate: bool,
         implicit_tol: f64,
+        t1_crossing: bool,
     ) -> PyResult<Self> {
         let frame = match frame {
             "material" => Frame::Material,
@@ -293,6 +294,7 @@ impl PySim {
             frame,
             seed,
             t1_length,
+            t1_crossing,
             t1_reset_factor,
             t2_area,
             threads,

@@ -60,6 +60,11 @@ pub struct SimConfig {
     pub seed: u64,
     /// Edges shorter than this undergo T1 (0 disables T1).
     pub t1_length: f64,
+    /// Also detect the T1s of edges that dip below `t1_length` within a move and are above it
+    /// at both ends (the Brownian-bridge crossing of the threshold, see `sim/crossing.rs`), so
+    /// the T1 rate does not depend on dt; needs a material-frame or uniform motility. `false`:
+    /// an edge undergoes T1 only if it is below the threshold at the end of a move.
+    pub t1_crossing: bool,
     /// A new T1 edge gets length `t1_reset_factor · t1_length` (> 1: hysteresis).
     pub t1_reset_factor: f64,
     /// Triangles smaller than this undergo T2 (0 disables T2).
@@ -85,6 +90,7 @@ impl Default for SimConfig {
             frame: Frame::Material,
             seed: 0,
             t1_length: 0.02,
+            t1_crossing: false,
             t1_reset_factor: 1.5,
             t2_area: 0.05,
             threads: None,
@@ -122,6 +128,9 @@ impl SimConfig {
             return Err(invalid("t2_area", format!("{} is not below A0 = {}; use a small fraction of A0", self.t2_area, model.a0)));
         }
         self.motility.validate(self.frame)?;
+        if self.t1_crossing && self.frame == Frame::Lab && !matches!(self.motility, Field::Uniform(_)) {
+            return Err(invalid("t1_crossing", "needs a material-frame or uniform motility field; use frame=\"material\""));
+        }
         if let Some(0) = self.threads {
             return Err(invalid("threads", "must be ≥ 1 (or None for all cores)"));
         }

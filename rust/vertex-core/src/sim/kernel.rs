@@ -12,6 +12,7 @@ use crate::motility::{Field, Frame};
 
 use super::Simulation;
 use super::config::Integrator;
+use super::crossing;
 use super::driving::{PulsedShearForce, ShearState};
 use super::parallel::Part;
 use super::scan::CellScan;
@@ -249,6 +250,16 @@ impl Simulation {
         k.trial.resize(nv, Vec2::zeros());
         // A part per thread, of at least MIN_PART_CELLS cells: a smaller tissue's step is too
         // short to pay for the hand-offs (100 cells ran 0.6x as fast on two threads as on one).
+        // The crossing detector tests the edges within DELTA_SIGMAS · s_max of the threshold,
+        // s_max² = 2 · 2 M_max dt / η the largest per-component variance of an edge vector.
+        self.t1_flag = self.cfg.t1_length;
+        if self.cfg.t1_crossing && self.cfg.t1_length > 0.0 {
+            let m_max = match &self.cfg.motility {
+                Field::Uniform(m) => *m,
+                _ => k.cell_m.iter().fold(0.0, |a: f64, &b| a.max(b)),
+            };
+            self.t1_flag += crossing::DELTA_SIGMAS * (4.0 * m_max * self.cfg.dt / self.cfg.eta).sqrt();
+        }
         let n_parts = self.pool.current_num_threads().clamp(1, (m.n_cells() / MIN_PART_CELLS).max(1));
         build_parts(k, m.n_cells(), nv, n_parts);
     }

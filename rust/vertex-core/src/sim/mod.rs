@@ -16,6 +16,7 @@
 //! | `stability` | the stiffness `λ_max` and the explicit step limit `2η/λ_max` | nothing |
 
 mod config;
+mod crossing;
 mod driving;
 mod guard;
 mod integrate;
@@ -75,6 +76,14 @@ pub struct Simulation {
     step_copy: Option<MeshCopy>,
     /// Moves rejected since the last accepted one.
     rejected_in_a_row: u64,
+    /// Cells are flagged for T1 tests when their shortest edge is below this: `t1_length`,
+    /// plus the crossing detector's margin when it is on.
+    t1_flag: f64,
+    /// Cells (slots) whose shortest edge is below `t1_flag` at the current positions (the
+    /// crossing detector's candidates at the start of a move; a function of the mesh).
+    near_cells: Vec<u32>,
+    /// The crossing detector's context during a move's settling, if it is on.
+    crossing: Option<crossing::CrossingMove>,
 }
 
 impl Simulation {
@@ -116,6 +125,9 @@ impl Simulation {
             step_start: None,
             step_copy: None,
             rejected_in_a_row: 0,
+            t1_flag: 0.0,
+            near_cells: Vec::new(),
+            crossing: None,
         };
         sim.compile();
         Ok(sim)

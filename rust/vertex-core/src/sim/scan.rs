@@ -68,7 +68,7 @@ impl Simulation {
                 &mut ring,
                 &mut k.corner[start..start + vs.len()],
                 c,
-                self.cfg.t1_length,
+                self.t1_flag,
                 self.cfg.t2_area,
                 &mut scan,
             );
@@ -78,7 +78,7 @@ impl Simulation {
 
     /// Cell pass at the current positions into the kernel; a divergence if a cell is inverted.
     pub(super) fn scan<S: Space>(&mut self, space: S) -> Result<CellScan> {
-        let scan = cell_pass(space, &self.model, &mut self.kernel, self.mesh.positions(), self.cfg.t1_length, self.cfg.t2_area);
+        let scan = cell_pass(space, &self.model, &mut self.kernel, self.mesh.positions(), self.t1_flag, self.cfg.t2_area);
         self.finish_scan(scan)
     }
 }

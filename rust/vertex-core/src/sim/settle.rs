@@ -11,15 +11,32 @@ use crate::topology::{Rejected, apply_t1_at, apply_t2, detach_cell, merge_corner
 
 use super::Simulation;
 use super::config::Event;
+use super::crossing;
 use super::scan::CellScan;
 use crate::error::Divergence;
+
+/// Why an edge is a T1 candidate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Candidate {
+    /// Shorter than the threshold (checked again before its T1).
+    Short,
+    /// Its length dipped below the threshold within the move (the crossing detector).
+    Crossed,
+    /// Folded over: it must flip, whatever its length.
+    Fold,
+}
 
 impl Simulation {
     /// Topology changes for a scan, then a fresh cell pass if the mesh changed; repeated
     /// while folds remain (a change can uncover another fold), at most a few rounds.
     pub(super) fn settle<S: Space>(&mut self, space: S, first: CellScan) -> Result<()> {
         let mut scan = first;
-        if scan.t1.is_empty() && scan.t2.is_empty() && scan.folded.is_empty() {
+        if self.cfg.t1_crossing {
+            self.near_cells.clone_from(&scan.t1);
+        }
+        let crossing_candidates = self.crossing.as_ref().is_some_and(|c| !c.start_cells.is_empty());
+        if scan.t1.is_empty() && scan.t2.is_empty() && scan.folded.is_empty() && !crossing_candidates {
+            self.crossing = None;
             return Ok(());
         }
         for _ in 0..8 {
@@ -29,15 +46,26 @@ impl Simulation {
             let mut cells = std::mem::take(&mut self.touched);
             cells.sort_unstable();
             cells.dedup();
-            let rescanned = if std::mem::take(&mut self.slots_shifted) || !self.patch(&cells) {
+            let full = std::mem::take(&mut self.slots_shifted) || !self.patch(&cells);
+            let rescanned = if full {
                 self.compile();
                 self.scan(space)
             } else {
                 self.scan_cells(space, &cells)
             };
+            scan = rescanned?;
+            if self.cfg.t1_crossing {
+                // The cells near the threshold now: the rescanned ones' flags replace theirs.
+                if full {
+                    self.near_cells.clone_from(&scan.t1);
+                } else {
+                    self.near_cells.retain(|c| cells.binary_search(c).is_err());
+                    self.near_cells.extend_from_slice(&scan.t1);
+                    self.near_cells.sort_unstable();
+                }
+            }
             cells.clear();
             self.touched = cells; // kept for its allocation
-            scan = rescanned?;
             if scan.folded.is_empty() {
                 return Ok(());
             }
@@ -49,14 +77,17 @@ impl Simulation {
 
     /// T1 (or a corner merge) on the edge between stable ids `e`. `Ok(changed)`; an `Err`
     /// only for a fold that could not be resolved (ordinary refusals are counted).
-    pub(super) fn t1_on(&mut self, e: (u64, u64), is_fold: bool) -> std::result::Result<bool, Rejected> {
+    pub(super) fn t1_on(&mut self, e: (u64, u64), why: Candidate) -> std::result::Result<bool, Rejected> {
+        let is_fold = why == Candidate::Fold;
         let (ia, ib) = e;
         let (Some(a), Some(b)) = (self.slot_of(ia), self.slot_of(ib)) else { return Ok(false) };
         if self.clamped.contains(&ia) || self.clamped.contains(&ib) {
             return if is_fold { Err(Rejected::Clamped) } else { Ok(false) };
         }
         // An earlier change this step may have moved or reconnected these vertices.
-        if !self.mesh.neighbours(a).contains(&b) || (!is_fold && self.mesh.delta(a as usize, b as usize).norm() >= self.cfg.t1_length) {
+        if !self.mesh.neighbours(a).contains(&b)
+            || (why == Candidate::Short && self.mesh.delta(a as usize, b as usize).norm() >= self.cfg.t1_length)
+        {
             return Ok(false);
         }
         let boundary = self.mesh.periodic_box().is_none() && (self.mesh.is_boundary_vertex(a) || self.mesh.is_boundary_vertex(b));
@@ -180,7 +211,7 @@ impl Simulation {
             if let Some(&(ia, ib)) = folded.first() {
                 return Err(self.diverged(Divergence::FoldWithT1Disabled { edge: (ia, ib) }));
             }
-        } else if !(scan.t1.is_empty() && folded.is_empty()) {
+        } else if !(scan.t1.is_empty() && folded.is_empty() && self.crossing.is_none()) {
             let mut edges = folded.clone();
             for &c in &scan.t1 {
                 let ring = &self.mesh.cells()[c as usize];
@@ -194,10 +225,20 @@ impl Simulation {
             }
             edges.sort_unstable();
             edges.dedup();
+            let crossed = self.crossed_edges();
+            edges.extend_from_slice(&crossed);
+            edges.sort_unstable();
+            edges.dedup();
             let mut pending = Vec::new();
             for e in edges {
-                let is_fold = folded.binary_search(&e).is_ok();
-                match self.t1_on(e, is_fold) {
+                let why = if folded.binary_search(&e).is_ok() {
+                    Candidate::Fold
+                } else if crossed.binary_search(&e).is_ok() {
+                    Candidate::Crossed
+                } else {
+                    Candidate::Short
+                };
+                match self.t1_on(e, why) {
                     Ok(c) => changed |= c,
                     Err(why) => pending.push((e, why)),
                 }
@@ -207,7 +248,7 @@ impl Simulation {
                 let before = pending.len();
                 let mut still = Vec::new();
                 for (e, _) in pending {
-                    match self.t1_on(e, true) {
+                    match self.t1_on(e, Candidate::Fold) {
                         Ok(c) => changed |= c,
                         Err(why) => still.push((e, why)),
                     }
@@ -245,6 +286,54 @@ impl Simulation {
             }
         }
         Ok(changed)
+    }
+
+    /// The crossing detector's T1s of this move (see [`crossing`]): the edges of the cells near
+    /// the threshold at either end of the move that are above it at the end and whose bridge
+    /// entered it, sorted by stable ids. Only in a move's first round of changes (the slots
+    /// are still those of the move; its undo holds the positions before it).
+    fn crossed_edges(&mut self) -> Vec<(u64, u64)> {
+        let Some(cm) = self.crossing.take() else { return Vec::new() };
+        let Some(undo) = self.undo.as_ref() else { return Vec::new() };
+        let (m, k, l) = (&self.mesh, &self.kernel, self.cfg.t1_length);
+        let delta = self.t1_flag - l;
+        let mut cells = cm.start_cells;
+        cells.extend_from_slice(&self.near_cells);
+        cells.sort_unstable();
+        cells.dedup();
+        let ids = m.vertex_ids();
+        let before = |a: u32, b: u32| {
+            let d = undo.pos[b as usize] - undo.pos[a as usize];
+            cm.box_before.map_or(d, |bx| bx.minimum_image(d))
+        };
+        // Per-component variance of a vertex's noise over the move (0 if clamped).
+        let var = |v: u32| {
+            let held = !k.clamped.is_empty() && k.clamped[v as usize];
+            if held || k.amp.is_empty() { 0.0 } else { k.amp[v as usize].powi(2) * cm.h }
+        };
+        let mut out = Vec::new();
+        for &c in &cells {
+            let ring = &m.cells()[c as usize];
+            let n = ring.len();
+            for i in 0..n {
+                let (a, b) = (ring[i], ring[(i + 1) % n]);
+                let (ia, ib) = (ids[a as usize], ids[b as usize]);
+                let e1 = m.delta(a as usize, b as usize);
+                let e0 = before(a, b);
+                let (d0, d1) = (e0.norm() - l, e1.norm() - l);
+                if d1 < 0.0 || (d0 > delta && d1 > delta) {
+                    continue; // short already, or too far at both ends to have crossed
+                }
+                let (lo, hi) = (ia.min(ib), ia.max(ib));
+                let mut rng = cm.key.rng(crossing::edge_key(lo, hi, cm.node));
+                if crossing::crosses(e0, e1, var(a) + var(b), l, &mut rng) {
+                    out.push((lo, hi));
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
     }
 }
 

@@ -31,10 +31,12 @@ use crate::geometry::{Plane, Space};
 use crate::mesh::MeshCopy;
 
 use super::Simulation;
+use super::crossing::CrossingMove;
 use super::driving::Drive;
 use super::integrate::{self, Interval, MoveFailure, VertexCtx};
 use super::undo::MoveUndo;
 use crate::error::Divergence;
+use crate::rng::{StepKey, Stream};
 
 /// Deepest halving of a step when a move fails (a step can end up as 2^3 = 8 moves).
 const MAX_SUBSTEP_LEVEL: u32 = 3;
@@ -150,6 +152,7 @@ impl Simulation {
             &mut self.kernel,
             self.mesh.positions(),
             &ctx,
+            self.t1_flag,
             &mut self.counters,
         );
         let fused = match moved {
@@ -183,7 +186,18 @@ impl Simulation {
         // retaken in halves (the positions before it are also the fold guard's).
         let (counters, n_events) = (self.counters, self.events.len());
         self.undo = Some(MoveUndo::new(std::mem::take(&mut self.kernel.trial)));
+        let near_before = self.cfg.t1_crossing.then(|| self.near_cells.clone());
+        if let Some(start_cells) = &near_before {
+            self.crossing = Some(CrossingMove {
+                key: StepKey::new(self.cfg.seed, self.step, Stream::T1Crossing),
+                node: (u64::from(iv.level) << 40) | iv.index,
+                h: iv.length(),
+                box_before,
+                start_cells: start_cells.clone(),
+            });
+        }
         let settled = self.settle(space, scan);
+        self.crossing = None;
         let undo = self.undo.take().expect("kept through settle");
         match settled {
             Ok(()) => {
@@ -195,6 +209,9 @@ impl Simulation {
             }
             Err(e) => {
                 self.undo_move(undo, box_before, counters, n_events);
+                if let Some(near) = near_before {
+                    self.near_cells = near; // those of the positions before the move, now back
+                }
                 Err(e)
             }
         }

@@ -223,3 +223,72 @@ fn stiffness_is_the_hessians_top_eigenvalue() {
         assert_eq!(sim.explicit_step_limit(), Some(2.0 * sim.config().eta / est));
     }
 }
+
+/// The crossing detector keeps every result independent of the thread count, in a periodic
+/// fluid and in a free explant (boundary T1s), and finds T1s the end-of-step test misses.
+#[test]
+fn crossing_detection_is_thread_independent() {
+    let model = Model::new(1.0, 1.0, 0.1, -0.74).unwrap();
+    let run = |periodic: bool, threads: usize, crossing: bool| {
+        let (mesh, m, t1) = if periodic {
+            (Mesh::hexagonal(40, 40, true).unwrap(), 0.02, 0.04)
+        } else {
+            (Mesh::hexagonal(40, 40, false).unwrap(), 0.04, 0.08)
+        };
+        let cfg = SimConfig {
+            motility: Field::Uniform(m),
+            t1_length: t1,
+            t1_crossing: crossing,
+            threads: Some(threads),
+            seed: 4,
+            ..SimConfig::default()
+        };
+        let mut sim = Simulation::new(mesh, model, cfg).unwrap();
+        sim.run_steps(1500).unwrap();
+        (sim.mesh().fingerprint(), sim.counters())
+    };
+    for periodic in [true, false] {
+        let one = run(periodic, 1, true);
+        for threads in [2, 3] {
+            assert_eq!(run(periodic, threads, true), one, "periodic {periodic}: {threads} threads differ");
+        }
+        let end_only = run(periodic, 1, false);
+        assert!(one.1.t1 > end_only.1.t1, "periodic {periodic}: {:?} vs {:?}", one.1, end_only.1);
+    }
+}
+
+/// The crossing detector shrinks the T1 count's dependence on dt: in a 256-cell periodic fluid
+/// (p0 = 3.75, M = 0.01, threshold 0.04), its rate at dt = 2.5e-3 differs from its rate at a
+/// quarter of that step by less than 8 % and by less than half of the end-of-step test's
+/// difference (about −13 %; the detector's is about +5 %: it overshoots at larger steps, see
+/// the time-step page of the docs).
+#[test]
+fn crossing_detection_shrinks_the_dt_bias_of_the_t1_rate() {
+    let model = Model::new(1.0, 1.0, 0.04, -0.3).unwrap();
+    let rate = |dt: f64, crossing: bool| {
+        let mut total = 0u64;
+        for seed in 0..2 {
+            let cfg = SimConfig {
+                dt,
+                motility: Field::Uniform(0.01),
+                t1_length: 0.04,
+                t1_crossing: crossing,
+                threads: Some(1),
+                seed,
+                ..SimConfig::default()
+            };
+            let mut sim = Simulation::new(Mesh::hexagonal(16, 16, true).unwrap(), model, cfg).unwrap();
+            sim.run_steps((20.0 / dt).round() as u64).unwrap();
+            let before = sim.counters().t1;
+            sim.run_steps((30.0 / dt).round() as u64).unwrap();
+            total += sim.counters().t1 - before;
+        }
+        total as f64
+    };
+    let crossing = rate(2.5e-3, true) / rate(6.25e-4, true) - 1.0;
+    let end_only = rate(2.5e-3, false) / rate(6.25e-4, false) - 1.0;
+    assert!(
+        crossing.abs() < 0.08 && crossing.abs() < 0.5 * end_only.abs(),
+        "bias at 4× the step: crossings {crossing:+.3}, end of step {end_only:+.3}"
+    );
+}

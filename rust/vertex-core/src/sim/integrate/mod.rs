@@ -35,7 +35,8 @@ pub(in crate::sim) enum MoveFailure {
     Implicit(ImplicitFailure),
 }
 
-/// One move of `integrator` from `pos` into `k.trial`. The Euler moves return the cell pass
+/// One move of `integrator` from `pos` into `k.trial` (cells whose shortest edge ends below
+/// `t1_flag` are flagged in the fused cell pass). The Euler moves return the cell pass
 /// at the new positions (fused with the move); the others leave it to the caller. On failure
 /// `k.fresh` says whether the kernel's corner forces are still those at `pos`.
 #[allow(clippy::too_many_arguments)]
@@ -47,11 +48,12 @@ pub(in crate::sim) fn advance<S: Space>(
     k: &mut Kernel,
     pos: &[Vec2],
     ctx: &VertexCtx<'_>,
+    t1_flag: f64,
     counters: &mut Counters,
 ) -> std::result::Result<Option<CellScan>, MoveFailure> {
     let bad = match integrator {
         Integrator::Euler | Integrator::LeimkuhlerMatthews => {
-            let (bad, scan) = euler::fused_move(space, model, k, pos, ctx, cfg.t1_length, cfg.t2_area);
+            let (bad, scan) = euler::fused_move(space, model, k, pos, ctx, t1_flag, cfg.t2_area);
             if bad.is_none() {
                 return Ok(Some(scan));
             }
