@@ -85,13 +85,7 @@ impl Simulation {
 
 /// Cell pass: corner forces at `pos`, plus the scan for inverted cells and candidates.
 pub(super) fn cell_pass<S: Space>(space: S, model: &Model, k: &mut Kernel, pos: &[Vec2], t1: f64, t2: f64) -> CellScan {
-    let mut slices = Vec::with_capacity(k.chunks.len());
-    let mut rest = k.corner.as_mut_slice();
-    for &(s, e) in &k.chunks {
-        let (head, tail) = rest.split_at_mut(k.cell_off[e] - k.cell_off[s]);
-        slices.push(head);
-        rest = tail;
-    }
+    let slices = chunk_slices(&k.chunks, &k.cell_off, &mut k.corner);
     let (cell_off, cell_len, cell_vtx, cell_bnd) = (&k.cell_off, &k.cell_len, &k.cell_vtx, &k.cell_bnd);
     let scans: Vec<CellScan> = k
         .chunks
@@ -271,13 +265,7 @@ pub(super) fn merge_scans(scans: impl IntoIterator<Item = impl std::ops::Deref<T
 /// corner forces along the displacement `z` at positions `p` ([`cell_corner_force_jvp`],
 /// edge terms included), in the kernel's corner layout; the caller gathers it per vertex.
 pub(super) fn jvp_pass<S: Space>(space: S, model: &Model, k: &Kernel, p: &[Vec2], z: &[Vec2], corner_jv: &mut [Vec2]) {
-    let mut slices = Vec::with_capacity(k.chunks.len());
-    let mut rest = &mut corner_jv[..];
-    for &(s, e) in &k.chunks {
-        let (head, tail) = rest.split_at_mut(k.cell_off[e] - k.cell_off[s]);
-        slices.push(head);
-        rest = tail;
-    }
+    let slices = chunk_slices(&k.chunks, &k.cell_off, corner_jv);
     k.chunks.par_iter().zip(slices).for_each(|(&(s, e), out)| {
         let (mut ring, mut dir, mut scratch) = (Vec::with_capacity(16), Vec::with_capacity(16), Vec::with_capacity(32));
         let base = k.cell_off[s];
@@ -296,4 +284,17 @@ pub(super) fn jvp_pass<S: Space>(space: S, model: &Model, k: &Kernel, p: &[Vec2]
             cell_corner_force_jvp(model, k.cell_bnd[c], &ring, &dir, &mut scratch, &mut out[o..o + vs.len()]);
         }
     });
+}
+
+/// A buffer in the kernel's corner layout split into the cell chunks' parts (chunk `i` holds
+/// the corners of cells `chunks[i].0..chunks[i].1`).
+fn chunk_slices<'a>(chunks: &[(usize, usize)], cell_off: &[usize], buf: &'a mut [Vec2]) -> Vec<&'a mut [Vec2]> {
+    let mut slices = Vec::with_capacity(chunks.len());
+    let mut rest = buf;
+    for &(s, e) in chunks {
+        let (head, tail) = rest.split_at_mut(cell_off[e] - cell_off[s]);
+        slices.push(head);
+        rest = tail;
+    }
+    slices
 }
