@@ -77,6 +77,7 @@ import numpy as np
 
 from activevertex import _files
 from activevertex._checks import integer
+from activevertex._executors import EXECUTORS, Pool, resolve, wait_any
 from activevertex._json import jsonable
 from activevertex.exceptions import ActiveVertexError
 
@@ -93,7 +94,6 @@ __all__ = [
 logger = logging.getLogger(__name__)
 
 #: Names accepted by ``run_ensemble(executor=...)``.
-EXECUTORS = ("serial", "process", "thread")
 #: Format tag of the result files.
 FILE_FORMAT = "activevertex.ensemble/1"
 
@@ -399,18 +399,6 @@ def _execute(fn: Callable[..., Any], params: dict[str, Any]) -> tuple[str, str, 
     return ("ok", text, "", time.perf_counter() - t0)
 
 
-class _SerialExecutor(cf.Executor):
-    """Runs each call in this process at submit time (debugging; breakpoints work)."""
-
-    def submit(self, fn, /, *args, **kwargs):  # type: ignore[override]
-        fut: cf.Future = cf.Future()
-        try:
-            fut.set_result(fn(*args, **kwargs))
-        except Exception as e:  # noqa: BLE001 - kept in the future, as a pool does
-            fut.set_exception(e)
-        return fut
-
-
 # ------------------------------------------------------------------------------------------
 # files
 # ------------------------------------------------------------------------------------------
@@ -470,80 +458,6 @@ class _Progress:
     def close(self) -> None:
         if self._bar is not None:
             self._bar.close()
-
-
-class _Pool:
-    """The executor in use; owns (and can rebuild after a crash) a pool it created."""
-
-    def __init__(self, executor: Any, factory: Callable[[], Any] | None):
-        self.executor = executor
-        self.factory = factory
-        self.generation = 0
-
-    def submit(self, *args: Any) -> tuple[Any, int]:
-        try:
-            return self.executor.submit(*args), self.generation
-        except cf.BrokenExecutor as e:
-            if self.factory is None:
-                fut: cf.Future = cf.Future()
-                fut.set_exception(e)
-                return fut, self.generation
-            self.rebuild(self.generation)
-            return self.executor.submit(*args), self.generation
-
-    def rebuild(self, generation: int) -> None:
-        if self.factory is not None and generation == self.generation:
-            logger.warning("ensemble: the worker pool broke (a worker died); starting a new one")
-            self.executor.shutdown(wait=False, cancel_futures=True)
-            self.executor = self.factory()
-            self.generation += 1
-
-    def shutdown(self, cancel: bool) -> None:
-        if self.factory is not None:
-            self.executor.shutdown(wait=True, cancel_futures=cancel)
-
-
-def _wait_any(futures: Sequence[Any]) -> list[Any]:
-    if all(isinstance(f, cf.Future) for f in futures):
-        finished, _ = cf.wait(futures, return_when=cf.FIRST_COMPLETED)
-        return list(finished)
-    if not all(callable(getattr(f, "done", None)) for f in futures):
-        return [futures[0]]  # no done(): block on the oldest
-    while True:
-        done = [f for f in futures if f.done()]
-        if done:
-            return done
-        time.sleep(0.02)
-
-
-def _resolve(executor: Any, workers: int | None) -> tuple[Any, Callable[[], Any] | None, str, int | None]:
-    """(executor, factory if owned, label, max in flight)."""
-    if workers is not None:
-        integer("workers", workers, minimum=1)
-    if executor is None:
-        executor = "serial" if workers == 1 else "process"
-    if isinstance(executor, str):
-        if executor == "serial":
-            return _SerialExecutor(), None, "serial", 1
-        if executor == "process":
-            def factory() -> Any:
-                return cf.ProcessPoolExecutor(max_workers=workers)
-            return factory(), factory, f"process pool ({workers or os.cpu_count()} workers)", None
-        if executor == "thread":
-            def factory() -> Any:
-                return cf.ThreadPoolExecutor(max_workers=workers)
-            return factory(), factory, f"thread pool ({workers or 'default'} workers)", None
-        raise ValueError(f"executor must be one of {EXECUTORS}, an Executor or a dask Client, got {executor!r}")
-    if workers is not None:
-        raise ValueError("workers applies only to executor=None, 'process' or 'thread'; "
-                         "size your own executor instead")
-    if callable(getattr(executor, "get_executor", None)) and callable(getattr(executor, "submit", None)):
-        # a dask.distributed Client: pure=False, so that a retry is a new task
-        return executor.get_executor(pure=False), None, f"dask client {executor!r}", None
-    if not callable(getattr(executor, "submit", None)):
-        raise TypeError(f"executor must have a submit() method (a concurrent.futures.Executor or a "
-                        f"dask Client) or be one of {EXECUTORS}, got {executor!r}")
-    return executor, None, type(executor).__name__, None
 
 
 def _check_picklable(members: Sequence[Member]) -> None:
@@ -651,8 +565,8 @@ def run_ensemble(
 
     if (executor is None and workers != 1) or executor == "process":
         _check_picklable([members[i] for i in todo])
-    ex, factory, label, limit = _resolve(executor, workers)
-    pool = _Pool(ex, factory)
+    ex, factory, label, limit = resolve(executor, workers)
+    pool = Pool(ex, factory)
     logger.info("ensemble: %d members, %d done, running %d on %s", n, n_skipped, len(todo), label)
     bar = _Progress(n, n_skipped, progress)
     queue = deque((i, 1) for i in todo)
@@ -676,7 +590,7 @@ def run_ensemble(
                     break
                 fut, gen = pool.submit(_execute, members[i].fn, members[i].params)
                 pending[fut] = (i, attempt, gen, alone)
-            done = _wait_any(list(pending))
+            done = wait_any(list(pending))
             for fut in sorted(done, key=lambda f: pending[f][0]):
                 i, attempt, gen, alone = pending.pop(fut)
                 m = members[i]

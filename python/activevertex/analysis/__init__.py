@@ -32,12 +32,14 @@ Rheology
     :func:`fit_stress_relaxation`
 Displacement fields
     :func:`fourier_amplitude`, :func:`rigid_rotation`
+Height profiles
+    :func:`smooth_profile`, :func:`roughness`, :func:`detect_protrusions`
 Statistics
     :func:`mean_err`, :func:`stderr`, :func:`jackknife`, :func:`first_crossing`,
     :func:`fit_line`, :func:`power_law_fit`
 
 One module per group (``activevertex.analysis.geometry``, ``.dynamics``, ``.green_kubo``,
-``.moduli``, ``.relaxation``, ``.displacement``, ``.stats``); every name is importable from
+``.moduli``, ``.relaxation``, ``.displacement``, ``.profile``, ``.stats``); every name is importable from
 ``activevertex.analysis``.
 """
 
@@ -66,6 +68,7 @@ from activevertex.analysis.moduli import (
     storage_loss_moduli,
     sweep_crossover,
 )
+from activevertex.analysis.profile import detect_protrusions, roughness, smooth_profile
 from activevertex.analysis.relaxation import (
     RelaxationFit,
     StressRelaxationFit,
@@ -96,6 +99,7 @@ __all__ = [
     "crossover_frequency",
     "crossover_time",
     "cumulative_count",
+    "detect_protrusions",
     "first_crossing",
     "fit_line",
     "fit_stress_relaxation",
@@ -111,8 +115,10 @@ __all__ = [
     "overlap_function",
     "power_law_fit",
     "rigid_rotation",
+    "roughness",
     "single_exponential",
     "single_exponential_rms",
+    "smooth_profile",
     "stderr",
     "storage_loss_moduli",
     "sweep_crossover",
