@@ -17,7 +17,9 @@ if [[ ${#wheels[@]} -ne 1 ]]; then
 fi
 wheel="${wheels[0]}"
 echo "wheel check: built $(basename "$wheel")"
-if ! python3 -m zipfile -l "$wheel" | grep -q 'dist-info/licenses/LICENSE'; then
+# The listing first: grep -q stops reading at the first match, which would break the pipe.
+listing="$(python3 -m zipfile -l "$wheel")"
+if ! grep -q 'dist-info/licenses/LICENSE' <<<"$listing"; then
     echo "wheel check: the wheel carries no LICENSE" >&2
     exit 1
 fi
