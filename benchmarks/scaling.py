@@ -1,8 +1,15 @@
 """Core step throughput on one and two threads, alternated, with medians and their ratio.
 
-The fluid profiling workload of the core (``cargo run --release -p vertex-core --example
-profile_step``: 4096 periodic cells, p0 = 3.7, M = 0.01, T1 detection at 0.04, ``--warmup``
-steps to reach the disordered steady state, then ``--steps`` timed steps). Runs of one and two
+The profiling workload of the core (``cargo run --release -p vertex-core --example
+profile_step``), in one of two scenes (``--scene``):
+
+- ``steady`` (the default): 4096 periodic cells, p0 = 3.7, M = 0.01, T1 detection at 0.04,
+  ``--warmup`` steps (2000) to reach the disordered steady state (about 1.5 T1 per step);
+- ``fluid``, the fluid high-T1 scene: 4096 periodic cells, p0 = 3.75 (β = 0.04), M = 0.01,
+  T1 detection at 0.02; the hexagonal lattice melted for 10 time units at M = 0.05, then
+  ``--warmup`` steps (4000: 10 time units) at M = 0.01 (about 4 T1 per step);
+
+then ``--steps`` timed steps. Runs of one and two
 threads alternate, so that the host's drift (a shared VM moves by ±15 % from minute to minute)
 falls on both alike; the medians and the ratio of the medians are reported, beside the rate
 per CPU-second (the steadier measure of one thread's work). Each round also runs two
@@ -25,11 +32,14 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 RATE = re.compile(r"([0-9.e+]+) vertex-steps/s wall, ([0-9.e+]+) per CPU-second")
+T1 = re.compile(r"Counters \{ t1: ([0-9]+)")
+WARMUP = {"steady": 2000, "fluid": 4000}
 
 
-def run(binary: Path, threads: int, warmup: int, steps: int, copies: int = 1) -> list[tuple[float, float]]:
-    """(wall rate, rate per CPU-second) in vertex-steps/s of each of `copies` runs at once."""
-    env = dict(os.environ, WARMUP=str(warmup), STEPS=str(steps), NOISE_ONLY="1", THREADS=str(threads))
+def run(binary: Path, threads: int, warmup: int, steps: int, copies: int = 1,
+        scene: str = "steady") -> list[tuple[float, float, float]]:
+    """(wall rate, rate per CPU-second) in vertex-steps/s and T1 per step of each of `copies` runs at once."""
+    env = dict(os.environ, WARMUP=str(warmup), STEPS=str(steps), NOISE_ONLY="1", THREADS=str(threads), SCENE=scene)
     procs = [subprocess.Popen([str(binary)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
              for _ in range(copies)]
     rates = []
@@ -38,37 +48,50 @@ def run(binary: Path, threads: int, warmup: int, steps: int, copies: int = 1) ->
         m = RATE.search(err)
         if proc.returncode != 0 or m is None:
             raise RuntimeError(f"profile_step failed (exit {proc.returncode}):\n{err}")
-        rates.append((float(m.group(1)), float(m.group(2))))
+        t1 = T1.search(err)
+        rates.append((float(m.group(1)), float(m.group(2)), int(t1.group(1)) / steps if t1 else float("nan")))
     return rates
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--rounds", type=int, default=8, help="alternations of one and two threads")
-    p.add_argument("--warmup", type=int, default=2000)
+    p.add_argument("--scene", choices=sorted(WARMUP), default="steady", help="the workload (default: steady)")
+    p.add_argument("--warmup", type=int, help="warm-up steps (default: 2000 steady, 4000 fluid)")
     p.add_argument("--steps", type=int, default=4000)
     p.add_argument("--out", help="JSON output file")
     a = p.parse_args()
+    warmup = WARMUP[a.scene] if a.warmup is None else a.warmup
     subprocess.run(["cargo", "build", "--release", "-q", "-p", "vertex-core", "--example", "profile_step"],
                    cwd=ROOT, check=True)
     binary = ROOT / "target" / "release" / "examples" / "profile_step"
-    rates: dict[int, list[tuple[float, float]]] = {1: [], 2: []}
+    rates: dict[int, list[tuple[float, float, float]]] = {1: [], 2: []}
     pairs: list[float] = []
-    for _ in range(a.rounds):
+    for i in range(a.rounds):
         for threads in (1, 2):
-            rates[threads] += run(binary, threads, a.warmup, a.steps)
-        pairs.append(sum(r[0] for r in run(binary, 1, a.warmup, a.steps, copies=2)))
+            rates[threads] += run(binary, threads, warmup, a.steps, scene=a.scene)
+        pairs.append(sum(r[0] for r in run(binary, 1, warmup, a.steps, copies=2, scene=a.scene)))
+        print(f"round {i + 1}: 1 thread {rates[1][-1][0]:.3e}, 2 threads {rates[2][-1][0]:.3e}, "
+              f"two one-thread processes summed {pairs[-1]:.3e} vertex-steps/s (wall)", flush=True)
     medians = {t: (statistics.median(r[0] for r in rs), statistics.median(r[1] for r in rs)) for t, rs in rates.items()}
     ratio = medians[2][0] / medians[1][0]
     ceiling = statistics.median(pairs) / medians[1][0]
+    # Every run of a scene makes the same steps (its results do not depend on the thread count).
+    t1_per_step = rates[1][0][2]
+    print(f"scene {a.scene}: {warmup} warm-up steps, {a.steps} timed; T1 per timed step {t1_per_step:.2f}")
     for t, (wall, cpu) in medians.items():
         print(f"{t} thread(s): median {wall:.3e} vertex-steps/s (wall), {cpu:.3e} per CPU-second")
     print(f"two threads / one thread (medians): {ratio:.2f}; "
           f"two one-thread processes at once / one alone: {ceiling:.2f} (this host's ceiling)")
     result = {
+        "scene": a.scene,
+        "warmup": warmup,
+        "steps": a.steps,
+        "t1_per_step": t1_per_step,
         "wall_median": {str(t): m[0] for t, m in medians.items()},
         "cpu_median": {str(t): m[1] for t, m in medians.items()},
         "wall": {str(t): [r[0] for r in rs] for t, rs in rates.items()},
+        "cpu": {str(t): [r[1] for r in rs] for t, rs in rates.items()},
         "two_processes_summed": pairs,
         "speed_up_2_threads": ratio,
         "ceiling_2_processes": ceiling,
