@@ -115,13 +115,22 @@ fn per_step(name: &str, s: &Simulation, rings_before: Option<String>) {
     }
 }
 
-/// The distribution of ring sizes, as `corners:cells` pairs.
+/// The distribution of ring sizes, as `corners:cells` pairs, and the number of rings that are
+/// not convex (a corner that does not turn left: the cell pass's guards test these further).
 fn ring_sizes(m: &Mesh) -> String {
     let mut count = std::collections::BTreeMap::new();
-    for r in m.cells() {
+    let mut not_convex = 0;
+    for (c, r) in m.cells().iter().enumerate() {
         *count.entry(r.len()).or_insert(0usize) += 1;
+        let p = m.ring_positions(c);
+        let n = p.len();
+        not_convex += usize::from((0..n).any(|i| {
+            let (a, b, d) = (p[i], p[(i + 1) % n], p[(i + 2) % n]);
+            (b - a).perp(&(d - b)) <= 0.0
+        }));
     }
-    count.iter().map(|(k, n)| format!("{k}:{n}")).collect::<Vec<_>>().join(" ")
+    let sizes: Vec<String> = count.iter().map(|(k, n)| format!("{k}:{n}")).collect();
+    format!("{} (not convex: {not_convex})", sizes.join(" "))
 }
 
 /// Total on-CPU and run-queue wait time of this process's threads, in seconds (0 if unknown).
