@@ -2,7 +2,8 @@
 //! motility 0.01 and T1, then timed with and without noise from the same disordered state.
 //! Env: `WARMUP` (steps, 4000), `STEPS` (2000), `CHUNK` (steps per `run_steps` call: all by
 //! default; the criterion benchmark's calls are 20 steps), `NOISE_ONLY`, `THREADS` (1),
-//! `SCENE` (`steady`, the default, or `fluid`), `MELT` (fluid scene only, 4000), `RINGS`.
+//! `SCENE` (`steady`, the default, or `fluid`), `MELT` (fluid scene only, 4000), `RINGS`,
+//! `SIDE` (cells per side of the hexagonal start, 64), `MESH_OUT` / `MESH_IN` (a file).
 //!
 //! - `steady` (the default): p0 = 3.7 (β = 0.1, γ = −0.74), T1 threshold 0.04, `WARMUP` steps
 //!   at M = 0.01 from the hexagonal lattice (about 1.5 T1 per step).
@@ -16,6 +17,9 @@
 //!   After each phase it also prints the counters per step.
 //!
 //! `RINGS=1` prints the ring-size distribution at the start and end of each timed phase.
+//! `MESH_OUT=file` writes the warmed-up mesh to a text file; `MESH_IN=file` starts the timed
+//! phases from such a file instead of warming up (a profiler then runs the timed steps alone;
+//! the state is the same, though a rebuilt mesh's lists may order its steps' work otherwise).
 //! Besides the wall rate it reports the rate per CPU-second of the process's threads (from
 //! `/proc/self/task/*/schedstat`, Linux), and the time they waited for a CPU: on a shared
 //! machine the CPU-time rate is the steadier number, and the wait says how much the wall
@@ -35,12 +39,14 @@ fn main() {
         Ok("fluid") => true,
         Ok(other) => panic!("SCENE must be steady or fluid, got {other:?}"),
     };
-    let mesh = Mesh::hexagonal(64, 64, true).expect("mesh");
+    let side = std::env::var("SIDE").ok().and_then(|s| s.parse().ok()).unwrap_or(64);
+    let mesh_in = std::env::var("MESH_IN").ok();
+    let mesh = Mesh::hexagonal(side, side, true).expect("mesh");
     let model = if fluid { Model::new(1.0, 1.0, 0.04, -0.30) } else { Model::new(1.0, 1.0, 0.1, -0.74) }.expect("model");
     let threads = std::env::var("THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
     let t1_length = if fluid { 0.02 } else { 0.04 };
     let cfg = SimConfig { motility: Field::Uniform(0.01), t1_length, threads: Some(threads), seed: 1, ..SimConfig::default() };
-    let mesh = if fluid {
+    let mesh = if fluid && mesh_in.is_none() {
         let melt = std::env::var("MELT").ok().and_then(|s| s.parse().ok()).unwrap_or(4000);
         let hot = SimConfig { motility: Field::Uniform(0.05), seed: 2, ..cfg.clone() };
         let mut sim = Simulation::new(mesh, model, hot).expect("sim");
@@ -50,12 +56,19 @@ fn main() {
     } else {
         mesh
     };
-    let mut sim = Simulation::new(mesh, model, cfg.clone()).expect("sim");
-    sim.run_steps(std::env::var("WARMUP").ok().and_then(|s| s.parse().ok()).unwrap_or(4000)).expect("run");
-    if fluid {
-        per_step("warm-up (M = 0.01)", &sim, None);
+    let disordered = if let Some(path) = mesh_in {
+        read_mesh(&path)
+    } else {
+        let mut sim = Simulation::new(mesh, model, cfg.clone()).expect("sim");
+        sim.run_steps(std::env::var("WARMUP").ok().and_then(|s| s.parse().ok()).unwrap_or(4000)).expect("run");
+        if fluid {
+            per_step("warm-up (M = 0.01)", &sim, None);
+        }
+        sim.mesh().clone()
+    };
+    if let Ok(path) = std::env::var("MESH_OUT") {
+        write_mesh(&disordered, &path);
     }
-    let disordered = sim.mesh().clone();
     let rings = std::env::var("RINGS").is_ok();
     let phases: Vec<(&str, f64)> =
         if std::env::var("NOISE_ONLY").is_ok() { vec![("noise", 0.01)] } else { vec![("no noise", 0.0), ("noise", 0.01)] };
@@ -70,7 +83,7 @@ fn main() {
         timed(&mut s, total, chunk);
         let dt = t0.elapsed().as_secs_f64();
         let (cpu1, wait1) = sched();
-        let work = 8192.0 * s.step() as f64;
+        let work = s.mesh().n_vertices() as f64 * s.step() as f64;
         eprintln!(
             "{name} ({threads} threads): {:.3e} vertex-steps/s wall, {:.3e} per CPU-second; CPU {:.2} s, waited for a CPU {:.2} s, wall {dt:.2} s; {:?}",
             work / dt,
@@ -131,6 +144,52 @@ fn ring_sizes(m: &Mesh) -> String {
     }
     let sizes: Vec<String> = count.iter().map(|(k, n)| format!("{k}:{n}")).collect();
     format!("{} (not convex: {not_convex})", sizes.join(" "))
+}
+
+/// Write `m` (a periodic mesh) as text: the box; the next vertex id; a line `x y id` per
+/// vertex; a line `id v0 v1 …` per cell (floats in Rust's shortest round-trip form).
+fn write_mesh(m: &Mesh, path: &str) {
+    let b = m.periodic_box().expect("a periodic mesh");
+    let mut out = format!("{:?} {:?} {:?}\n{}\n{}\n", b.lx, b.ly, b.tilt, m.next_vertex_id(), m.n_vertices());
+    for (p, id) in m.positions().iter().zip(m.vertex_ids()) {
+        out += &format!("{:?} {:?} {id}\n", p.x, p.y);
+    }
+    out += &format!("{}\n", m.n_cells());
+    for (ring, id) in m.cells().iter().zip(m.cell_ids()) {
+        let vs: Vec<String> = ring.iter().map(u32::to_string).collect();
+        out += &format!("{id} {}\n", vs.join(" "));
+    }
+    std::fs::write(path, out).expect("write MESH_OUT");
+}
+
+/// Read a mesh written by [`write_mesh`].
+fn read_mesh(path: &str) -> Mesh {
+    let text = std::fs::read_to_string(path).expect("read MESH_IN");
+    let mut lines = text.lines();
+    let mut fields = || lines.next().expect("a line").split_whitespace().map(str::to_owned).collect::<Vec<_>>();
+    let f = |s: &str| s.parse::<f64>().expect("a number");
+    let u = |s: &str| s.parse::<u64>().expect("an integer");
+    let b = fields();
+    let pbox = vertex_core::geometry::PeriodicBox::new(f(&b[0]), f(&b[1]), f(&b[2])).expect("box");
+    let next = u(&fields()[0]);
+    let nv = u(&fields()[0]);
+    let (mut pos, mut vids) = (Vec::new(), Vec::new());
+    for _ in 0..nv {
+        let l = fields();
+        pos.push(vertex_core::geometry::Vec2::new(f(&l[0]), f(&l[1])));
+        vids.push(u(&l[2]));
+    }
+    let nc = u(&fields()[0]);
+    let (mut cells, mut cids) = (Vec::new(), Vec::new());
+    for _ in 0..nc {
+        let l = fields();
+        cids.push(u(&l[0]));
+        cells.push(l[1..].iter().map(|v| u(v) as u32).collect());
+    }
+    let mut m = Mesh::from_parts(pos, cells, Some(pbox)).expect("MESH_IN mesh");
+    m.set_ids(vids, cids).expect("ids");
+    m.set_next_vertex_id(next).expect("next vertex id");
+    m
 }
 
 /// Total on-CPU and run-queue wait time of this process's threads, in seconds (0 if unknown).
