@@ -46,13 +46,18 @@ fn main() {
     let threads = std::env::var("THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
     let t1_length = if fluid { 0.02 } else { 0.04 };
     let cfg = SimConfig { motility: Field::Uniform(0.01), t1_length, threads: Some(threads), seed: 1, ..SimConfig::default() };
+    // The warm-up simulations live to the end, as their pools' threads do: the CPU time of a
+    // thread that exits during a timed phase would leave the process's sum.
+    let mut warmed = Vec::new();
     let mesh = if fluid && mesh_in.is_none() {
         let melt = std::env::var("MELT").ok().and_then(|s| s.parse().ok()).unwrap_or(4000);
         let hot = SimConfig { motility: Field::Uniform(0.05), seed: 2, ..cfg.clone() };
         let mut sim = Simulation::new(mesh, model, hot).expect("sim");
         sim.run_steps(melt).expect("melt");
         per_step("melt (M = 0.05)", &sim, None);
-        sim.mesh().clone()
+        let mesh = sim.mesh().clone();
+        warmed.push(sim);
+        mesh
     } else {
         mesh
     };
@@ -64,7 +69,9 @@ fn main() {
         if fluid {
             per_step("warm-up (M = 0.01)", &sim, None);
         }
-        sim.mesh().clone()
+        let mesh = sim.mesh().clone();
+        warmed.push(sim);
+        mesh
     };
     if let Ok(path) = std::env::var("MESH_OUT") {
         write_mesh(&disordered, &path);
