@@ -23,8 +23,9 @@
 //! Besides the wall rate it reports the rate per CPU-second of the process's threads (from
 //! `/proc/self/task/*/schedstat`, Linux), and the time they waited for a CPU: on a shared
 //! machine the CPU-time rate is the steadier number, and the wait says how much the wall
-//! rate lost to other processes. The timed steps run inside `timed` (not inlined), so that
-//! `valgrind --tool=callgrind --toggle-collect='profile_step::timed'` counts them alone.
+//! rate lost to other processes. The timed steps run inside `timed` (not inlined): with
+//! `valgrind --tool=callgrind --dump-before=profile_step::timed --dump-after=profile_step::timed`
+//! the second dump (`callgrind.out.<pid>.2`) counts them alone, on all threads.
 use std::time::Instant;
 use vertex_core::{
     mesh::Mesh,
