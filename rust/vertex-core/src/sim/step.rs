@@ -186,14 +186,13 @@ impl Simulation {
         // retaken in halves (the positions before it are also the fold guard's).
         let (counters, n_events) = (self.counters, self.events.len());
         self.undo = Some(MoveUndo::new(std::mem::take(&mut self.kernel.trial)));
-        let near_before = self.cfg.t1_crossing.then(|| self.near_cells.clone());
-        if let Some(start_cells) = &near_before {
+        if self.cfg.t1_crossing {
             self.crossing = Some(CrossingMove {
                 key: StepKey::new(self.cfg.seed, self.step, Stream::T1Crossing),
                 node: (u64::from(iv.level) << 40) | iv.index,
                 h: iv.length(),
                 box_before,
-                start_cells: start_cells.clone(),
+                start_cells: self.near_cells.clone(),
             });
         }
         let settled = self.settle(space, scan);
@@ -208,10 +207,8 @@ impl Simulation {
                 Ok(())
             }
             Err(e) => {
+                // (The kernel is rebuilt, so the next move's full scan finds the near cells again.)
                 self.undo_move(undo, box_before, counters, n_events);
-                if let Some(near) = near_before {
-                    self.near_cells = near; // those of the positions before the move, now back
-                }
                 Err(e)
             }
         }
