@@ -115,6 +115,17 @@ def test_rounding_is_reproducible():
     np.testing.assert_array_equal(a.t1, b.t1)
 
 
+def test_rounding_is_the_same_on_worker_processes():
+    """The members run as tasks seeded by their motility index and seed: two worker processes
+    give the bitwise-same result (circularity, T1 counts, run logs, snapshots) as in process."""
+    kw = {"motilities": (0.01, 0.02), "n_cells": 12, "duration": 5.0, "interval": 2.5, "members": 2}
+    one, two = explant.rounding(**kw), explant.rounding(workers=2, **kw)
+    assert json.dumps(one.to_dict()) == json.dumps(two.to_dict())
+    np.testing.assert_array_equal(one.circularity, two.circularity)
+    np.testing.assert_array_equal(one.t1, two.t1)
+    assert [s.vertices.tobytes() for s in one.snapshots] == [s.vertices.tobytes() for s in two.snapshots]
+
+
 def test_overlap_decays_faster_at_higher_motility(bulk):
     o = explant.overlap(recording=bulk)
     assert o.motility.tolist() == [0.004, 0.03]

@@ -29,7 +29,7 @@ from activevertex.protocols._base import (
     whole_steps,
 )
 from activevertex.protocols._registry import protocol
-from activevertex.protocols._runner import RecordedRun
+from activevertex.protocols._runner import RecordedRun, run_members
 from activevertex.protocols.explant import _SCALES, T1_LENGTH, _model
 from activevertex.tissue import Tissue
 from activevertex.tracking import CentroidTracker
@@ -66,6 +66,36 @@ class BulkRecording(Result):
 
 
 
+def _bulk_member(*, i: int, m: float, seed: int, n_cells: int, model: Model, age_time: float, dt: float,
+                 n_samples: int, every: int, n_frames: int, per_s: int, sim_kwargs: dict[str, Any],
+                 retries: int) -> dict[str, Any]:
+    """Member ``seed`` at motility ``i`` of :func:`record_bulk` (a task: module level, picklable
+    arguments): its box area, run log and, unless it stopped while ageing (then ``None``), the
+    centres per frame, :math:`\\sigma_{xy}` per sample (NaN after a stop) and its T1 count."""
+    tissue = Tissue.voronoi(n_cells, periodic=True, seed=seed)
+    assert tissue.box is not None  # a periodic box
+    box = np.array(tissue.box[:2])
+    area = float(box[0] * box[1])
+    run = RecordedRun(tissue, model, m, seed=3000 + 97 * i + seed, retries=retries, label=m, **sim_kwargs)
+    if age_time > 0 and run.advance(whole_steps(age_time, dt, "age_time")) is None:
+        return {"area": area, "log": run.log.to_dict(), "P": None, "S": None, "t1": None}
+    P = np.full((n_frames, n_cells, 2), np.nan)
+    S = np.full(n_samples, np.nan)
+    tracker = CentroidTracker(run.tissue, ids=tissue.cell_ids)
+    P[0] = tracker.pos
+    t1_start = run.t1_count
+    bar = _progress.bar(n_samples, f"bulk M={m:g}", unit="sample")
+    for k in range(n_samples):
+        bar.update()
+        if run.advance(per_s) is None:
+            break
+        t = run.tissue
+        S[k] = model.stress(t)[0, 1]
+        if (k + 1) % every == 0:
+            P[(k + 1) // every] = tracker.update(t)
+    return {"area": area, "log": run.log.to_dict(), "P": P, "S": S, "t1": run.t1_count - t1_start}
+
+
 @protocol(figure="fig1", policy="rewind")
 def record_bulk(
     scale: str = "quick",
@@ -84,11 +114,13 @@ def record_bulk(
     t2_area: float = 0.05,
     retries: int = 20,
     threads: int | None = 1,
+    workers: int | None = None,
     **deprecated: Any,
 ) -> BulkRecording:
     """Run periodic Voronoi tissues (square box, ``n_cells`` unit cells) at each motility:
     ``age_time`` unrecorded, then ``duration`` with stress every ``stress_interval`` and
-    centres every ``frame_interval``."""
+    centres every ``frame_interval``. ``workers``: worker processes for the members (one task
+    per motility and member); the result does not depend on it."""
     if deprecated:
         old = old_keywords(deprecated, {'seeds': 'members', 'max_rewinds': 'retries', 'equilibrate': 'age_time'}, "record_bulk")
         age_time = old.get("age_time", age_time)
@@ -121,40 +153,20 @@ def record_bulk(
     positions, stresses, runs = [], [], []
     t1 = np.zeros((len(mot), len(seeds_)))
     area = math.nan
-    for i, m in enumerate(mot):
+    tasks = [{"i": i, "m": float(m), "seed": sd, "n_cells": int(s["n_cells"]), "model": model,
+              "age_time": s["age_time"], "dt": dt, "n_samples": n_samples, "every": every, "n_frames": n_frames,
+              "per_s": per_s, "sim_kwargs": kwargs, "retries": retries} for i, m in enumerate(mot) for sd in seeds_]
+    done = iter(run_members(_bulk_member, tasks, workers, "periodic bulk"))
+    for i in range(len(mot)):
         P = np.full((len(seeds_), n_frames, int(s["n_cells"]), 2), np.nan)
         S = np.full((len(seeds_), n_samples), np.nan)
-        for j, seed in enumerate(seeds_):
-            tissue = Tissue.voronoi(int(s["n_cells"]), periodic=True, seed=seed)
-            assert tissue.box is not None  # a periodic box
-            box = np.array(tissue.box[:2])
-            area = float(box[0] * box[1])
-            run = RecordedRun(
-                tissue,
-                model,
-                float(m),
-                seed=3000 + 97 * i + seed,
-                retries=retries,
-                label=float(m),
-                **kwargs,
-            )
-            if s["age_time"] > 0 and run.advance(whole_steps(s["age_time"], dt, "age_time")) is None:
-                runs.append(run.log.to_dict())
+        for j in range(len(seeds_)):
+            r = next(done)
+            area = r["area"]
+            runs.append(r["log"])
+            if r["P"] is None:  # stopped while ageing
                 continue
-            tracker = CentroidTracker(run.tissue, ids=tissue.cell_ids)
-            P[j, 0] = tracker.pos
-            t1_start = run.t1_count
-            bar = _progress.bar(n_samples, f"bulk M={m:g}", unit="sample")
-            for k in range(n_samples):
-                bar.update()
-                if run.advance(per_s) is None:
-                    break
-                t = run.tissue
-                S[j, k] = model.stress(t)[0, 1]
-                if (k + 1) % every == 0:
-                    P[j, (k + 1) // every] = tracker.update(t)
-            t1[i, j] = run.t1_count - t1_start
-            runs.append(run.log.to_dict())
+            P[j], S[j], t1[i, j] = r["P"], r["S"], r["t1"]
         positions.append(P)
         stresses.append(S)
     params = {

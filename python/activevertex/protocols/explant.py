@@ -62,7 +62,7 @@ from activevertex.protocols._base import (
     whole_steps,
 )
 from activevertex.protocols._registry import protocol
-from activevertex.protocols._runner import RecordedRun
+from activevertex.protocols._runner import RecordedRun, run_members
 from activevertex.tissue import Tissue
 
 __all__ = [
@@ -259,6 +259,42 @@ class BulgingResult(Result):
         return ax
 
 
+def _bulging_member(*, k: int, seed: int, n_cells: int, aspect: float, stretch: float, m0: float,
+                    decay_length: float | None, model: Model, times: np.ndarray, per: int,
+                    sim_kwargs: dict[str, Any], retries: int) -> dict[str, Any]:
+    """Member ``k`` of :func:`bulging` (a task: module level, picklable arguments): length, end
+    widths and rotation angle per frame, the final ratios, the run log and, for ``k == 0``, the
+    end motilities and the snapshots."""
+    tissue = explant_tissue(n_cells, aspect, seed=seed, stretch=stretch)
+    v = tissue.vertices
+    x0, length0 = float(v[:, 0].min()), float(np.ptp(v[:, 0]))
+    ell = 0.25 * length0 if decay_length is None else float(decay_length)
+    gradient = ExponentialGradient(m0=m0, length=ell, origin=(x0, float(v[:, 1].mean())), direction=(1.0, 0.0))
+    run, pos, _, _ = _run_explant(tissue, model, gradient, 1000 + seed, times, per, "gradient", sim_kwargs, retries)
+    first = None
+    if k == 0:
+        m = run.motilities_of(tissue)
+        first = (float(m.max()), float(m.min()), [Snapshot(0.0, tissue.vertices, tissue.cells, m), Snapshot.of(run)])
+    # Measure in the explant's own frame: undo its rigid rotation and translation
+    # (best fit to the initial centres), so that x stays the posterior→anterior axis.
+    ext: list[analysis.TissueExtent | None] = []
+    ang: list[float] = []
+    for p in pos:
+        if not np.isfinite(p).any():
+            ext.append(None)
+            ang.append(np.nan)
+            continue
+        rot = analysis.rigid_rotation(pos[0], p)
+        ext.append(analysis.tissue_extent(rot.remove(p)))
+        ang.append(rot.angle)
+    L = [e.length if e else np.nan for e in ext]
+    Wp = [e.width_low if e else np.nan for e in ext]
+    Wa = [e.width_high if e else np.nan for e in ext]
+    last = max(i for i, e in enumerate(ext) if e is not None)
+    return {"L": L, "Wp": Wp, "Wa": Wa, "angles": ang, "ratio_l": L[last] / L[0], "ratio_w": Wp[last] / Wa[last],
+            "log": run.log.to_dict(), "first": first}
+
+
 @protocol(figure="fig1", policy="rewind")
 def bulging(
     scale: str = "quick",
@@ -278,13 +314,15 @@ def bulging(
     t2_area: float = 0.05,
     retries: int = 20,
     threads: int | None = 1,
+    workers: int | None = None,
     **deprecated: Any,
 ) -> BulgingResult:
     """Rectangular explant with motility ``m0 exp(−(x − x_posterior)/decay_length)``.
 
     The explant starts stretched by ``stretch`` (it first contracts). ``decay_length``
     defaults to a quarter of the initial length. Length and end widths are measured on cell centres
-    every ``interval``. See the module docstring for the parameter choices.
+    every ``interval``. See the module docstring for the parameter choices. ``workers``: worker
+    processes for the members (one task per member); the result does not depend on it.
     """
     if deprecated:
         old = old_keywords(deprecated, {'seeds': 'members', 'max_rewinds': 'retries'}, "bulging")
@@ -301,41 +339,19 @@ def bulging(
     L, Wp, Wa, ratios_l, ratios_w, runs, snaps, angles = [], [], [], [], [], [], [], []
     m_post = m_ant = math.nan
     seeds_ = member_seeds(s["members"], seed)
-    for k, seed in enumerate(seeds_):  # noqa: B020  (seed: the base, then each member's)
-        tissue = explant_tissue(s["n_cells"], s["aspect"], seed=seed, stretch=stretch)
-        v = tissue.vertices
-        x0, length0 = float(v[:, 0].min()), float(np.ptp(v[:, 0]))
-        ell = 0.25 * length0 if decay_length is None else float(decay_length)
-        gradient = ExponentialGradient(
-            m0=m0, length=ell, origin=(x0, float(v[:, 1].mean())), direction=(1.0, 0.0)
-        )
-        run, pos, _, _ = _run_explant(
-            tissue, model, gradient, 1000 + seed, times, per, "gradient", kwargs, retries
-        )
+    tasks = [{"k": k, "seed": sd, "n_cells": s["n_cells"], "aspect": s["aspect"], "stretch": stretch, "m0": m0,
+              "decay_length": decay_length, "model": model, "times": times, "per": per, "sim_kwargs": kwargs,
+              "retries": retries} for k, sd in enumerate(seeds_)]
+    for k, r in enumerate(run_members(_bulging_member, tasks, workers, "bulging")):
         if k == 0:
-            m = run.motilities_of(tissue)
-            m_post, m_ant = float(m.max()), float(m.min())
-            snaps = [Snapshot(0.0, tissue.vertices, tissue.cells, m), Snapshot.of(run)]
-        # Measure in the explant's own frame: undo its rigid rotation and translation
-        # (best fit to the initial centres), so that x stays the posterior→anterior axis.
-        ext: list[analysis.TissueExtent | None] = []
-        ang: list[float] = []
-        for p in pos:
-            if not np.isfinite(p).any():
-                ext.append(None)
-                ang.append(np.nan)
-                continue
-            rot = analysis.rigid_rotation(pos[0], p)
-            ext.append(analysis.tissue_extent(rot.remove(p)))
-            ang.append(rot.angle)
-        angles.append(ang)
-        L.append([e.length if e else np.nan for e in ext])
-        Wp.append([e.width_low if e else np.nan for e in ext])
-        Wa.append([e.width_high if e else np.nan for e in ext])
-        last = max(i for i, e in enumerate(ext) if e is not None)
-        ratios_l.append(L[-1][last] / L[-1][0])
-        ratios_w.append(Wp[-1][last] / Wa[-1][last])
-        runs.append(run.log.to_dict())
+            m_post, m_ant, snaps = r["first"]
+        angles.append(r["angles"])
+        L.append(r["L"])
+        Wp.append(r["Wp"])
+        Wa.append(r["Wa"])
+        ratios_l.append(r["ratio_l"])
+        ratios_w.append(r["ratio_w"])
+        runs.append(r["log"])
     lm, le = mean_err(np.array(L))
     pm, pe = mean_err(np.array(Wp))
     am, ae = mean_err(np.array(Wa))
@@ -483,6 +499,21 @@ class RoundingResult(Result):
         )
 
 
+def _rounding_member(*, i: int, m: float, seed: int, n_cells: int, aspect: float, stretch: float, model: Model,
+                     times: np.ndarray, per: int, sim_kwargs: dict[str, Any], retries: int,
+                     snapshot: bool) -> dict[str, Any]:
+    """Member ``seed`` at motility ``i`` of :func:`rounding` (a task: module level, picklable
+    arguments): hull circularity, cumulative T1 count and cell count per frame (NaN after a
+    stop), the run log and, if ``snapshot``, the final snapshot."""
+    tissue = explant_tissue(n_cells, aspect, seed=seed, stretch=stretch)
+    run, pos, nc, t1_ = _run_explant(tissue, model, m, 2000 + 97 * i + seed, times, per, m, sim_kwargs, retries)
+    ok = np.isfinite(nc)
+    circ = np.full(len(times), np.nan)
+    circ[ok] = analysis.hull_circularity(pos[ok])
+    return {"circularity": circ, "t1": t1_, "n_cells": nc, "log": run.log.to_dict(),
+            "snapshot": Snapshot.of(run) if snapshot else None}
+
+
 @protocol(figure="fig1", policy="rewind")
 def rounding(
     scale: str = "quick",
@@ -503,6 +534,7 @@ def rounding(
     t2_area: float = 0.05,
     retries: int = 20,
     threads: int | None = 1,
+    workers: int | None = None,
     **deprecated: Any,
 ) -> RoundingResult:
     """Rectangular explants at uniform motilities (default anterior / middle / posterior =
@@ -510,7 +542,8 @@ def rounding(
 
     ``time_to_0_9`` is the first time the ensemble-mean circularity, smoothed by a centred
     running mean over ``smooth`` frames (shape fluctuations of a small explant are large),
-    reaches ``threshold``."""
+    reaches ``threshold``. ``workers``: worker processes for the members (one task per motility
+    and member); the result does not depend on it."""
     if deprecated:
         old = old_keywords(deprecated, {'seeds': 'members', 'max_rewinds': 'retries'}, "rounding")
         members = old.get("members", members)
@@ -531,18 +564,15 @@ def rounding(
     t1 = np.full_like(circ, np.nan)
     ncell = np.full_like(circ, np.nan)
     runs, snaps = [], []
-    for i, m in enumerate(mot):
-        for j, seed in enumerate(seeds_):
-            tissue = explant_tissue(s["n_cells"], s["aspect"], seed=seed, stretch=stretch)
-            run, pos, nc, t1_ = _run_explant(
-                tissue, model, float(m), 2000 + 97 * i + seed, times, per, float(m), kwargs, retries
-            )
-            ok = np.isfinite(nc)
-            circ[i, j, ok] = analysis.hull_circularity(pos[ok])
-            t1[i, j], ncell[i, j] = t1_, nc
-            runs.append(run.log.to_dict())
-            if j == 0:
-                snaps.append(Snapshot.of(run))
+    index = [(i, j) for i in range(len(mot)) for j in range(len(seeds_))]
+    tasks = [{"i": i, "m": float(mot[i]), "seed": seeds_[j], "n_cells": s["n_cells"], "aspect": s["aspect"],
+              "stretch": stretch, "model": model, "times": times, "per": per, "sim_kwargs": kwargs,
+              "retries": retries, "snapshot": j == 0} for i, j in index]
+    for (i, j), r in zip(index, run_members(_rounding_member, tasks, workers, "rounding")):
+        circ[i, j], t1[i, j], ncell[i, j] = r["circularity"], r["t1"], r["n_cells"]
+        runs.append(r["log"])
+        if j == 0:
+            snaps.append(r["snapshot"])
     cm, ce = mean_err(circ, axis=1)
     t1m, t1e = mean_err(t1, axis=1)
     ncm, _ = mean_err(ncell, axis=1)
@@ -618,7 +648,7 @@ def t1_counts(
 ) -> T1CountResult:
     """Cumulative T1 counts of free explants at uniform motilities. Pass the result of
     :func:`rounding` to reuse its runs; otherwise :func:`rounding` is run with
-    ``rounding_kwargs``."""
+    ``rounding_kwargs`` (``workers`` among them)."""
     r = rounding_result if rounding_result is not None else rounding(scale, **rounding_kwargs)
     return r.t1_counts()
 

@@ -151,7 +151,7 @@ from activevertex.model import Model
 from activevertex.motility import Hotspots, evaluate
 from activevertex.protocols._base import Config, Result, Snapshot, member_seeds
 from activevertex.protocols._registry import protocol
-from activevertex.protocols._runner import RecordedRun
+from activevertex.protocols._runner import RecordedRun, run_members
 from activevertex.protocols.explant import EXPLANT_MODEL, T1_LENGTH
 from activevertex.tissue import Tissue
 
@@ -359,6 +359,65 @@ class LimbBudResult(Result):
         return pc
 
 
+def _limb_member(*, kind: str, fld: Hotspots, seed: int, sheet: Tissue, model: Model, retries: int,
+                 clamped: list[int], sim_kwargs: dict[str, Any], n_frames: int, profile: _Profiler, per: int,
+                 sub: int, total: int, convergence: float, ref: dict[int, np.ndarray], xc: float,
+                 snapshots: bool) -> tuple[dict[str, Any], np.ndarray, list[Snapshot]]:
+    """One run of :func:`limb_bud` (``kind``: with hotspots or the control; a task: module
+    level, picklable arguments): its log, the free-edge height per frame (NaN after a stop)
+    and, if ``snapshots``, snapshots at the start, the middle and the end."""
+    frame = sim_kwargs["frame"]
+    clamped_set = frozenset(clamped)
+    run = _ClampedRun(sheet, model, fld, seed, retries=retries, clamped=clamped, label=kind, **sim_kwargs)
+    H = np.full((n_frames + 1, len(profile.edges) - 1), np.nan)
+    H[0] = profile(sheet)
+    snaps: list[Snapshot] = []
+
+    def snap():
+        t = run.tissue
+        m = run.motilities_of(t) if frame == "material" else evaluate(fld, t.centroids())
+        return Snapshot(run.time, t.vertices, t.cells, m)
+
+    if snapshots:
+        snaps.append(snap())
+    step = 0
+    bar = _progress.bar(n_frames, f"limb {kind} seed {seed}", unit="frame")
+    for k in range(1, n_frames + 1):
+        done = 0
+        ok = True
+        while done < per:
+            n = min(sub, per - done)
+            if convergence > 0:
+                eps = convergence * (step + done) / total
+                t = run.tissue
+                pos = t.vertices
+                for j, i in enumerate(t.vertex_ids):
+                    r = ref.get(int(i))
+                    if r is not None and int(i) in clamped_set:
+                        pos[j, 0] = xc + (r[0] - xc) * (1 - eps)
+                try:
+                    run.sim.set_positions(pos)
+                except ValueError as err:  # the moved frame made a cell cross itself: stop, keep the record
+                    run.log.stopped_at, run.log.message = run.time, f"convergence step: {err}"
+                    ok = False
+                    break
+            if run.advance(n) is None:
+                ok = False
+                break
+            done += n
+        if not ok:
+            break
+        step += per
+        H[k] = profile(run.tissue)
+        bar.update()
+        if snapshots and k == n_frames // 2:
+            snaps.append(snap())
+    bar.close()
+    if snapshots:
+        snaps.append(snap())
+    return run.log.to_dict(), H, snaps
+
+
 # ------------------------------------------------------------------------------------------
 # protocol
 # ------------------------------------------------------------------------------------------
@@ -403,15 +462,17 @@ class LimbBudConfig(Config):
 
 
 @protocol(figure="fig4", policy="rewind")
-def limb_bud(scale: str = "quick", *, config: LimbBudConfig | None = None, **settings: Any) -> LimbBudResult:
+def limb_bud(scale: str = "quick", *, config: LimbBudConfig | None = None, workers: int | None = None,
+             **settings: Any) -> LimbBudResult:
     """Compressed, one-axis-constrained sheet with ``n_hotspots`` Gaussian motility hotspots
     near its free edge, and the control without them (see the module docstring).
 
     ``scale="quick"``: 24 × 8 honeycomb, 400 time units, 2 members (about 25 s for the four
     runs on one core); ``"paper"``: 40 × 12, 1500, 3 members. Any setting can be overridden, by
-    keyword or in ``config`` (a :class:`LimbBudConfig`; keywords override it)."""
+    keyword or in ``config`` (a :class:`LimbBudConfig`; keywords override it). ``workers``:
+    worker processes for the runs (one task per member and field); the result does not depend on it."""
     cfg = LimbBudConfig.merged(config, settings, "limb_bud")
-    return _limb_bud(scale, **{f.name: getattr(cfg, f.name) for f in fields(cfg)})
+    return _limb_bud(scale, workers=workers, **{f.name: getattr(cfg, f.name) for f in fields(cfg)})
 
 
 def _limb_bud(
@@ -443,6 +504,7 @@ def _limb_bud(
     t2_area: float = 0.05,
     retries: int = 20,
     threads: int | None = 1,
+    workers: int | None = None,
 ) -> LimbBudResult:
     """:func:`limb_bud` with every setting given."""
     if scale not in _SCALES:
@@ -518,71 +580,21 @@ def _limb_bud(
     ref = dict(zip((int(i) for i in ids0), v))
     xc = 0.5 * (float(v[:, 0].min()) + float(v[:, 0].max()))
     sub = max(1, per // 4) if convergence > 0 else per  # frame cut in 4 for a smooth convergence
-    clamped_set = frozenset(clamped)
-
-    def run_one(kind: str, seed: int, snapshots: bool):
-        fld = fields_[kind]
-        run = _ClampedRun(sheet, model, fld, seed, retries=retries, clamped=clamped,
-                          label=kind, **kwargs)
-        H = np.full((n_frames + 1, n_bins), np.nan)
-        H[0] = profile(sheet)
-        snaps = []
-
-        def snap():
-            t = run.tissue
-            m = run.motilities_of(t) if frame == "material" else evaluate(fld, t.centroids())
-            return Snapshot(run.time, t.vertices, t.cells, m)
-
-        if snapshots:
-            snaps.append(snap())
-        step = 0
-        bar = _progress.bar(n_frames, f"limb {kind} seed {seed}", unit="frame")
-        for k in range(1, n_frames + 1):
-            done = 0
-            ok = True
-            while done < per:
-                n = min(sub, per - done)
-                if convergence > 0:
-                    eps = convergence * (step + done) / total
-                    t = run.tissue
-                    pos = t.vertices
-                    for j, i in enumerate(t.vertex_ids):
-                        r = ref.get(int(i))
-                        if r is not None and int(i) in clamped_set:
-                            pos[j, 0] = xc + (r[0] - xc) * (1 - eps)
-                    try:
-                        run.sim.set_positions(pos)
-                    except ValueError as err:  # the moved frame made a cell cross itself: stop, keep the record
-                        run.log.stopped_at, run.log.message = run.time, f"convergence step: {err}"
-                        ok = False
-                        break
-                if run.advance(n) is None:
-                    ok = False
-                    break
-                done += n
-            if not ok:
-                break
-            step += per
-            H[k] = profile(run.tissue)
-            bar.update()
-            if snapshots and k == n_frames // 2:
-                snaps.append(snap())
-        bar.close()
-        if snapshots:
-            snaps.append(snap())
-        return run, H, snaps
-
     times = np.arange(n_frames + 1) * per * dt
     A, Ac, Hh, Hc, Pk, Pkc = [], [], [], [], [], []
     n_hot, n_ctl, n_at, proms, roughs, runs = [], [], [], [], [], []
     snaps: list[Snapshot] = []
     first_prof = first_prof_c = np.empty(0)
     peaks0 = peaks0c = np.empty(0)
-    for j, seed in enumerate(seeds_):
-        noise_seed = 4000 + seed
-        r_h, H_h, sn = run_one("hotspots", noise_seed, j == 0)
-        r_c, H_c, snc = run_one("control", noise_seed, j == 0)
-        runs += [r_h.log.to_dict(), r_c.log.to_dict()]
+    common = {"sheet": sheet, "model": model, "retries": retries, "clamped": clamped, "sim_kwargs": kwargs,
+              "n_frames": n_frames, "profile": profile, "per": per, "sub": sub, "total": total,
+              "convergence": convergence, "ref": ref, "xc": xc}
+    tasks = [dict(common, kind=kind, fld=fields_[kind], seed=4000 + sd, snapshots=j == 0)
+             for j, sd in enumerate(seeds_) for kind in ("hotspots", "control")]
+    done = run_members(_limb_member, tasks, workers, "limb bud")
+    for j in range(len(seeds_)):
+        (log_h, H_h, sn), (log_c, H_c, snc) = done[2 * j], done[2 * j + 1]
+        runs += [log_h, log_c]
         A.append(_amplitudes(xm, H_h, centres_x, sigma))
         Ac.append(_amplitudes(xm, H_c, centres_x, sigma))
         Hh.append(H_h)

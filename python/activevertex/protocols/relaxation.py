@@ -9,7 +9,6 @@ from typing import Any
 
 import numpy as np
 
-from activevertex import _progress
 from activevertex._checks import positive
 from activevertex.analysis import (
     StressRelaxationFit,
@@ -21,7 +20,7 @@ from activevertex.analysis import (
 from activevertex.model import Model
 from activevertex.protocols._base import Result, derive_seed, new_axes, old_keywords, ramp
 from activevertex.protocols._registry import protocol
-from activevertex.protocols._runner import rerun
+from activevertex.protocols._runner import rerun, run_members
 from activevertex.protocols.shear import (
     GEOMETRIES,
     ShearApparatus,
@@ -169,6 +168,41 @@ class StressRelaxation(Result):
 
     _SKIP = ("member_stress",)
 
+def _record(sim: Simulation, rig: ShearApparatus, start: int, steps: np.ndarray) -> np.ndarray:
+    """The stress at ``start + steps``. The engine holds the strain every step; Python only
+    samples between chunks."""
+    rec = np.empty(steps.size)
+    for j, s in enumerate(steps):
+        ahead = int(start + s) - sim.step
+        if ahead > 0:
+            sim.run_steps(ahead)
+        rec[j] = rig.stress(sim)
+    return rec
+
+
+def _relaxation_member(*, i: int, k: int, m: float, tissue: Tissue, geometry: str, model: Model,
+                       clamp_depth: float, bulk_fraction: float, age_time: float, dt: float, t1_length: float,
+                       threads: int | None, signs: tuple[float, ...], strain: float, steps: np.ndarray, seed: int,
+                       retries: int) -> tuple[np.ndarray, float, int]:
+    """Member ``k`` of motility ``i`` of :func:`stress_relaxation` (a task: module level,
+    picklable arguments): its stress curve, T1 rate and failures (the ``"rerun"`` policy);
+    the seeds depend on ``(i, k)``, not on where it runs."""
+
+    def one(noise_seed: int) -> tuple[np.ndarray, float]:
+        rig = ShearApparatus(tissue, geometry, model, clamp_depth, bulk_fraction)
+        aged = rig.aged(tissue, m, noise_seed, age_time, dt, t1_length, threads)
+        out, t1c = [], 0
+        for sgn in signs:
+            sim = rig.simulation(aged, m, derive_seed(noise_seed, 3), dt, t1_length, threads)
+            n0 = sim.t1_count
+            out.append(sgn * _record(sim, rig, rig.impose_step(sim, sgn * strain), steps))
+            t1c += sim.t1_count - n0
+        return np.mean(out, axis=0), t1c / len(signs) / max(tissue.n_cells, 1) / (steps[-1] * dt)
+
+    (curve, rate), failures = rerun(one, derive_seed(seed, 13, i, k), retries)
+    return curve, rate, failures
+
+
 @protocol(figure="fig2", policy="rerun")
 def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0.1, duration: float = 300.0,
                       geometry: str = "lees_edwards", n_cells: int = 100, aspect: float | None = None,
@@ -178,7 +212,7 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
                       fit_model: str = "two_phase", late_window: float = 0.2,
                       clamp_depth: float = 1.0, bulk_fraction: float = 0.5, seed: int = 0,
                       threads: int | None = 1, retries: int = 2, tissues: Sequence[Tissue] | None = None,
-                      **deprecated: Any) -> StressRelaxation:
+                      workers: int | None = None, **deprecated: Any) -> StressRelaxation:
     r"""Step shear and relaxation of the bulk shear stress (the study's Fig. 2a–c).
 
     For each motility and member: a prepared tissue (:func:`prepare_tissue`, one per member,
@@ -264,6 +298,9 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
     tissues : sequence of Tissue, optional
         Prepared tissues to use instead of :func:`prepare_tissue` (one per member; at least
         ``max(members)``).
+    workers : int, optional
+        Worker processes for the members (one task per motility and member); the result does
+        not depend on it.
 
     Returns
     -------
@@ -306,43 +343,23 @@ def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0
     t = steps * dt
     signs = (1.0, -1.0) if antisymmetric else (1.0,)
 
-    def record(sim: Simulation, rig: ShearApparatus, start: int) -> np.ndarray:
-        # The engine holds the strain every step; Python only samples between chunks.
-        rec = np.empty(steps.size)
-        for j, s in enumerate(steps):
-            ahead = int(start + s) - sim.step
-            if ahead > 0:
-                sim.run_steps(ahead)
-            rec[j] = rig.stress(sim)
-        return rec
-
+    common = {"geometry": geometry, "model": model, "clamp_depth": clamp_depth, "bulk_fraction": bulk_fraction,
+              "age_time": age_time, "dt": dt, "t1_length": t1_length, "threads": threads, "signs": signs,
+              "strain": strain, "steps": steps, "seed": seed, "retries": retries}
+    index = [(i, k) for i in range(mot.size) for k in range(nmem[i])]
+    tasks = [dict(common, i=i, k=k, m=float(mot[i]), tissue=tissues[k]) for i, k in index]
+    done = dict(zip(index, run_members(_relaxation_member, tasks, workers, "stress relaxation")))
     curves, t1 = [], []
     failures = 0
-    bar = _progress.bar(sum(nmem), "stress relaxation", unit="run")
-    for i, m in enumerate(mot):
+    for i in range(mot.size):
         member_curves, t1_m = [], []
         for k in range(nmem[i]):
-            base = tissues[k]
-
-            def one(noise_seed: int, base=base, m=float(m)):
-                rig = ShearApparatus(base, geometry, model, clamp_depth, bulk_fraction)
-                aged = rig.aged(base, m, noise_seed, age_time, dt, t1_length, threads)
-                out, t1c = [], 0
-                for sgn in signs:
-                    sim = rig.simulation(aged, m, derive_seed(noise_seed, 3), dt, t1_length, threads)
-                    n0 = sim.t1_count
-                    out.append(sgn * record(sim, rig, rig.impose_step(sim, sgn * strain)))
-                    t1c += sim.t1_count - n0
-                return np.mean(out, axis=0), t1c / len(signs) / max(base.n_cells, 1) / (steps[-1] * dt)
-
-            (curve, rate), f = rerun(one, derive_seed(seed, 13, i, k), retries)
+            curve, rate, f = done[i, k]
             failures += f
             member_curves.append(curve)
             t1_m.append(rate)
-            bar.update()
         curves.append(np.array(member_curves))
         t1.append(float(np.mean(t1_m)))
-    bar.close()
 
     late = t >= t[-1] * (1.0 - late_window)
     rows = []
