@@ -99,6 +99,10 @@ class _Reported:
         self._state["n"] += float(n)  # a disabled tqdm does not count
         self._rep.report(self._key, dict(self._state, now=time.time()), force=False)
 
+    def set_postfix(self, **kwargs: Any) -> None:
+        """The tqdm bar's ``set_postfix`` (shown only)."""
+        self._bar.set_postfix(**kwargs)
+
     def close(self) -> None:
         self._bar.close()
         if not self._state["done"]:

@@ -75,7 +75,7 @@ from typing import Any
 
 import numpy as np
 
-from activevertex import _files
+from activevertex import _files, _progress
 from activevertex._checks import integer
 from activevertex._executors import EXECUTORS, Pool, resolve, wait_any
 from activevertex._json import jsonable
@@ -438,26 +438,20 @@ def _load(path: Path, member: Member) -> dict[str, Any] | None:
 # ------------------------------------------------------------------------------------------
 
 
-class _Progress:
-    def __init__(self, total: int, initial: int, enabled: bool):
-        self._bar = None
-        if enabled:
-            try:
-                from tqdm.auto import tqdm
-            except ImportError:
-                logger.info("ensemble: install tqdm for a progress bar")
-            else:
-                self._bar = tqdm(total=total, initial=initial, desc="ensemble", unit="member", dynamic_ncols=True)
+def _advance(bar: Any, failed: int) -> None:
+    """One more member done, with the failures so far beside the bar."""
+    if failed:
+        bar.set_postfix(failed=failed, refresh=False)
+    bar.update()
 
-    def update(self, failed: int) -> None:
-        if self._bar is not None:
-            if failed:
-                self._bar.set_postfix(failed=failed, refresh=False)
-            self._bar.update(1)
 
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
+def _progress_bar(total: int, done: int, enabled: bool) -> Any:
+    """The ensemble's bar (``activevertex._progress``: shown if ``enabled``), started at the
+    ``done`` members loaded from their files."""
+    bar = _progress.bar(total, "ensemble", unit="member", enable=enabled)
+    if done:
+        bar.update(done)
+    return bar
 
 
 def _check_picklable(members: Sequence[Member]) -> None:
@@ -505,7 +499,7 @@ def run_ensemble(
     retries : int
         Extra attempts for a member that raises (total attempts ``1 + retries``).
     progress : bool
-        Show a tqdm progress bar (if tqdm is installed).
+        Show a progress bar (tqdm).
 
     Returns
     -------
@@ -568,7 +562,7 @@ def run_ensemble(
     ex, factory, label, limit = resolve(executor, workers)
     pool = Pool(ex, factory)
     logger.info("ensemble: %d members, %d done, running %d on %s", n, n_skipped, len(todo), label)
-    bar = _Progress(n, n_skipped, progress)
+    bar = _progress_bar(n, n_skipped, progress)
     queue = deque((i, 1) for i in todo)
     # members in flight when an owned pool broke: each is re-run alone, so that only the
     # member that kills its worker is charged an attempt
@@ -616,7 +610,7 @@ def run_ensemble(
                     _files.write_text(out / f"{m.key}.json", json.dumps(doc, allow_nan=False))
                     results[i] = result
                     logger.debug("ensemble: member %s done in %.3g s (attempt %d)", m.key, elapsed, attempt)
-                    bar.update(len(failures))
+                    _advance(bar, len(failures))
                 elif attempt <= retries:
                     logger.warning("ensemble: member %s failed (attempt %d of %d), retrying: %s\n%s",
                                    m.key, attempt, retries + 1, payload, tb)
@@ -625,7 +619,7 @@ def run_ensemble(
                     logger.error("ensemble: member %s failed (attempt %d of %d), giving up: %s\n%s",
                                  m.key, attempt, retries + 1, payload, tb)
                     failures[i] = Failure(i, m.key, m.params_json(), payload, tb, attempt)
-                    bar.update(len(failures))
+                    _advance(bar, len(failures))
         cancel = False
     finally:
         for fut in pending:
