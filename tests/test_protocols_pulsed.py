@@ -26,6 +26,25 @@ def test_shapes_and_json(tiny):
     assert set(r.snapshots) == {"0_0", "0_1", "1_0", "1_1"}
 
 
+def test_plots_follow_the_rule(tiny):
+    # Single panels return their Axes, the row of final tissues its Figure (one panel each).
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    for kind in ("motility", "k0", "cycles"):
+        assert isinstance(tiny.plot(kind=kind), Axes)
+    fig = tiny.plot_snapshots()
+    assert isinstance(fig, Figure) and len(fig.axes) == len(tiny.snapshots) > 0
+    with pytest.raises(ValueError, match="plot_snapshots"):
+        tiny.plot(kind="snapshots")
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+
+
 def test_forced_mode_dominates_control_and_accumulates(tiny):
     r = tiny
     # without noise the control only relaxes mechanically; the forced mode grows cycle by cycle

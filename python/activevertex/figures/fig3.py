@@ -135,8 +135,7 @@ def _plot(pf: pulsed.PulsedForcing, rot: pulsed.BulkRotation, ts: dict[str, Any]
     a[1].set_title(r"$\hat u_n$ over the cycles (line: forcing stops)", loc="left", fontsize=9)
     rot.plot(a[2])
     a[2].set_title("bulk rotation of a free tissue", loc="left", fontsize=9)
-    snaps = mid.subplots(1, len(pf.snapshots))
-    pf.plot(snaps, kind="snapshots")
+    pf.plot_snapshots(mid)
     mid.suptitle("c  cells coloured by their x-displacement at the end; per motility: long, then short wavelength",
                  fontsize=9)
     b = bottom.subplots(1, 2)

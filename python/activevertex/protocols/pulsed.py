@@ -236,14 +236,13 @@ class PulsedForcing(Result):
                 "exponent_at_highest_motility_err": self.exponent_err[-1]}
 
     def plot(self, ax: Any = None, kind: str = "motility"):
-        """``kind``: "motility" (permanent û vs M, long wavelength, with the control and the
-        linear fit), "k0" (û vs k0 per motility, log–log), "cycles" (û_n vs time, long and short),
-        "snapshots" (final tissues coloured by x-displacement; needs a row of axes)."""
+        """One panel, returned as its Axes. ``kind``: "motility" (permanent û vs M, long
+        wavelength, with the control and the linear fit), "k0" (û vs k0 per motility, log–log),
+        "cycles" (û_n vs time, long and short). The final tissues: :meth:`plot_snapshots`."""
         import matplotlib.pyplot as plt
 
         if ax is None:
-            _, ax = plt.subplots(1, 6 if kind == "snapshots" else 1,
-                                 figsize=(12, 4) if kind == "snapshots" else (4.5, 3.5))
+            _, ax = plt.subplots(figsize=(4.5, 3.5))
         colours = plt.get_cmap("viridis")(np.linspace(0.1, 0.85, self.motility.size))
         if kind == "motility":
             i = self.long_index
@@ -287,16 +286,20 @@ class PulsedForcing(Result):
             ax.set_xlabel("time")
             ax.set_ylabel(r"$|\hat u_n|$ at cycle ends")
             ax.legend(fontsize=6, ncol=2)
-        elif kind == "snapshots":
-            self._plot_snapshots(np.ravel(ax))
         else:
-            raise ValueError(f"kind must be 'motility', 'k0', 'cycles' or 'snapshots', got {kind!r}")
+            raise ValueError(f"kind must be 'motility', 'k0' or 'cycles' (the tissues: plot_snapshots()), got {kind!r}")
         return ax
 
-    def _plot_snapshots(self, axes: Any) -> None:
+    def plot_snapshots(self, fig: Any = None):
+        """The final tissues, one panel each, coloured by their cells' x-displacement since the
+        forcing started (several panels: returned as the Figure; ``fig`` may be a subfigure)."""
+        import matplotlib.pyplot as plt
         from matplotlib.colors import Normalize
 
         keys = sorted(self.snapshots)
+        if fig is None:
+            fig = plt.figure(figsize=(2 * max(1, len(keys)), 4))
+        axes: Any = np.ravel(fig.subplots(1, len(keys))) if keys else []
         for ax, key in zip(axes, keys):
             s = self.snapshots[key]
             t = Tissue.from_arrays(np.asarray(s["vertices"]), s["cells"], box=tuple(s["box"]))
@@ -309,6 +312,7 @@ class PulsedForcing(Result):
             ax.set_xticks([])
             ax.set_yticks([])
             ax.set_title(s["title"], fontsize=7)
+        return fig
 
 
 def _snapshot(run: dict[str, Any], title: str) -> dict[str, Any]:
