@@ -222,7 +222,10 @@ class Simulation:
         (:meth:`stiffness`): a mode of the Hessian with eigenvalue λ is multiplied by
         :math:`1 - \lambda\, dt / \eta` per Euler step (Heun: :math:`1 - z + z^2/2`,
         :math:`z = \lambda\, dt/\eta`). ``inf`` if the energy has no positive curvature."""
-        top = self.stiffness()
+        return self._step_limit(self.stiffness())
+
+    def _step_limit(self, top: float) -> float:
+        """``2η / top`` (``inf`` unless ``top > 0``)."""
         return 2.0 * self.model.eta / top if top > 0 else math.inf
 
     def _check_step_size(self, before: tuple[int, int, int]) -> None:
@@ -235,7 +238,7 @@ class Simulation:
             return
         if self.integrator != "implicit":
             top, vertex = self._sim.stiffest_mode()
-            limit = 2.0 * self.model.eta / top if top > 0 else math.inf
+            limit = self._step_limit(top)
             if self.dt > limit:
                 err = SimulationDivergedError(
                     f"simulation diverged at step {s1} (time {self._sim.time}): the explicit step is unstable: "

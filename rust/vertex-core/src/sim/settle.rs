@@ -311,28 +311,33 @@ impl Simulation {
             let held = !k.clamped.is_empty() && k.clamped[v as usize];
             if held || k.amp.is_empty() { 0.0 } else { k.amp[v as usize].powi(2) * cm.h }
         };
-        let mut out = Vec::new();
+        // Each edge once, from its lower id to its higher (the draws, midpoints included, are
+        // those of one orientation).
+        let mut edges = Vec::new();
         for &c in &cells {
             let ring = &m.cells()[c as usize];
             let n = ring.len();
             for i in 0..n {
                 let (a, b) = (ring[i], ring[(i + 1) % n]);
                 let (ia, ib) = (ids[a as usize], ids[b as usize]);
-                let e1 = m.delta(a as usize, b as usize);
-                let e0 = before(a, b);
-                let (d0, d1) = (e0.norm() - l, e1.norm() - l);
-                if d1 < 0.0 || (d0 > delta && d1 > delta) {
-                    continue; // short already, or too far at both ends to have crossed
-                }
-                let (lo, hi) = (ia.min(ib), ia.max(ib));
-                let mut rng = cm.key.rng(crossing::edge_key(lo, hi, cm.node));
-                if crossing::crosses(e0, e1, var(a) + var(b), l, &mut rng) {
-                    out.push((lo, hi));
-                }
+                edges.push(if ia < ib { (ia, ib, a, b) } else { (ib, ia, b, a) });
             }
         }
-        out.sort_unstable();
-        out.dedup();
+        edges.sort_unstable();
+        edges.dedup();
+        let mut out = Vec::new();
+        for (lo, hi, a, b) in edges {
+            let e1 = m.delta(a as usize, b as usize);
+            let e0 = before(a, b);
+            let (d0, d1) = (e0.norm() - l, e1.norm() - l);
+            if d1 < 0.0 || (d0 > delta && d1 > delta) {
+                continue; // short already, or too far at both ends to have crossed
+            }
+            let mut rng = cm.key.rng(crossing::edge_key(lo, hi, cm.node));
+            if crossing::crosses(e0, e1, var(a) + var(b), l, &mut rng) {
+                out.push((lo, hi));
+            }
+        }
         out
     }
 }
