@@ -260,8 +260,7 @@ fn crossing_detection_is_thread_independent() {
 /// The crossing detector shrinks the T1 count's dependence on dt: in a 256-cell periodic fluid
 /// (p0 = 3.75, M = 0.01, threshold 0.04), its rate at dt = 2.5e-3 differs from its rate at a
 /// quarter of that step by less than 8 % and by less than half of the end-of-step test's
-/// difference (about −13 %; the detector's is about +5 %: it overshoots at larger steps, see
-/// the time-step page of the docs).
+/// difference (about −13 %; see the time-step page of the docs for the rates against dt).
 #[test]
 fn crossing_detection_shrinks_the_dt_bias_of_the_t1_rate() {
     let model = Model::new(1.0, 1.0, 0.04, -0.3).unwrap();
