@@ -234,6 +234,8 @@ def test_checkpoint_resumes_bitwise(tmp_path):
     resumed.run_steps(1000)
     same_tissue(full.tissue, resumed.tissue)
     assert full.counters == resumed.counters and full.t1_count > 100
+    # The net T1 count continues exactly: the checkpoint keeps the T1s a reversal would pair.
+    assert full.counters["t1_flip_flops"] > 0 and resumed.counters["t1_net"] == full.counters["t1_net"]
     assert resumed.time == full.time
 
 

@@ -27,7 +27,8 @@ Simulation scene (every table but ``[tissue]`` is optional)::
     tau_off = 8.0
 
     [simulation]              # Simulation arguments: dt, integrator, seed, t1_length, t2_area,
-    duration = 100.0          #   threads, frame, t1_reset_factor, t1_crossing, validate; duration (required)
+    duration = 100.0          #   threads, frame, t1_reset_factor, t1_crossing, t1_flip_flop_window,
+                              #   validate; duration (required)
     seed = 1
 
     [recording]               # every: frame interval of the HDF5 trajectory (0: none);
@@ -116,7 +117,8 @@ _KEYS: dict[str, dict[str, tuple[type, ...]]] = {
     "forcing": {k: (int, float) for k in ("f0", "k0", "wavelength", "phase", "tau_on", "tau_off", "t_start")},
     "simulation": {"duration": (int, float), "dt": (int, float), "integrator": (str,), "seed": (int,),
                    "t1_length": (int, float), "t2_area": (int, float), "threads": (int,), "frame": (str,),
-                   "t1_reset_factor": (int, float), "t1_crossing": (bool,), "validate": (bool,), "motility": (int, float)},
+                   "t1_reset_factor": (int, float), "t1_crossing": (bool,),
+                   "t1_flip_flop_window": (int, float), "validate": (bool,), "motility": (int, float)},
     "recording": {"every": (int, float), "checkpoint_every": (int, float)},
     "output": {"dir": (str,), "vtk": (bool,), "movie": (bool,)},
     "protocol": {"name": (str,), "params": (dict,)},
@@ -133,7 +135,8 @@ scene files (TOML; every key checked, an unknown one is an error):
                              direction) | "Hotspots" (centers, amplitudes, sigmas, background)
     [forcing]                f0, k0 or wavelength, phase, tau_on, tau_off, t_start
     [simulation]             duration (required), dt, integrator, seed, t1_length, t2_area,
-                             threads, frame, t1_reset_factor, t1_crossing, validate, motility
+                             threads, frame, t1_reset_factor, t1_crossing,
+                             t1_flip_flop_window, validate, motility
     [recording]              every (trajectory frames; 0: none), checkpoint_every
     [output]                 dir, vtk, movie (needs recording.every > 0)
   protocol scene

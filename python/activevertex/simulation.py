@@ -87,6 +87,11 @@ class Simulation:
         not depend on dt (at the study's step the end-of-step test alone misses about a quarter
         of the T1s of the dt → 0 limit). Needs a material-frame or uniform motility. Default
         False: only edges below the threshold at the end of a step.
+    t1_flip_flop_window : float
+        A T1 reversed by the reverse T1 on the same four cells within this time (time units,
+        default 1.0) is a flip-flop: ``counters["t1_flip_flops"]`` counts such pairs and
+        ``counters["t1_net"] = t1 − 2 · t1_flip_flops`` the T1s that changed neighbours for
+        longer (0: no T1 is paired). See the integrators guide for the choice of window.
     t2_area : float
         Triangular cells smaller than this are removed by T2 (0 disables T2).
     threads : int or None
@@ -113,7 +118,7 @@ class Simulation:
                  integrator: str = "euler", seed: int | None = 0, t1_length: float = 0.04,
                  t2_area: float = 0.05, threads: int | None = None, *, frame: str = "material",
                  t1_reset_factor: float = 1.5, validate: bool = False, implicit_tol: float = 1e-10,
-                 t1_crossing: bool = False) -> None:
+                 t1_crossing: bool = False, t1_flip_flop_window: float = 1.0) -> None:
         if not isinstance(tissue, Tissue):
             raise TypeError(f"tissue must be a Tissue, got {type(tissue).__name__}")
         if not isinstance(model, Model):
@@ -142,6 +147,7 @@ class Simulation:
         if not isinstance(t1_crossing, (bool, np.bool_)):
             raise TypeError(f"t1_crossing must be True or False, got {t1_crossing!r}")
         self.t1_crossing = bool(t1_crossing)
+        self.t1_flip_flop_window = finite("t1_flip_flop_window", t1_flip_flop_window, nonneg=True)
         self.implicit_tol = finite("implicit_tol", implicit_tol, positive=True)
         if not self.implicit_tol < 1:
             raise ValueError(f"implicit_tol must be in (0, 1), got {implicit_tol!r}")
@@ -151,7 +157,8 @@ class Simulation:
             tissue._mesh, model._core, dt=self.dt, eta=model.eta, motility=self.motility.to_core(),
             frame=frame, seed=self.seed, t1_length=self.t1_length, t1_reset_factor=self.t1_reset_factor,
             t2_area=self.t2_area, threads=threads, integrator=integrator, validate=bool(validate),
-            implicit_tol=self.implicit_tol, t1_crossing=self.t1_crossing)
+            implicit_tol=self.implicit_tol, t1_crossing=self.t1_crossing,
+            t1_flip_flop_window=self.t1_flip_flop_window)
         # Settings made after construction, recorded for state() (checkpoints).
         self._validate = bool(validate)
         self._clamped: list[int] = []
@@ -390,7 +397,9 @@ class Simulation:
         Keys: ``initial`` and ``tissue`` (Tissues: at construction, now), ``model`` (Model),
         ``motility`` (field), ``config`` (dt, integrator, implicit_tol, seed, frame, thresholds,
         threads, validate), ``step``, ``counters``, ``next_vertex_id``, ``clamped`` (ids),
-        ``external_forces`` (``(ids, (n, 2) forces)`` or None), ``body_force`` (dict or None).
+        ``external_forces`` (``(ids, (n, 2) forces)`` or None), ``body_force`` (dict or None),
+        ``recent_t1`` (the T1s a reverse T1 would still pair as a flip-flop: rows of step and
+        the lost and gained cell pairs).
         Pending :meth:`take_events` rows are not part of it.
 
         Raises ``ValueError`` while a :meth:`set_shear` protocol is active: its reference state
@@ -410,8 +419,10 @@ class Simulation:
             "config": {"dt": self.dt, "integrator": self.integrator, "seed": self.seed, "frame": self.frame,
                        "t1_length": self.t1_length, "t1_reset_factor": self.t1_reset_factor,
                        "t2_area": self.t2_area, "threads": self.threads, "validate": self._validate,
-                       "implicit_tol": self.implicit_tol, "t1_crossing": self.t1_crossing},
+                       "implicit_tol": self.implicit_tol, "t1_crossing": self.t1_crossing,
+                       "t1_flip_flop_window": self.t1_flip_flop_window},
             "step": self.step, "counters": counters, "next_vertex_id": next_vid,
+            "recent_t1": [list(r) for r in self._sim.recent_t1()],
             "clamped": list(self._clamped),
             "external_forces": None if self._external is None else (list(self._external[0]),
                                                                     self._external[1].copy()),
@@ -430,13 +441,15 @@ class Simulation:
                   integrator=c["integrator"], seed=c["seed"], t1_length=c["t1_length"], t2_area=c["t2_area"],
                   threads=c.get("threads") if threads == "saved" else cast("int | None", threads), frame=c["frame"],
                   t1_reset_factor=c["t1_reset_factor"], validate=bool(c.get("validate", False)),
-                  implicit_tol=float(c.get("implicit_tol", 1e-10)), t1_crossing=bool(c.get("t1_crossing", False)))
+                  implicit_tol=float(c.get("implicit_tol", 1e-10)), t1_crossing=bool(c.get("t1_crossing", False)),
+                  t1_flip_flop_window=float(c.get("t1_flip_flop_window", 1.0)))
         mesh = state["tissue"]._mesh
         vids, cids = mesh.vertex_ids(), mesh.cell_ids()
         if state.get("next_vertex_id") is not None:
             # The counter of new vertex ids (T2) exactly as saved.
             mesh = mesh.with_ids([int(i) for i in vids], [int(i) for i in cids], int(state["next_vertex_id"]))
         sim._sim.restore(mesh, int(state["step"]), {k: int(v) for k, v in state["counters"].items()})
+        sim._sim.set_recent_t1([[int(x) for x in r] for r in state.get("recent_t1", [])])
         present = {int(i) for i in vids}
         if state.get("clamped"):
             sim.clamp([i for i in state["clamped"] if int(i) in present])

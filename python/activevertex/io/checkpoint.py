@@ -83,6 +83,7 @@ def save_checkpoint(sim: Simulation, path: str | os.PathLike[str], *,
         _write_tissue(f.create_group("initial"), s["initial"])
         _write_tissue(f.create_group("tissue"), s["tissue"])
         f.create_dataset("clamped", data=np.asarray(s["clamped"], dtype=np.uint64))
+        f.create_dataset("recent_t1", data=np.asarray(s["recent_t1"], dtype=np.uint64).reshape(-1, 5))
         if s["external_forces"] is not None:
             f.create_dataset("external_forces/ids", data=np.asarray(s["external_forces"][0], dtype=np.uint64))
             f.create_dataset("external_forces/forces", data=s["external_forces"][1])
@@ -113,6 +114,7 @@ def read_checkpoint(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[
                 "tissue": _read_tissue(f["tissue"]),
                 "clamped": [int(i) for i in f["clamped"][()]],
                 "external_forces": None,
+                "recent_t1": [[int(x) for x in r] for r in f["recent_t1"][()]] if "recent_t1" in f else [],
             }
             if "external_forces" in f:
                 state["external_forces"] = ([int(i) for i in f["external_forces/ids"][()]],

@@ -60,7 +60,7 @@ def _model_json(m: Model) -> dict[str, float]:
 def _sim_json(sim: Simulation) -> dict[str, Any]:
     return {"seed": sim.seed, "dt": sim.dt, "integrator": sim.integrator, "frame": sim.frame,
             "t1_length": sim.t1_length, "t1_reset_factor": sim.t1_reset_factor, "t2_area": sim.t2_area,
-            "t1_crossing": sim.t1_crossing}
+            "t1_crossing": sim.t1_crossing, "t1_flip_flop_window": sim.t1_flip_flop_window}
 
 
 def _tissue_from_arrays(vertices: np.ndarray, offsets: np.ndarray, indices: np.ndarray, box: Any,

@@ -242,6 +242,8 @@ impl PyField {
 fn counters_dict(c: Counters) -> HashMap<&'static str, u64> {
     HashMap::from([
         ("t1", c.t1),
+        ("t1_flip_flops", c.t1_flip_flops),
+        ("t1_net", c.t1_net()),
         ("t1_boundary", c.t1_boundary),
         ("t1_rejected", c.t1_rejected),
         ("merges", c.merges),
@@ -263,7 +265,7 @@ struct PySim(sim::Simulation);
 #[pymethods]
 impl PySim {
     #[new]
-    #[pyo3(signature = (mesh, model, *, dt, eta, motility, frame, seed, t1_length, t1_reset_factor, t2_area, threads, integrator, validate, implicit_tol=1e-10, t1_crossing=false))]
+    #[pyo3(signature = (mesh, model, *, dt, eta, motility, frame, seed, t1_length, t1_reset_factor, t2_area, threads, integrator, validate, implicit_tol=1e-10, t1_crossing=false, t1_flip_flop_window=1.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         mesh: &PyMesh,
@@ -281,6 +283,7 @@ impl PySim {
         validate: bool,
         implicit_tol: f64,
         t1_crossing: bool,
+        t1_flip_flop_window: f64,
     ) -> PyResult<Self> {
         let frame = match frame {
             "material" => Frame::Material,
@@ -295,6 +298,7 @@ impl PySim {
             seed,
             t1_length,
             t1_crossing,
+            t1_flip_flop_window,
             t1_reset_factor,
             t2_area,
             threads,
@@ -349,7 +353,7 @@ impl PySim {
             .take_events()
             .into_iter()
             .flat_map(|e| match e {
-                Event::T1 { step, vertices, boundary } => [1, step, vertices.0, vertices.1, u64::from(boundary)],
+                Event::T1 { step, vertices, boundary, .. } => [1, step, vertices.0, vertices.1, u64::from(boundary)],
                 Event::T2 { step, cell, new_vertex } => [2, step, cell, new_vertex, 0],
                 Event::Merge { step, removed, into } => [3, step, removed, into, 1],
                 Event::Detach { step, cell } => [4, step, cell, 0, 1],
@@ -404,6 +408,7 @@ impl PySim {
         let get = |k: &str| counters.get(k).copied().unwrap_or(0);
         let c = Counters {
             t1: get("t1"),
+            t1_flip_flops: get("t1_flip_flops"),
             t1_boundary: get("t1_boundary"),
             t1_rejected: get("t1_rejected"),
             merges: get("merges"),
@@ -417,6 +422,15 @@ impl PySim {
             linear_iterations: get("linear_iterations"),
         };
         self.0.restore(mesh.0.clone(), step, c).map_err(to_py)
+    }
+    /// The T1s a reverse T1 would still pair as a flip-flop: rows (step, lost_a, lost_b,
+    /// gained_a, gained_b) of cell ids (2**64 − 1: the void at a free boundary), sorted.
+    fn recent_t1(&self) -> Vec<[u64; 5]> {
+        self.0.recent_t1().into_iter().map(|(s, l, g)| [s, l[0], l[1], g[0], g[1]]).collect()
+    }
+    /// Replace the record of recent T1s (a restart; rows as `recent_t1` gives them).
+    fn set_recent_t1(&mut self, rows: Vec<[u64; 5]>) {
+        self.0.set_recent_t1(&rows.into_iter().map(|r| (r[0], [r[1], r[2]], [r[3], r[4]])).collect::<Vec<_>>());
     }
 }
 

@@ -65,6 +65,9 @@ pub struct SimConfig {
     /// the T1 rate does not depend on dt; needs a material-frame or uniform motility. `false`:
     /// an edge undergoes T1 only if it is below the threshold at the end of a move.
     pub t1_crossing: bool,
+    /// A T1 reversed on the same four cells within this time is a flip-flop and counts for
+    /// nothing in the net count `Counters::t1_net` (0: no T1 is paired).
+    pub t1_flip_flop_window: f64,
     /// A new T1 edge gets length `t1_reset_factor · t1_length` (> 1: hysteresis).
     pub t1_reset_factor: f64,
     /// Triangles smaller than this undergo T2 (0 disables T2).
@@ -91,6 +94,7 @@ impl Default for SimConfig {
             seed: 0,
             t1_length: 0.02,
             t1_crossing: false,
+            t1_flip_flop_window: 1.0,
             t1_reset_factor: 1.5,
             t2_area: 0.05,
             threads: None,
@@ -109,6 +113,12 @@ impl SimConfig {
         check("eta", self.eta, self.eta > 0.0, "positive")?;
         check("t1_length", self.t1_length, self.t1_length >= 0.0, "≥ 0 (0 disables T1)")?;
         check("t1_reset_factor", self.t1_reset_factor, self.t1_reset_factor > 1.0, "> 1 so a new edge starts longer than the threshold")?;
+        check(
+            "t1_flip_flop_window",
+            self.t1_flip_flop_window,
+            self.t1_flip_flop_window >= 0.0 && self.t1_flip_flop_window.is_finite(),
+            "finite and ≥ 0 (0: no T1 is paired)",
+        )?;
         check("t2_area", self.t2_area, self.t2_area >= 0.0, "≥ 0 (0 disables T2)")?;
         check("implicit_tol", self.implicit_tol, self.implicit_tol > 0.0 && self.implicit_tol < 1.0, "in (0, 1)")?;
         if self.t1_length > 0.0 {
@@ -149,6 +159,11 @@ pub enum Event {
         vertices: (u64, u64),
         /// Whether an end point was on the free boundary.
         boundary: bool,
+        /// The two cells (stable ids, sorted) that shared the edge before it, and lost that
+        /// contact; [`NO_CELL`](super::flip_flops::NO_CELL) for the void at a free boundary.
+        lost: [u64; 2],
+        /// The two cells (likewise) at the edge's ends before, that share it after.
+        gained: [u64; 2],
     },
     /// A 2-fold boundary corner `removed` merged into its neighbour `into` (stable ids).
     Merge {
@@ -182,6 +197,9 @@ pub enum Event {
 pub struct Counters {
     /// T1 transitions applied.
     pub t1: u64,
+    /// Pairs of a T1 and the reverse T1 on the same four cells within
+    /// `t1_flip_flop_window` (see `sim/flip_flops.rs`).
+    pub t1_flip_flops: u64,
     /// Folds whose T1 was refused, resolved by undoing this step's move of the vertices of
     /// the crossing and, if needed, of up to three rings around it (a hard-core guard
     /// against self-intersection).
@@ -209,4 +227,12 @@ pub struct Counters {
     /// Products with the Jacobian in the implicit integrator's linear solves (each: one pass
     /// of the force derivative over the cells and a gather).
     pub linear_iterations: u64,
+}
+
+impl Counters {
+    /// Net T1s: those not undone by a flip-flop, `t1 − 2 · t1_flip_flops`.
+    #[must_use]
+    pub fn t1_net(&self) -> u64 {
+        self.t1.saturating_sub(2 * self.t1_flip_flops)
+    }
 }

@@ -12,12 +12,14 @@
 //! | `integrate` | the vertex update, noise, and each integrator's move | trial positions |
 //! | `step` | the recovery ladder of a step (sub-steps, rejected moves) | the whole state |
 //! | `undo` | what returns a failed move or step to its start | the mesh, counters, events |
+//! | `flip_flops` | the net T1 count: T1s undone within a window, paired | its record, counters |
 //! | `settle` | the topology policy: T1, corner merges, detachment, T2, in id order | the mesh |
 //! | `stability` | the stiffness `λ_max` and the explicit step limit `2η/λ_max` | nothing |
 
 mod config;
 mod crossing;
 mod driving;
+mod flip_flops;
 mod guard;
 mod integrate;
 mod kernel;
@@ -32,6 +34,7 @@ mod undo;
 
 pub use config::{Counters, Event, Integrator, SimConfig};
 pub use driving::{PulsedShearForce, ShearMode, ShearProtocol};
+pub use flip_flops::NO_CELL;
 
 use driving::ShearState;
 use kernel::Kernel;
@@ -84,6 +87,8 @@ pub struct Simulation {
     near_cells: Vec<u32>,
     /// The crossing detector's context during a move's settling, if it is on.
     crossing: Option<crossing::CrossingMove>,
+    /// The T1s of the last `t1_flip_flop_window` not yet undone (the net count's record).
+    recent_t1: flip_flops::RecentT1,
 }
 
 impl Simulation {
@@ -128,6 +133,7 @@ impl Simulation {
             t1_flag: 0.0,
             near_cells: Vec::new(),
             crossing: None,
+            recent_t1: flip_flops::RecentT1::new(),
         };
         sim.compile();
         Ok(sim)
@@ -173,7 +179,8 @@ impl Simulation {
         self.mesh.cell_ids().iter().map(|id| self.cell_motility.get(id).copied().unwrap_or(0.0)).collect()
     }
 
-    /// Restart from a saved state: a mesh with its stable ids, the step and the counters.
+    /// Restart from a saved state: a mesh with its stable ids, the step and the counters (the
+    /// record of recent T1s is cleared; [`Self::set_recent_t1`] gives it back).
     pub fn restore(&mut self, mesh: Mesh, step: u64, counters: Counters) -> Result<()> {
         if mesh.cell_ids().iter().any(|id| !self.cell_motility.contains_key(id)) && self.cfg.frame == Frame::Material {
             return Err(invalid("mesh", "the restored mesh has cells this simulation has no motility for"));
@@ -181,6 +188,7 @@ impl Simulation {
         self.mesh = mesh;
         self.step = step;
         self.counters = counters;
+        self.recent_t1.clear();
         self.compile();
         Ok(())
     }

@@ -12,6 +12,7 @@ use crate::topology::{Rejected, apply_t1_at, apply_t2, detach_cell, merge_corner
 use super::Simulation;
 use super::config::Event;
 use super::crossing;
+use super::flip_flops;
 use super::scan::CellScan;
 use crate::error::Divergence;
 
@@ -105,6 +106,7 @@ impl Simulation {
             })
         } else {
             self.log_topology_at(a, b);
+            let lost = flip_flops::sides(&self.mesh, a, b);
             let new_length = self.cfg.t1_length * self.cfg.t1_reset_factor;
             let attempts: &[(bool, f64)] = if is_fold { &[(false, 1.0), (true, 1.0), (true, 0.5), (true, 0.25)] } else { &[(false, 1.0)] };
             let mut r = Err(Rejected::Geometry);
@@ -119,7 +121,8 @@ impl Simulation {
                 self.touched.extend_from_slice(self.mesh.vertex_cells(b as usize));
                 self.counters.t1 += 1;
                 self.counters.t1_boundary += u64::from(boundary);
-                self.events.push(Event::T1 { step: self.step, vertices: (ia, ib), boundary });
+                let gained = flip_flops::sides(&self.mesh, a, b);
+                self.events.push(Event::T1 { step: self.step, vertices: (ia, ib), boundary, lost, gained });
             })
         };
         // A folded edge of a small triangle cannot flip (the triangle would lose a side): the

@@ -83,6 +83,7 @@ impl Simulation {
             Ok(()) => {
                 self.step_copy = start.mesh.or(self.step_copy.take());
                 self.step += 1;
+                self.count_flip_flops(start.n_events);
                 Ok(())
             }
             Err(e) => {

@@ -291,3 +291,64 @@ fn crossing_detection_shrinks_the_dt_bias_of_the_t1_rate() {
         "bias at 4× the step: crossings {crossing:+.3}, end of step {end_only:+.3}"
     );
 }
+
+/// The net T1 count pairs exactly the reversals within the window: replayed from the events
+/// (each T1's lost and gained cell pairs) by a plain search, the flip-flops are the counter's.
+/// A T1's `gained` cells share an edge after its step and its `lost` cells do not (checked on
+/// the steps with one T1), and a longer window pairs at least as many.
+#[test]
+fn flip_flops_pair_each_t1_with_its_reversal_within_the_window() {
+    let model = Model::new(1.0, 1.0, 0.04, -0.3).unwrap();
+    let mut counts = Vec::new();
+    for window in [0.0, 0.2, 2.0] {
+        let cfg = SimConfig {
+            motility: Field::Uniform(0.01),
+            t1_length: 0.04,
+            t1_crossing: true,
+            t1_flip_flop_window: window,
+            threads: Some(2),
+            seed: 3,
+            ..SimConfig::default()
+        };
+        let mut sim = Simulation::new(Mesh::hexagonal(12, 12, true).unwrap(), model, cfg).unwrap();
+        let mut t1s = Vec::new(); // (step at whose end, lost, gained)
+        for _ in 0..6000 {
+            sim.run_steps(1).unwrap();
+            let step_t1s: Vec<_> = sim
+                .take_events()
+                .into_iter()
+                .filter_map(|e| match e {
+                    Event::T1 { lost, gained, .. } => Some((sim.step(), lost, gained)),
+                    _ => None,
+                })
+                .collect();
+            if let [(_, lost, gained)] = step_t1s[..] {
+                let m = sim.mesh();
+                let share = |p: [u64; 2]| {
+                    let slot = |id| m.cell_ids().iter().position(|&c| c == id).unwrap();
+                    let (a, b) = (&m.cells()[slot(p[0])], &m.cells()[slot(p[1])]);
+                    a.iter().filter(|v| b.contains(v)).count() >= 2
+                };
+                assert!(share(gained) && !share(lost), "{lost:?} → {gained:?}");
+            }
+            t1s.extend(step_t1s);
+        }
+        let mut open: Vec<(u64, [u64; 2], [u64; 2])> = Vec::new();
+        let mut pairs = 0u64;
+        for &(s, lost, gained) in &t1s {
+            open.retain(|&(s0, ..)| (s - s0) as f64 * sim.cfg.dt <= window);
+            if let Some(k) = open.iter().position(|&(_, l, g)| l == gained && g == lost) {
+                open.remove(k);
+                pairs += 1;
+            } else if window > 0.0 {
+                open.push((s, lost, gained));
+            }
+        }
+        let c = sim.counters();
+        assert!(c.t1 > 200, "{c:?}");
+        assert_eq!((c.t1, c.t1_flip_flops), (t1s.len() as u64, pairs));
+        assert_eq!(c.t1_net(), c.t1 - 2 * pairs);
+        counts.push(pairs);
+    }
+    assert!(counts[0] == 0 && counts[1] > 0 && counts[2] >= counts[1], "{counts:?}");
+}
