@@ -3,7 +3,8 @@ scripts' JSON output.
 
 The JSON files a benchmark script writes (``--out``) are kept in ``benchmarks/results/`` under
 the script's name (``features.json``, ``throughput.json``, ``scaling.json``,
-``work_precision.json``, ``stress_test.json``, ``protocol_dt.json``); ``runs.json`` beside them
+``work_precision.json``, ``stress_test.json``, ``protocol_dt.json``, ``t1_reference.json``,
+``flip_flops.json``); ``runs.json`` beside them
 says, for each, the command that wrote it, the date, the commit and the machine. The docs build
 (``docs/conf.py``) calls :func:`write_docs_tables`, which renders one Markdown file per result
 into ``docs/_generated/``; the pages include them. A result that is missing renders as a note
@@ -212,33 +213,65 @@ def _pm(v: float, e: float | None) -> str:
 
 def protocol_dt() -> str:
     d = _load("protocol_dt")
-    if d is None or not d.get("rows"):
+    if d is None or not d.get("observables"):
         return _missing("protocol_dt", "protocol_dt.py")
-    omega = d["rows"][0]["omega"]
-    head = ["dt", "M", "τ_s", "late stress", "T1 rate (per cell, per time)"]
-    head += [f"G′ at ω = {w:.3g}" for w in omega] + [f"G″ at ω = {w:.3g}" for w in omega]
-    head += ["largest \\|z\\| vs the smallest dt"]
-    lines = [f"{d['members']} members per point, the same seeds at each dt; ± is the standard error over members "
-             "(– where the fit gives none).", "",
-             "| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
-    for r in d["rows"]:
-        for i, m in enumerate(d["motility"]):
-            z = r.get("z_vs_smallest_dt", {})
-            zs = [abs(v) for key in ("tau_s", "late_stress") for v in [z.get(key, [math.nan] * (i + 1))[i]]]
-            zs += [abs(v) for key in ("storage", "loss") for v in z.get(key, [[math.nan]] * (i + 1))[i]]
-            finite = [v for v in zs if math.isfinite(v)]
-            cells = [f"{r['dt']:g}", f"{m:g}", _pm(r["tau_s"][i], r["tau_s_err"][i]),
-                     _pm(r["late_stress"][i], r["late_stress_err"][i]), _g(r["t1_rate"][i])]
-            cells += [_pm(r["storage"][i][k], r["storage_err"][i][k]) for k in range(len(omega))]
-            cells += [_pm(r["loss"][i][k], r["loss_err"][i][k]) for k in range(len(omega))]
-            cells.append(_g(max(finite), 2) if finite else "–")
-            lines.append("| " + " | ".join(cells) + " |")
+    factors = d["factors"]
+    head = ["protocol", "observable"] + [f"{f:g}×" for f in factors] + ["slope z (all steps)", "largest dt"]
+    lines = ["Each observable at dt = 2.5e-3 × the column's factor (the same seeds at each dt), ± the "
+             "standard error over members; *slope z*: the weighted straight line's slope over its error, "
+             "over every step; *largest dt*: the largest step up to which no fit from the study's step "
+             "shows a slope at 2σ.", "", "| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    for o in d["observables"]:
+        by = dict(zip(o["dt"], zip(o["value"], o["err"])))
+        cells = [o["case"], o["observable"]]
+        cells += [_pm(*by[d["study_dt"] * f]) if d["study_dt"] * f in by else "–" for f in factors]
+        last = o["fits"][-1] if o["fits"] else None
+        full = last is not None and last["up_to"] == max(o["dt"])
+        cells.append(f"{last['z']:+.1f}" if full else (f"{last['z']:+.1f} (to {last['up_to']:g})" if last else "–"))
+        cells.append(_g(o["largest_dt"]) if o["largest_dt"] else "–")
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines + ["", provenance("protocol_dt")])
+
+
+def t1_reference() -> str:
+    d = _load("t1_reference")
+    if d is None or not d.get("scenes"):
+        return _missing("t1_reference", "t1_reference.py")
+    lines = []
+    for scene, kinds in d["scenes"].items():
+        for kind, r in kinds.items():
+            f = r["fit"]
+            lines += [f"**{scene}, {kind} rate** (T1 per cell per time unit): dt → 0 reference "
+                      f"{_pm(f['r0'], f['r0_err'])} (fit of {len(f['fitted_dts'])} finest steps, "
+                      f"χ² = {f['chi2']:.2f} for {f['dof']} dof).", "",
+                      "| dt | end of step | bias | with crossings (default) | bias |", "|---|---|---|---|---|"]
+            cross = {x["dt"]: x for x in r["crossing_rows"]}
+            for x in r["rows"]:
+                c = cross.get(x["dt"])
+                cells = [_g(x["dt"]), _pm(x["rate"], x["rate_err"]), f"{100 * x['bias']:+.1f} %"]
+                cells += ([_pm(c["rate"], c["rate_err"]), f"{100 * c['bias']:+.1f} ± {100 * c['bias_err']:.1f} %"]
+                          if c else ["–", "–"])
+                lines.append("| " + " | ".join(cells) + " |")
+            lines.append("")
+    return "\n".join(lines + [provenance("t1_reference")])
+
+
+def flip_flops() -> str:
+    d = _load("flip_flops")
+    if d is None or not d.get("rows"):
+        return _missing("flip_flops", "flip_flops.py")
+    lines = [f"{d['members']} members of {d['duration']:g} time units each; ± the standard error.", "",
+             "| scene | M | window | raw T1 rate | net T1 rate | flip-flop fraction |", "|---|---|---|---|---|---|"]
+    for r in d["rows"]:
+        lines.append(f"| {r['scene']} | {r['motility']:g} | {r['window']:g} | {_pm(r['raw'], r['raw_err'])} | "
+                     f"{_pm(r['net'], r['net_err'])} | {100 * r['flip_flop_fraction']:.0f} % |")
+    return "\n".join(lines + ["", provenance("flip_flops")])
 
 
 TABLES: dict[str, Callable[[], str]] = {
     "throughput": throughput, "features": features, "scaling": scaling, "stable_dt": stable_dt,
     "strong_error": strong_error, "harmonic": harmonic, "stress_test": stress_test, "protocol_dt": protocol_dt,
+    "t1_reference": t1_reference, "flip_flops": flip_flops,
 }
 
 

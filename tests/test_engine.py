@@ -291,7 +291,7 @@ def test_t1_crossing_finds_the_t1s_within_steps_and_resumes_bitwise():
     t = av.Tissue.hexagonal(8, 8, periodic=True)
     model = av.Model(beta=0.04, gamma=-0.3)
     kw = dict(motility=0.02, seed=3, t1_length=0.04, threads=1)
-    plain = av.Simulation(t, model, **kw)
+    plain = av.Simulation(t, model, t1_crossing=False, **kw)
     plain.run(10.0)
     cross = av.Simulation(t, model, t1_crossing=True, **kw)
     cross.run(5.0)

@@ -9,7 +9,6 @@ import activevertex as av
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
-from activevertex.exceptions import StepSizeWarning
 from activevertex.protocols import explant
 from activevertex.protocols._runner import RecordedRun
 from activevertex.protocols._stats import mean_err
@@ -160,9 +159,7 @@ def test_bulk_recording_tracks_cells_by_id(bulk):
 
 
 def test_protocol_runs_its_own_recording():
-    # Nine cells in a periodic box are too few for dt = 2.5e-3 at M = 0.02: the run says so.
-    with pytest.warns(StepSizeWarning, match="dt = 0.0025"):
-        o = explant.overlap(motilities=(0.02,), n_cells=9, duration=4.0, age_time=0.0, members=1)
+    o = explant.overlap(motilities=(0.02,), n_cells=9, duration=4.0, age_time=0.0, members=1)
     assert o.Q.shape == (1, 5) and np.all(np.isnan(o.tau_alpha_err))  # one member: no error bar
 
 

@@ -19,7 +19,7 @@ from activevertex import _core, _progress
 from activevertex._checks import finite, points, stable_ids
 from activevertex.exceptions import SimulationDivergedError, StepSizeWarning
 from activevertex.model import Model
-from activevertex.motility import Field, PerCell, as_field
+from activevertex.motility import Field, PerCell, Uniform, as_field
 from activevertex.tissue import Tissue
 
 INTEGRATORS = ("euler", "heun", "leimkuhler_matthews", "implicit")
@@ -80,13 +80,15 @@ class Simulation:
         hexagon: 0.62).
     t1_reset_factor : float
         A new edge gets length ``t1_reset_factor · t1_length`` (> 1: hysteresis).
-    t1_crossing : bool
+    t1_crossing : bool or None
         Also give a T1 to an edge whose length dipped below ``t1_length`` within a step but is
         above it at both ends: from the step's ends, by the crossing probability of the edge
         vector's Brownian bridge (one draw keyed by seed, step and edge), so the T1 rate does
         not depend on dt (at the study's step the end-of-step test alone misses about a quarter
-        of the T1s of the dt → 0 limit). Needs a material-frame or uniform motility. Default
-        False: only edges below the threshold at the end of a step.
+        of the T1s of the dt → 0 limit, at 4× the step about 40 %). Needs a material-frame or
+        uniform motility. Default None: on wherever the motility allows it (off for a
+        non-uniform field in the lab frame); False: only edges below the threshold at the end
+        of a step.
     t1_flip_flop_window : float
         A T1 reversed by the reverse T1 on the same four cells within this time (time units,
         default 1.0) is a flip-flop: ``counters["t1_flip_flops"]`` counts such pairs and
@@ -118,7 +120,7 @@ class Simulation:
                  integrator: str = "euler", seed: int | None = 0, t1_length: float = 0.04,
                  t2_area: float = 0.05, threads: int | None = None, *, frame: str = "material",
                  t1_reset_factor: float = 1.5, validate: bool = False, implicit_tol: float = 1e-10,
-                 t1_crossing: bool = False, t1_flip_flop_window: float = 1.0) -> None:
+                 t1_crossing: bool | None = None, t1_flip_flop_window: float = 1.0) -> None:
         if not isinstance(tissue, Tissue):
             raise TypeError(f"tissue must be a Tissue, got {type(tissue).__name__}")
         if not isinstance(model, Model):
@@ -136,7 +138,6 @@ class Simulation:
             raise ValueError(f"threads must be a positive integer or None, got {threads!r}")
         self.model = model
         self.dt = finite("dt", dt, positive=True)
-        self.motility: Field = as_field(motility)
         self.integrator = integrator
         self.seed = int(seed)
         self.frame = frame
@@ -144,8 +145,11 @@ class Simulation:
         self.t1_length = finite("t1_length", t1_length, nonneg=True)
         self.t2_area = finite("t2_area", t2_area, nonneg=True)
         self.t1_reset_factor = finite("t1_reset_factor", t1_reset_factor, positive=True)
-        if not isinstance(t1_crossing, (bool, np.bool_)):
-            raise TypeError(f"t1_crossing must be True or False, got {t1_crossing!r}")
+        if t1_crossing is not None and not isinstance(t1_crossing, (bool, np.bool_)):
+            raise TypeError(f"t1_crossing must be True, False or None (on where allowed), got {t1_crossing!r}")
+        self.motility: Field = as_field(motility)
+        if t1_crossing is None:
+            t1_crossing = frame == "material" or isinstance(self.motility, Uniform)
         self.t1_crossing = bool(t1_crossing)
         self.t1_flip_flop_window = finite("t1_flip_flop_window", t1_flip_flop_window, nonneg=True)
         self.implicit_tol = finite("implicit_tol", implicit_tol, positive=True)

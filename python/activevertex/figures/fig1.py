@@ -100,8 +100,8 @@ def _plot(bulge, rnd, ov, gk, t1, path: pathlib.Path, scale: str) -> None:
 def run(out: pathlib.Path, quick: bool = True, *, seed: int = 0, workers: int | None = None) -> dict[str, Any]:
     """Run the Fig. 1 protocols (quick or study scale), write the figure and JSON, return the JSON.
 
-    ``seed`` is accepted for a uniform interface; the explant protocols use their documented
-    per-member seeds. ``workers`` (default: one per core): with more than one, the bulging,
+    ``seed``: the protocols' base seed (their members' seeds are derived from it; 0 gives the
+    documented runs). ``workers`` (default: one per core): with more than one, the bulging,
     rounding and bulk protocols run side by side in worker processes; the result does not
     depend on it.
     """
@@ -118,9 +118,9 @@ def run(out: pathlib.Path, quick: bool = True, *, seed: int = 0, workers: int | 
         return r
 
     names = ("bulging", "rounding", "bulk")
-    done = run_calls([(explant.bulging, {"scale": scale, "threads": 1}),
-                      (explant.rounding, {"scale": scale, "threads": 1}),
-                      (explant.record_bulk, {"scale": scale, "threads": 1})], workers, "fig1")
+    common = {"scale": scale, "threads": 1, "seed": int(seed)}
+    done = run_calls([(explant.bulging, common), (explant.rounding, common), (explant.record_bulk, common)],
+                     workers, "fig1")
     (bulge, _), (rnd, _), (bulk, _) = done
     for name, (_, seconds) in zip(names, done):
         wall[name] = round(seconds, 1)
@@ -140,7 +140,7 @@ def run(out: pathlib.Path, quick: bool = True, *, seed: int = 0, workers: int | 
         "green_kubo": {"motility": gk.motility, "viscosity": gk.viscosity, "viscosity_err": gk.viscosity_err},
         "t1": {"motility": t1.motility, "count_final": t1.count_final, "count_final_err": t1.count_final_err},
         "findings": findings(bulge, rnd, ov, gk, t1),
-        "settings": {"scale": scale, "wall_seconds": wall,
+        "settings": {"scale": scale, "seed": int(seed), "wall_seconds": wall,
                      "rewinds": sum(r["rewinds"] for r in runs),
                      "stopped_early": sum(r["stopped_at"] is not None for r in runs)},
     }

@@ -50,7 +50,7 @@ from activevertex import plot
 from activevertex._json import jsonable
 from activevertex.tissue import Tissue
 
-__all__ = ["Config", "Result", "Snapshot", "derive_seed", "member_seeds", "offset_seed", "old_keywords",
+__all__ = ["STEP", "Config", "Result", "Snapshot", "derive_seed", "member_seeds", "offset_seed", "old_keywords",
            "renamed", "rewind_seed", "seed_word"]
 
 
@@ -265,6 +265,20 @@ class Snapshot:
         return cast(dict[str, Any], jsonable({"time": self.time, "vertices": self.vertices,
                                               "cells": [r.tolist() for r in self.cells],
                                               "motility": self.motility}))
+
+
+#: Default time step of each protocol family (time units): the largest step at which none of
+#: the family's observables shows a bias in the time-step study (``benchmarks/protocol_dt.py``;
+#: the table and the reasons are in the integrators guide), with the T1 crossing detector on,
+#: which keeps the T1 rate within a few per cent of its dt → 0 value up to 16× the study's step.
+#: The study's own step is 2.5e-3.
+STEP: dict[str, float] = {
+    "explant": 2e-2,   # bulging, rounding: 8× the study's step
+    "bulk": 1e-2,      # the periodic box of the overlap and Green–Kubo viscosity: 4×
+    "shear": 1e-2,     # step-strain relaxation, oscillatory shear: 4×
+    "pulsed": 1e-2,    # pulsed patterned forcing, bulk rotation: 4×
+    "limb": 2.5e-3,    # limb bud (lab-frame hotspots, no crossing detector): the study's step
+}
 
 
 def whole_steps(duration: float, dt: float, name: str) -> int:

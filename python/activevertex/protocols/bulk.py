@@ -20,6 +20,7 @@ from activevertex import _progress, analysis
 from activevertex.analysis.stats import mean_err
 from activevertex.model import Model
 from activevertex.protocols._base import (
+    STEP,
     Result,
     colours,
     member_seeds,
@@ -109,7 +110,7 @@ def record_bulk(
     frame_interval: float = 1.0,
     stress_interval: float = 0.2,
     model: Model | None = None,
-    dt: float = 2.5e-3,
+    dt: float = STEP["bulk"],
     t1_length: float = T1_LENGTH,
     t2_area: float = 0.05,
     retries: int = 20,

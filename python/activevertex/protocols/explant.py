@@ -52,6 +52,7 @@ from activevertex.analysis.stats import first_crossing, mean_err, running_mean
 from activevertex.model import Model
 from activevertex.motility import ExponentialGradient
 from activevertex.protocols._base import (
+    STEP,
     Result,
     Snapshot,
     colours,
@@ -309,7 +310,7 @@ def bulging(
     decay_length: float | None = None,
     stretch: float = 1.1,
     model: Model | None = None,
-    dt: float = 2.5e-3,
+    dt: float = STEP["explant"],
     t1_length: float = T1_LENGTH,
     t2_area: float = 0.05,
     retries: int = 20,
@@ -529,7 +530,7 @@ def rounding(
     threshold: float = 0.9,
     smooth: int = 5,
     model: Model | None = None,
-    dt: float = 2.5e-3,
+    dt: float = STEP["explant"],
     t1_length: float = T1_LENGTH,
     t2_area: float = 0.05,
     retries: int = 20,

@@ -149,7 +149,7 @@ from activevertex.analysis.profile import detect_protrusions, roughness, smooth_
 from activevertex.analysis.stats import mean_err
 from activevertex.model import Model
 from activevertex.motility import Hotspots, evaluate
-from activevertex.protocols._base import Config, Result, Snapshot, member_seeds
+from activevertex.protocols._base import STEP, Config, Result, Snapshot, member_seeds
 from activevertex.protocols._registry import protocol
 from activevertex.protocols._runner import RecordedRun, run_members
 from activevertex.protocols.explant import EXPLANT_MODEL, T1_LENGTH
@@ -454,7 +454,7 @@ class LimbBudConfig(Config):
     prominence_factor: float = 3.0
     min_prominence: float = 0.3
     model: Model | None = None
-    dt: float = 2.5e-3
+    dt: float = STEP["limb"]
     t1_length: float = T1_LENGTH
     t2_area: float = 0.05
     retries: int = 20
@@ -499,7 +499,7 @@ def _limb_bud(
     prominence_factor: float = 3.0,
     min_prominence: float = 0.3,
     model: Model | None = None,
-    dt: float = 2.5e-3,
+    dt: float = STEP["limb"],
     t1_length: float = T1_LENGTH,
     t2_area: float = 0.05,
     retries: int = 20,

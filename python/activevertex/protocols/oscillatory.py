@@ -19,7 +19,7 @@ from activevertex.analysis import (
     sweep_crossover,
 )
 from activevertex.model import Model
-from activevertex.protocols._base import Config, Result, derive_seed, new_axes, ramp
+from activevertex.protocols._base import STEP, Config, Result, derive_seed, new_axes, ramp
 from activevertex.protocols._registry import protocol
 from activevertex.protocols._runner import rerun, run_members
 from activevertex.protocols.shear import (
@@ -230,7 +230,7 @@ class OscillatoryShearConfig(Config):
     aspect: float | None = None
     members: Any = 1
     model: Model | None = None
-    dt: float = 2.5e-3
+    dt: float = STEP["shear"]
     t1_length: float = 0.04
     relax_time: float = 100.0
     age_time: float = 50.0
@@ -337,7 +337,7 @@ def _sweep(motility: Any = (0.005, 0.0075, 0.01), omega: Any = (0.01, 0.03, 0.1,
                       strain_amplitude: float = 0.05, periods: int = 1, window: float | None = None,
                       transient: float | None = 150.0,
                       geometry: str = "lees_edwards", n_cells: int = 100, aspect: float | None = None,
-                      members: Any = 1, model: Model | None = None, dt: float = 2.5e-3,
+                      members: Any = 1, model: Model | None = None, dt: float = STEP["shear"],
                       t1_length: float = 0.04, relax_time: float = 100.0, age_time: float = 50.0,
                       interval: float = 0.25, min_samples: int = 40,
                       antisymmetric: bool = True, lowpass: float | None = 4.0,

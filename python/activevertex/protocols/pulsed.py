@@ -60,7 +60,7 @@ from activevertex._tasks import map_tasks
 from activevertex.analysis.stats import fit_line, mean_err, power_law_fit
 from activevertex.exceptions import SimulationDivergedError
 from activevertex.model import Model
-from activevertex.protocols._base import Result, old_keywords
+from activevertex.protocols._base import STEP, Result, old_keywords
 from activevertex.protocols._registry import protocol
 from activevertex.simulation import Simulation
 from activevertex.tissue import Tissue
@@ -340,7 +340,7 @@ def pulsed_forcing(scale: str = "quick", *, motility: Sequence[float] | None = N
                    modes: Sequence[int] | None = None, n_cells: int | None = None, aspect: float | None = None,
                    cycles: int | None = None, recovery_time: float | None = None, members: int | None = None,
                    age_time: float | None = None, f0: float = F0, tau_on: float = TAU_ON, tau_off: float = TAU_OFF,
-                   long_mode: int = 4, short_mode: int = 16, model: Model | None = None, dt: float = 2.5e-3,
+                   long_mode: int = 4, short_mode: int = 16, model: Model | None = None, dt: float = STEP["pulsed"],
                    t1_length: float = 0.04, interval: float = 1.0, viscosity: ArrayLike | None = None,
                    seed: int = 0, threads: int | None = 1, workers: int | None = None,
                    **deprecated: Any) -> PulsedForcing:
@@ -543,7 +543,7 @@ class BulkRotation(Result):
 @protocol(figure="fig3", policy="stop")
 def bulk_rotation(motility: Sequence[float] = (0.001, 0.01), *, n_cells: int = 256, aspect: float = 0.5,
                   mode: int = 4, cycles: int = 10, f0: float = F0, tau_on: float = TAU_ON, tau_off: float = TAU_OFF,
-                  age_time: float = 20.0, boundary_tension: float = 0.2, dt: float = 2.5e-3, t1_length: float = 0.04,
+                  age_time: float = 20.0, boundary_tension: float = 0.2, dt: float = STEP["pulsed"], t1_length: float = 0.04,
                   seed: int = 0, threads: int | None = 1, workers: int | None = None) -> BulkRotation:
     r"""Bulk rotation of a free rectangular tissue under the forcing at wavelength :math:`L_y/m`.
 

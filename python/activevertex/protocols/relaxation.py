@@ -18,7 +18,7 @@ from activevertex.analysis import (
     stderr,
 )
 from activevertex.model import Model
-from activevertex.protocols._base import Result, derive_seed, new_axes, old_keywords, ramp
+from activevertex.protocols._base import STEP, Result, derive_seed, new_axes, old_keywords, ramp
 from activevertex.protocols._registry import protocol
 from activevertex.protocols._runner import rerun, run_members
 from activevertex.protocols.shear import (
@@ -206,7 +206,7 @@ def _relaxation_member(*, i: int, k: int, m: float, tissue: Tissue, geometry: st
 @protocol(figure="fig2", policy="rerun")
 def stress_relaxation(motility: Any = (0.001, 0.003, 0.01), *, strain: float = 0.1, duration: float = 300.0,
                       geometry: str = "lees_edwards", n_cells: int = 100, aspect: float | None = None,
-                      members: Any = 2, model: Model | None = None, dt: float = 2.5e-3, t1_length: float = 0.04,
+                      members: Any = 2, model: Model | None = None, dt: float = STEP["shear"], t1_length: float = 0.04,
                       relax_time: float = 100.0, age_time: float = 50.0, split_time: float = 20.0,
                       n_samples: int = 100, interval: float = 1.0, antisymmetric: bool = True,
                       fit_model: str = "two_phase", late_window: float = 0.2,

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from activevertex.model import Model
-from activevertex.protocols._base import derive_seed
+from activevertex.protocols._base import STEP, derive_seed
 from activevertex.simulation import Simulation
 from activevertex.tissue import Tissue
 
@@ -46,7 +46,7 @@ def _steps(duration: float, dt: float) -> int:
 
 
 def prepare_tissue(geometry: str = "lees_edwards", n_cells: int = 100, *, aspect: float | None = None,
-                   model: Model | None = None, seed: int = 0, relax_time: float = 100.0, dt: float = 2.5e-3,
+                   model: Model | None = None, seed: int = 0, relax_time: float = 100.0, dt: float = STEP["shear"],
                    t1_length: float = 0.04, threads: int | None = 1) -> Tissue:
     """A disordered tissue relaxed at zero motility, ready for a shear protocol.
 
