@@ -12,7 +12,7 @@ crossing detector on). Observables, each with its ensemble standard error:
 * ``rounding``: the time to circularity 0.9 (40-cell explants, M = 0.005 and 0.02);
 * ``bulging``: the final width and length ratios of the gradient explant (60 cells);
 * ``pulsed``: the permanent amplitude û at L_y/4 and L_y/16 (256 cells, M = 0.01, 4 members);
-* ``limb``: the protrusion amplitude at the hotspots, minus the control's.
+* ``limb``: the protrusion amplitude at the hotspots, minus the control's (4 members).
 
 For each observable a weighted straight line ``y = a + b dt`` is fitted to the steps from the
 study's up to each larger one; a step is *allowed* when the slope of the fit up to it is
@@ -51,9 +51,9 @@ def _pair(v: Any, e: Any) -> tuple[float, float]:
     return v, (e if math.isfinite(e) else float("nan"))
 
 
-def _relaxation(dt: float) -> Obs:
+def _relaxation(dt: float, seed: int = 0) -> Obs:
     r = relaxation.stress_relaxation(motility=(0.005, 0.01), strain=0.1, duration=300.0, members=6, n_cells=100,
-                                     age_time=100.0, dt=dt, seed=0)
+                                     age_time=100.0, dt=dt, seed=seed)
     out: Obs = {}
     for i, m in enumerate(r.motility):
         out[f"τ_s (M = {m:g})"] = _pair(r.tau_s[i], r.tau_s_err[i])
@@ -61,9 +61,9 @@ def _relaxation(dt: float) -> Obs:
     return out
 
 
-def _oscillatory(dt: float) -> Obs:
+def _oscillatory(dt: float, seed: int = 0) -> Obs:
     r = oscillatory.oscillatory_shear(motility=(0.01,), omega=(0.01, 0.3), members=8, n_cells=100, age_time=100.0,
-                                      dt=dt, seed=0)
+                                      dt=dt, seed=seed)
     out: Obs = {}
     for k, w in enumerate(r.omega):
         out[f"G′ (ω = {w:.2g})"] = _pair(r.storage[0][k], r.storage_err[0][k])
@@ -71,8 +71,8 @@ def _oscillatory(dt: float) -> Obs:
     return out
 
 
-def _bulk(dt: float) -> Obs:
-    rec = bulk.record_bulk("quick", motilities=(0.01, 0.03), members=6, dt=dt)
+def _bulk(dt: float, seed: int = 0) -> Obs:
+    rec = bulk.record_bulk("quick", motilities=(0.01, 0.03), members=6, dt=dt, seed=seed)
     ov, gk = bulk.overlap(recording=rec), bulk.green_kubo(recording=rec)
     out: Obs = {}
     for i, m in enumerate(ov.motility):
@@ -81,40 +81,40 @@ def _bulk(dt: float) -> Obs:
     return out
 
 
-def _rounding(dt: float) -> Obs:
-    r = explant.rounding("quick", motilities=(0.005, 0.02), dt=dt)
+def _rounding(dt: float, seed: int = 0) -> Obs:
+    r = explant.rounding("quick", motilities=(0.005, 0.02), dt=dt, seed=seed)
     return {f"rounding time (M = {m:g})": _pair(t, e) for m, t, e in zip(r.motility, r.time_to_0_9, r.time_to_0_9_err)}
 
 
-def _bulging(dt: float) -> Obs:
-    r = explant.bulging("quick", dt=dt)
+def _bulging(dt: float, seed: int = 0) -> Obs:
+    r = explant.bulging("quick", dt=dt, seed=seed)
     return {"width ratio": _pair(r.width_ratio, r.width_ratio_err),
             "length ratio": _pair(r.length_ratio, r.length_ratio_err)}
 
 
-def _pulsed(dt: float) -> Obs:
-    r = pulsed.pulsed_forcing("quick", motility=(0.01,), modes=(4, 16), members=4, dt=dt)
+def _pulsed(dt: float, seed: int = 0) -> Obs:
+    r = pulsed.pulsed_forcing("quick", motility=(0.01,), modes=(4, 16), members=4, dt=dt, seed=seed)
     modes = list(r.modes)
     return {f"û at L_y/{n}": _pair(r.amplitude[0, modes.index(n)], r.amplitude_err[0, modes.index(n)])
             for n in (4, 16)}
 
 
-def _limb(dt: float) -> Obs:
-    r = limb.limb_bud("quick", dt=dt)
+def _limb(dt: float, seed: int = 0) -> Obs:
+    r = limb.limb_bud("quick", members=4, dt=dt, seed=seed)
     return {"protrusion at hotspots − control": _pair(r.protrusion_hotspots - r.protrusion_control_mean,
                                                      math.hypot(r.protrusion_hotspots_err, r.protrusion_control_mean_err))}
 
 
-CASES: dict[str, Callable[[float], Obs]] = {
+CASES: dict[str, Callable[[float, int], Obs]] = {
     "relaxation": _relaxation, "oscillatory": _oscillatory, "bulk": _bulk, "rounding": _rounding,
     "bulging": _bulging, "pulsed": _pulsed, "limb": _limb,
 }
 
 
-def run_case(case: str, dt: float) -> dict[str, Any]:
+def run_case(case: str, dt: float, seed: int = 0) -> dict[str, Any]:
     t0 = time.perf_counter()
-    obs = CASES[case](dt)
-    return {"case": case, "dt": dt, "seconds": round(time.perf_counter() - t0, 1),
+    obs = CASES[case](dt, seed)
+    return {"case": case, "dt": dt, "seed": seed, "seconds": round(time.perf_counter() - t0, 1),
             "observables": {k: list(v) for k, v in obs.items()}}
 
 
@@ -130,9 +130,23 @@ def slope_test(dts: np.ndarray, y: np.ndarray, e: np.ndarray) -> dict[str, float
     return {"intercept": a, "slope": b, "slope_err": sb, "z": b / sb}
 
 
+def pooled(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per (case, dt): the runs of several base seeds (equal ensembles) averaged, their
+    standard errors combined."""
+    out = []
+    for key in dict.fromkeys((r["case"], r["dt"]) for r in rows):
+        same = [r for r in rows if (r["case"], r["dt"]) == key]
+        obs = {k: [float(np.mean([r["observables"][k][0] for r in same])),
+                   float(np.sqrt(sum(r["observables"][k][1] ** 2 for r in same)) / len(same))]
+               for k in same[0]["observables"]}
+        out.append({"case": key[0], "dt": key[1], "seeds": [r.get("seed", 0) for r in same], "observables": obs})
+    return out
+
+
 def analyse(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per observable: its values along dt and the largest step whose fits show no slope at 2σ."""
     out = []
+    rows = pooled(rows)
     for case in dict.fromkeys(r["case"] for r in rows):
         mine = sorted((r for r in rows if r["case"] == case), key=lambda r: r["dt"])
         for name in mine[0]["observables"]:
@@ -189,9 +203,10 @@ def main() -> None:
     p.add_argument("--factors", type=float, nargs="+", default=[1, 2, 4, 8, 16],
                    help="steps as multiples of the study's dt = 2.5e-3")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--seed", type=int, default=0, help="base seed of every case's members")
     p.add_argument("--out", default="out/protocol_dt")
     p.add_argument("--with", dest="earlier", default=None,
-                   help="keep the rows of the other cases from an earlier run's JSON")
+                   help="add the rows of an earlier run's JSON (those of another base seed are pooled)")
     p.add_argument("--replot", action="store_true",
                    help="only re-analyse OUT/protocol_dt.json and redraw OUT/protocol_dt.png")
     a = p.parse_args()
@@ -205,7 +220,7 @@ def main() -> None:
             json.dump(result, f, indent=1, allow_nan=True)
         plot(result, os.path.join(a.out, "protocol_dt.png"))
         return
-    jobs = [(c, STUDY_DT * f) for c in a.cases for f in sorted(a.factors)]
+    jobs = [(c, STUDY_DT * f, a.seed) for c in a.cases for f in sorted(a.factors)]
     t0 = time.perf_counter()
     rows = []
     with ProcessPoolExecutor(a.workers) as pool:
@@ -215,7 +230,8 @@ def main() -> None:
             rows.append(r)
     if a.earlier:
         with open(a.earlier) as f:
-            rows = [r for r in json.load(f)["rows"] if r["case"] not in a.cases] + rows
+            new = {(r["case"], r["dt"], r.get("seed", 0)) for r in rows}
+            rows = [r for r in json.load(f)["rows"] if (r["case"], r["dt"], r.get("seed", 0)) not in new] + rows
     result = {"study_dt": STUDY_DT, "factors": sorted(a.factors), "rows": rows, "observables": analyse(rows),
               "wall_seconds": round(time.perf_counter() - t0, 1)}
     for o in result["observables"]:

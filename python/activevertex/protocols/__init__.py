@@ -13,10 +13,12 @@ Modules: :mod:`~activevertex.protocols.explant` (bulging, rounding, T1 counts),
 :mod:`~activevertex.protocols.pulsed`, :mod:`~activevertex.protocols.limb`. Every protocol is
 registered once (:mod:`activevertex.protocols._registry`); what they share (seeds, the result
 base, the parameter vocabulary, configs) is in :mod:`activevertex.protocols._base`, their
-divergence policies in :mod:`activevertex.protocols._runner`.
+divergence policies in :mod:`activevertex.protocols._runner`. Each protocol's default time
+step is :data:`STEP` of its family (chosen by the time-step study; see the integrators guide).
 """
 
 from activevertex.protocols import bulk, explant, limb, oscillatory, pulsed, relaxation, rheology, shear
+from activevertex.protocols._base import STEP
 from activevertex.protocols._registry import REGISTRY, ProtocolSpec
 from activevertex.protocols.bulk import green_kubo, overlap, record_bulk
 from activevertex.protocols.explant import bulging, rounding, t1_counts
@@ -28,6 +30,7 @@ from activevertex.theory.honeycomb import honeycomb_moduli
 
 __all__ = [
     "REGISTRY",
+    "STEP",
     "LimbBudConfig",
     "OscillatoryShearConfig",
     "ProtocolSpec",

@@ -543,7 +543,7 @@ class BulkRotation(Result):
 @protocol(figure="fig3", policy="stop")
 def bulk_rotation(motility: Sequence[float] = (0.001, 0.01), *, n_cells: int = 256, aspect: float = 0.5,
                   mode: int = 4, cycles: int = 10, f0: float = F0, tau_on: float = TAU_ON, tau_off: float = TAU_OFF,
-                  age_time: float = 20.0, boundary_tension: float = 0.2, dt: float = STEP["pulsed"], t1_length: float = 0.04,
+                  age_time: float = 20.0, boundary_tension: float = 0.2, dt: float = STEP["rotation"], t1_length: float = 0.04,
                   seed: int = 0, threads: int | None = 1, workers: int | None = None) -> BulkRotation:
     r"""Bulk rotation of a free rectangular tissue under the forcing at wavelength :math:`L_y/m`.
 
