@@ -22,7 +22,7 @@ each step's error in the fit is at least the median of the observable's errors o
 (a step whose members happen to agree must not outweigh the others). The raw
 and net T1 rates against their dt → 0 reference are the job of ``benchmarks/t1_reference.py``.
 Writes ``OUT/protocol_dt.json`` (``benchmarks/tables.py`` renders its table) and
-``OUT/protocol_dt.png`` (each observable over its value at the study's step, against dt).
+``OUT/protocol_dt.png`` (each observable over its mean over the steps, against dt).
 
     python benchmarks/protocol_dt.py --out out/protocol_dt
     python benchmarks/protocol_dt.py --cases relaxation rounding --factors 1 4 --out out/protocol_dt_part
@@ -172,25 +172,33 @@ def analyse(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def plot(result: dict[str, Any], path: str) -> None:
-    """One panel per protocol: each observable over its value at the study's step, against dt."""
+    """One panel per protocol: each observable over its mean over the steps, against dt (an
+    observable whose mean is within two errors of zero is not drawn: the ratio means nothing)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     cases = list(dict.fromkeys(o["case"] for o in result["observables"]))
-    fig, axes = plt.subplots(1, len(cases), figsize=(3.0 * len(cases), 3.0), squeeze=False, sharey=True)
-    for ax, case in zip(axes[0], cases):
+    cols = 4
+    rows = -(-len(cases) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.8 * rows), squeeze=False, sharey=True)
+    for ax, case in zip(axes.flat, cases):
         for o in (o for o in result["observables"] if o["case"] == case):
             x, y, e = (np.asarray(o[k], float) for k in ("dt", "value", "err"))
-            ref = y[0] if np.isfinite(y[0]) and y[0] != 0 else np.nan
+            ref = float(np.nanmean(y))
+            if not abs(ref) > 2 * np.nanmedian(e) / np.sqrt(len(y)):
+                continue
             ax.errorbar(x / STUDY_DT, y / ref, np.abs(e / ref), marker="o", ms=3, capsize=2, label=o["observable"])
         ax.axhline(1.0, color="0.6", lw=0.8)
         ax.set_xscale("log", base=2)
-        ax.set_title(case)
+        ax.set_title(case, fontsize=9)
         ax.set_xlabel("dt / 2.5e-3")
         ax.legend(fontsize=6)
-    axes[0][0].set_ylabel("value / value at the study's dt")
+    for ax in axes.flat[len(cases):]:
+        ax.set_visible(False)
+    for r in range(rows):
+        axes[r][0].set_ylabel("value / its mean over dt")
     axes[0][0].set_ylim(0, 2)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -120,3 +120,29 @@ def test_single_panel_plots_return_their_axes():
     assert r.plot(ax) is ax and r.t1_counts().plot(ax) is ax and r.plot_snapshots(ax) is ax
     assert r.plot().figure is not fig
     plt.close("all")
+
+
+def test_default_steps_come_from_the_step_table_and_divide_the_protocols_intervals():
+    # Every protocol's default dt is its family's entry of STEP (one owner of the choice), and
+    # the intervals its default settings sample at are whole numbers of that step.
+    import inspect
+
+    from activevertex.protocols import STEP, pulsed, relaxation
+
+    family = {"bulging": "explant", "rounding": "explant", "record_bulk": "bulk", "pulsed_forcing": "pulsed",
+              "bulk_rotation": "rotation", "stress_relaxation": "shear"}
+    for name, fam in family.items():
+        assert inspect.signature(REGISTRY[name].function).parameters["dt"].default == STEP[fam], name
+    assert oscillatory.OscillatoryShearConfig().dt == STEP["shear"]
+    assert limb.LimbBudConfig().dt == STEP["limb"]
+    sig = inspect.signature
+    intervals = {
+        "explant": [s["interval"] for p in ("bulging", "rounding") for s in explant._SCALES[p].values()],
+        "bulk": [sig(REGISTRY["record_bulk"].function).parameters[k].default for k in ("stress_interval", "frame_interval")],
+        "shear": [oscillatory.OscillatoryShearConfig().interval, sig(relaxation.stress_relaxation).parameters["interval"].default],
+        "pulsed": [sig(pulsed.pulsed_forcing).parameters[k].default for k in ("interval", "tau_on", "tau_off")],
+        "limb": [s["interval"] for s in limb._SCALES.values()],
+    }
+    for fam, values in intervals.items():
+        for v in values:
+            assert _base.whole_steps(v, STEP[fam], "interval") * STEP[fam] == pytest.approx(v), (fam, v)
