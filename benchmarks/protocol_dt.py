@@ -5,7 +5,7 @@ Each protocol runs at reduced size with a fixed ensemble at dt = 2.5e-3 × (1, 2
 crossing detector on). Observables, each with its ensemble standard error:
 
 * ``relaxation``: τ_s and the late stress of a step strain (100-cell Lees–Edwards box, M = 0.005
-  and 0.01), and its T1 rate;
+  and 0.01, 6 members);
 * ``oscillatory``: G′ and G″ at the quick sweep's ends, ω = 0.01 and 0.3 (M = 0.01, 8 members);
 * ``bulk``: τ_α (overlap function) and η_GK (Green–Kubo) of the explant mechanics' periodic box
   (48 cells, M = 0.01 and 0.03, 6 members);
@@ -26,6 +26,11 @@ Writes ``OUT/protocol_dt.json`` (``benchmarks/tables.py`` renders its table) and
 
     python benchmarks/protocol_dt.py --out out/protocol_dt
     python benchmarks/protocol_dt.py --cases relaxation rounding --factors 1 4 --out out/protocol_dt_part
+    python benchmarks/protocol_dt.py --cases oscillatory --factors 1 2 --seed 100 \
+        --with out/protocol_dt/protocol_dt.json --out out/protocol_dt_more   # more members, pooled
+
+``--seed`` gives every case other members; ``--with`` adds an earlier run's rows, and rows of
+the same protocol and step from several seeds are pooled (their means averaged).
 """
 
 from __future__ import annotations

@@ -115,13 +115,14 @@ def motility_field(spec: dict[str, Any], tissue: av.Tissue) -> Any:
                                 background=spec["background"] * m)
 
 
-def build(scene: dict[str, Any], *, validate: bool, threads: int = 1) -> av.Simulation:
+def build(scene: dict[str, Any], *, validate: bool, threads: int = 1, t1_crossing: bool | None = None) -> av.Simulation:
     tissue = av.Tissue.voronoi(scene["n_cells"], aspect=scene["aspect"], periodic=scene["periodic"],
                                seed=scene["tissue_seed"])
     model = av.Model(beta=scene["beta"], gamma=scene["gamma"])
     sim = av.Simulation(tissue, model, dt=scene["dt"], motility=motility_field(scene["motility"], tissue),
                         integrator=scene["integrator"], seed=scene["noise_seed"], t1_length=scene["t1_length"],
-                        t2_area=scene["t2_area"], threads=threads, frame=scene["frame"], validate=validate)
+                        t2_area=scene["t2_area"], threads=threads, frame=scene["frame"], validate=validate,
+                        t1_crossing=t1_crossing)
     if scene["body_force"] is not None:
         b = scene["body_force"]
         ly = tissue.box[1] if tissue.periodic else float(np.ptp(tissue.vertices[:, 1]))

@@ -49,8 +49,9 @@ def test_a_move_whose_t1s_leave_a_fold_is_undone_in_place():
     before the move (with the previous noise stream, scene 259 did this at step 17285; before
     the guard could undo such a move its fold stayed and the mesh was invalid; until the undo
     log, the step was replayed from the call's start and retaken with a copy of the mesh).
-    Checked after each step."""
-    sim = st.build(st.make_scene(0, 25), validate=False)
+    Checked after each step. (The trajectory is the end-of-step T1 test's: the crossing
+    detector, on by default, makes another one.)"""
+    sim = st.build(st.make_scene(0, 25), validate=False, t1_crossing=False)
     sim.run_steps(4255)
     reverted = sim.counters["folds_reverted"]
     for _ in range(10):
