@@ -16,6 +16,9 @@
 //!   with more than 7 corners).
 //!   After each phase it also prints the counters per step.
 //!
+//! `TIMERS=1` turns on the step timers (`Simulation::set_timers`) for the timed phases and
+//! prints the serial seconds, the step seconds and their ratio (the serial fraction), with the
+//! settling's share of the serial time.
 //! `RINGS=1` prints the ring-size distribution at the start and end of each timed phase.
 //! `MESH_OUT=file` writes the warmed-up mesh to a text file; `MESH_IN=file` starts the timed
 //! phases from such a file instead of warming up (a profiler then runs the timed steps alone;
@@ -84,6 +87,8 @@ fn main() {
         let cfg = SimConfig { motility: Field::Uniform(m), ..cfg.clone() };
         let mut s = Simulation::new(disordered.clone(), model, cfg).expect("sim");
         let before = rings.then(|| ring_sizes(s.mesh()));
+        let timers = std::env::var("TIMERS").is_ok();
+        s.set_timers(timers);
         let (cpu0, wait0) = sched();
         let t0 = Instant::now();
         let total: u64 = std::env::var("STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(2000);
@@ -100,6 +105,17 @@ fn main() {
             wait1 - wait0,
             s.counters()
         );
+        if let Some(t) = s.timers() {
+            eprintln!(
+                "{name}: serial {:.4} s of step {:.4} s = serial fraction {:.4} (settling {:.4} s, parallel regions {:.4} s, {} steps)",
+                t.serial(),
+                t.step,
+                t.serial_fraction(),
+                t.settle,
+                t.parallel,
+                t.steps
+            );
+        }
         if fluid {
             per_step(name, &s, None);
         }

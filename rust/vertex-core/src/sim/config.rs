@@ -236,3 +236,41 @@ impl Counters {
         self.t1.saturating_sub(2 * self.t1_flip_flops)
     }
 }
+
+/// Where the wall time of the steps went (opt-in, [`super::Simulation::set_timers`]): the serial
+/// fraction of a step, measured, not inferred from a speed-up.
+///
+/// Method: `step` is the wall time of the `run_steps` calls; `parallel` the wall time, taken on
+/// the calling thread, from the start to the end of each parallel region of a move (the fused
+/// Euler move and cell pass, the parallel application of topology changes and its rescans):
+/// threads waiting for one another inside a region count there, not as serial. `serial` is the
+/// rest (`step − parallel`): the settling of topology changes on one thread, gathers and merges
+/// between regions, undo bookkeeping, kernel patches and rebuilds. `settle` is the part of it
+/// spent in the settling (topology changes, patches, rescans, rebuilds). A process that loses
+/// its core to another one during the serial region counts that time as serial: on a shared
+/// host take the median of several runs. The timers cost two clock reads per region.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepTimes {
+    /// Steps timed.
+    pub steps: u64,
+    /// Wall seconds of the timed steps.
+    pub step: f64,
+    /// Of which inside parallel regions (waits for other threads included).
+    pub parallel: f64,
+    /// Of which serial and in the settling of topology changes.
+    pub settle: f64,
+}
+
+impl StepTimes {
+    /// Wall seconds outside the parallel regions: `step − parallel`.
+    #[must_use]
+    pub fn serial(&self) -> f64 {
+        self.step - self.parallel
+    }
+
+    /// `serial / step` (0 before any step).
+    #[must_use]
+    pub fn serial_fraction(&self) -> f64 {
+        if self.step > 0.0 { self.serial() / self.step } else { 0.0 }
+    }
+}

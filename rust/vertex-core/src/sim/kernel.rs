@@ -72,6 +72,8 @@ pub(super) struct Kernel {
     /// many to start (none on one thread, or with more threads than cores).
     pub(super) warm: Option<Arc<AtomicBool>>,
     pub(super) warm_jobs: usize,
+    /// Wall seconds inside parallel regions, if the step timers are on (see `StepTimes`).
+    pub(super) region_seconds: Option<f64>,
 }
 
 /// The slot of each vertex id: a table by id while the ids are dense (as a mesh hands them

@@ -32,7 +32,7 @@ mod step;
 mod tests;
 mod undo;
 
-pub use config::{Counters, Event, Integrator, SimConfig};
+pub use config::{Counters, Event, Integrator, SimConfig, StepTimes};
 pub use driving::{PulsedShearForce, ShearMode, ShearProtocol};
 pub use flip_flops::NO_CELL;
 
@@ -89,6 +89,8 @@ pub struct Simulation {
     crossing: Option<crossing::CrossingMove>,
     /// The T1s of the last `t1_flip_flop_window` not yet undone (the net count's record).
     recent_t1: flip_flops::RecentT1,
+    /// The step timers, if on ([`Self::set_timers`]).
+    timers: Option<StepTimes>,
 }
 
 impl Simulation {
@@ -134,6 +136,7 @@ impl Simulation {
             near_cells: Vec::new(),
             crossing: None,
             recent_t1: flip_flops::RecentT1::new(),
+            timers: None,
         };
         sim.compile();
         Ok(sim)
@@ -168,6 +171,16 @@ impl Simulation {
     #[must_use]
     pub fn counters(&self) -> Counters {
         self.counters
+    }
+    /// Turn the step timers on (from zero) or off ([`StepTimes`] says what they measure).
+    pub fn set_timers(&mut self, on: bool) {
+        self.timers = on.then(StepTimes::default);
+        self.kernel.region_seconds = on.then_some(0.0);
+    }
+    /// The step timers since they were turned on (`None` if off).
+    #[must_use]
+    pub fn timers(&self) -> Option<StepTimes> {
+        self.timers.map(|t| StepTimes { parallel: self.kernel.region_seconds.unwrap_or(0.0), ..t })
     }
     /// Events since the last call (and forget them).
     pub fn take_events(&mut self) -> Vec<Event> {

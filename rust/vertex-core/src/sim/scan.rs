@@ -78,7 +78,11 @@ impl Simulation {
 
     /// Cell pass at the current positions into the kernel; a divergence if a cell is inverted.
     pub(super) fn scan<S: Space>(&mut self, space: S) -> Result<CellScan> {
+        let t0 = self.kernel.region_seconds.is_some().then(std::time::Instant::now);
         let scan = cell_pass(space, &self.model, &mut self.kernel, self.mesh.positions(), self.t1_flag, self.cfg.t2_area);
+        if let (Some(acc), Some(t0)) = (self.kernel.region_seconds.as_mut(), t0) {
+            *acc += t0.elapsed().as_secs_f64();
+        }
         self.finish_scan(scan)
     }
 }

@@ -49,7 +49,13 @@ impl Simulation {
     /// the failed step had already made some of its half-moves.
     pub fn run_steps(&mut self, n: u64) -> Result<()> {
         let pool = Arc::clone(&self.pool);
-        pool.install(|| (0..n).try_for_each(|_| self.one_step()))
+        let t0 = self.timers.is_some().then(std::time::Instant::now);
+        let result = pool.install(|| (0..n).try_for_each(|_| self.one_step()));
+        if let (Some(t), Some(t0)) = (self.timers.as_mut(), t0) {
+            t.step += t0.elapsed().as_secs_f64();
+            t.steps += n;
+        }
+        result
     }
 
     fn one_step(&mut self) -> Result<()> {
@@ -196,7 +202,13 @@ impl Simulation {
                 start_cells: self.near_cells.clone(),
             });
         }
+        let t0 = self.timers.is_some().then(std::time::Instant::now);
+        let region0 = self.kernel.region_seconds.unwrap_or(0.0);
         let settled = self.settle(space, scan);
+        if let (Some(t), Some(t0)) = (self.timers.as_mut(), t0) {
+            // The settling's own parallel regions are not serial.
+            t.settle += t0.elapsed().as_secs_f64() - (self.kernel.region_seconds.unwrap_or(0.0) - region0);
+        }
         self.crossing = None;
         let undo = self.undo.take().expect("kept through settle");
         match settled {

@@ -130,6 +130,7 @@ pub(super) fn fused_move<S: Space>(
         parts.iter_mut().zip(trial_parts).zip(corner_parts).map(|((p, own), out)| PartJob::new(p, own, out)).collect();
     let (cell_off, scans) = (&k.cell_off, &k.chunk_scans);
     let work = |first: usize| share_parts(&jobs, first, cell_off, scans, &move_part, &scan_chunk);
+    let t0 = k.region_seconds.is_some().then(std::time::Instant::now);
     if jobs.len() == 1 {
         work(0);
     } else {
@@ -147,6 +148,9 @@ pub(super) fn fused_move<S: Space>(
                 wait_awake(|| !remaining());
             }
         });
+    }
+    if let (Some(acc), Some(t0)) = (k.region_seconds.as_mut(), t0) {
+        *acc += t0.elapsed().as_secs_f64();
     }
     // Each chunk's scan in cell order: the same grouping of the area sum for any number
     // of threads (so the tiling guard does not depend on them).
