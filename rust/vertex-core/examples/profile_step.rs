@@ -107,13 +107,15 @@ fn main() {
         );
         if let Some(t) = s.timers() {
             eprintln!(
-                "{name}: serial {:.4} s of step {:.4} s = serial fraction {:.4} (settling {:.4} s, parallel regions {:.4} s, {} steps)",
+                "{name}: serial {:.4} s of step {:.4} s = serial fraction {:.4} (settling {:.4} s, parallel regions {:.4} s, {} steps; T1 candidates side by side {}, serial {})",
                 t.serial(),
                 t.step,
                 t.serial_fraction(),
                 t.settle,
                 t.parallel,
-                t.steps
+                t.steps,
+                t.t1_apart,
+                t.t1_serial
             );
         }
         if fluid {

@@ -7,7 +7,7 @@
 use smallvec::SmallVec;
 
 use crate::geometry::{Vec2, is_simple, segments_intersect, signed_area, star_shaped};
-use crate::mesh::{MAX_CORNERS, Mesh, Ring};
+use crate::mesh::{MAX_CORNERS, Mesh, Ring, VertexCells};
 
 /// Why a topology change was not applied.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -319,6 +319,96 @@ pub fn apply_t1_at(mesh: &mut Mesh, a: u32, b: u32, new_length: f64, centre_on_n
     mesh.vcells[a as usize] = saved.2;
     mesh.vcells[b as usize] = saved.3;
     Err(Rejected::Geometry)
+}
+
+/// What a T1 writes, computed off the mesh by [`t1_in_copy`]: the new rings of the cells at
+/// its edge's end points `a`, `b` (slots), their new cell lists and positions.
+#[derive(Debug, Clone)]
+pub(crate) struct T1Change {
+    pub(crate) a: u32,
+    pub(crate) b: u32,
+    pub(crate) rings: SmallVec<[(u32, Ring); 4]>,
+    pub(crate) cells_a: VertexCells,
+    pub(crate) cells_b: VertexCells,
+    pub(crate) pos_a: Vec2,
+    pub(crate) pos_b: Vec2,
+}
+
+/// The cells (slots, sorted, into `out`) whose rings, cell lists and vertex positions a T1 of
+/// edge `a`–`b` reads or writes ([`apply_t1_at`] with its checks): every cell at `a`, `b` or
+/// a neighbour of theirs. On a free boundary also every cell at a vertex of a cell at `a` or
+/// `b`, so that the free edges of the cells it changes are those of the mesh.
+pub(crate) fn t1_neighbourhood(mesh: &Mesh, a: u32, b: u32, out: &mut Vec<u32>) {
+    out.clear();
+    let mut verts: SmallVec<[u32; 48]> = SmallVec::new();
+    if mesh.space.is_some() {
+        verts.extend([a, b]);
+        verts.extend(mesh.neighbours(a));
+        verts.extend(mesh.neighbours(b));
+    } else {
+        for v in [a, b] {
+            for &c in &mesh.vcells[v as usize] {
+                verts.extend_from_slice(&mesh.cells[c as usize]);
+            }
+        }
+    }
+    verts.sort_unstable();
+    verts.dedup();
+    for &v in &verts {
+        out.extend_from_slice(&mesh.vcells[v as usize]);
+    }
+    out.sort_unstable();
+    out.dedup();
+}
+
+/// [`apply_t1_at`] of edge `a`–`b` (centred on the edge), made on a copy of its neighbourhood
+/// `cells` ([`t1_neighbourhood`]) and not on the mesh: the change it would make, bit for bit,
+/// or its refusal. The copy keeps the mesh's order of slots (its slots are the ranks of the
+/// mesh's), so every loop, minimum and sort of the change runs as on the mesh. Read-only on
+/// the mesh: changes of disjoint neighbourhoods are computed side by side.
+pub(crate) fn t1_in_copy(mesh: &Mesh, a: u32, b: u32, cells: &[u32], new_length: f64) -> Result<T1Change, Rejected> {
+    let mut verts: Vec<u32> = cells.iter().flat_map(|&c| mesh.cells[c as usize].iter().copied()).collect();
+    verts.sort_unstable();
+    verts.dedup();
+    let local = |v: u32| verts.binary_search(&v).expect("a vertex of the neighbourhood") as u32;
+    let mut copy = Mesh {
+        pos: verts.iter().map(|&v| mesh.pos[v as usize]).collect(),
+        vertex_ids: verts.iter().map(|&v| mesh.vertex_ids[v as usize]).collect(),
+        cells: cells.iter().map(|&c| mesh.cells[c as usize].iter().map(|&v| local(v)).collect()).collect(),
+        cell_ids: cells.iter().map(|&c| mesh.cell_ids[c as usize]).collect(),
+        vcells: Vec::new(),
+        space: mesh.space,
+        next_vertex_id: mesh.next_vertex_id,
+        next_cell_id: mesh.next_cell_id,
+    };
+    copy.rebuild_adjacency();
+    let (la, lb) = (local(a), local(b));
+    apply_t1_at(&mut copy, la, lb, new_length, false)?;
+    let mut at: SmallVec<[u32; 8]> = copy.vcells[la as usize].iter().chain(&copy.vcells[lb as usize]).copied().collect();
+    at.sort_unstable();
+    at.dedup();
+    let global_cells = |lc: &VertexCells| lc.iter().map(|&c| cells[c as usize]).collect::<VertexCells>();
+    Ok(T1Change {
+        a,
+        b,
+        rings: at.iter().map(|&c| (cells[c as usize], copy.cells[c as usize].iter().map(|&v| verts[v as usize]).collect())).collect(),
+        cells_a: global_cells(&copy.vcells[la as usize]),
+        cells_b: global_cells(&copy.vcells[lb as usize]),
+        pos_a: copy.pos[la as usize],
+        pos_b: copy.pos[lb as usize],
+    })
+}
+
+/// Write a change that [`t1_in_copy`] computed, on the mesh it computed it from (or one that
+/// differs only outside the change's neighbourhood).
+pub(crate) fn commit_t1(mesh: &mut Mesh, change: &T1Change) {
+    for (c, ring) in &change.rings {
+        mesh.cells[*c as usize].clone_from(ring);
+    }
+    mesh.vcells[change.a as usize].clone_from(&change.cells_a);
+    mesh.vcells[change.b as usize].clone_from(&change.cells_b);
+    mesh.pos[change.a as usize] = change.pos_a;
+    mesh.pos[change.b as usize] = change.pos_b;
 }
 
 /// Remove a 2-fold corner vertex `a` of the free boundary (a vertex in one cell only)

@@ -259,6 +259,11 @@ pub struct StepTimes {
     pub parallel: f64,
     /// Of which serial and in the settling of topology changes.
     pub settle: f64,
+    /// T1 candidates computed side by side (on two or more threads, see `sim/apart.rs`).
+    pub t1_apart: u64,
+    /// T1 candidates on the serial path (one thread; folds; the free boundary; neighbourhoods
+    /// that meet; after a change that shifted slots).
+    pub t1_serial: u64,
 }
 
 impl StepTimes {

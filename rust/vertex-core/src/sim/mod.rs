@@ -13,9 +13,11 @@
 //! | `step` | the recovery ladder of a step (sub-steps, rejected moves) | the whole state |
 //! | `undo` | what returns a failed move or step to its start | the mesh, counters, events |
 //! | `flip_flops` | the net T1 count: T1s undone within a window, paired | its record, counters |
+//! | `apart` | T1s with disjoint neighbourhoods computed side by side, committed in id order | the mesh (commit) |
 //! | `settle` | the topology policy: T1, corner merges, detachment, T2, in id order | the mesh |
 //! | `stability` | the stiffness `λ_max` and the explicit step limit `2η/λ_max` | nothing |
 
+mod apart;
 mod config;
 mod crossing;
 mod driving;

@@ -232,16 +232,34 @@ impl Simulation {
             edges.extend_from_slice(&crossed);
             edges.sort_unstable();
             edges.dedup();
+            let whys: Vec<Candidate> = edges
+                .iter()
+                .map(|e| {
+                    if folded.binary_search(e).is_ok() {
+                        Candidate::Fold
+                    } else if crossed.binary_search(e).is_ok() {
+                        Candidate::Crossed
+                    } else {
+                        Candidate::Short
+                    }
+                })
+                .collect();
+            // The T1s whose neighbourhoods are disjoint from every other candidate's, computed
+            // side by side (on two or more threads); the rest as they come, in id order.
+            let mut apart = self.t1s_apart(&edges, &whys);
+            let (nv, nc) = (self.mesh.n_vertices(), self.mesh.n_cells());
             let mut pending = Vec::new();
-            for e in edges {
-                let why = if folded.binary_search(&e).is_ok() {
-                    Candidate::Fold
-                } else if crossed.binary_search(&e).is_ok() {
-                    Candidate::Crossed
-                } else {
-                    Candidate::Short
+            for (i, (e, why)) in edges.into_iter().zip(whys).enumerate() {
+                // (Slots computed before a change that shifted them are stale.)
+                let done = apart.get_mut(i).and_then(Option::take).filter(|_| (nv, nc) == (self.mesh.n_vertices(), self.mesh.n_cells()));
+                if let Some(t) = self.timers.as_mut() {
+                    *(if done.is_some() { &mut t.t1_apart } else { &mut t.t1_serial }) += 1;
+                }
+                let result = match done {
+                    Some(t1) => Ok(self.commit_apart(e, t1)),
+                    None => self.t1_on(e, why),
                 };
-                match self.t1_on(e, why) {
+                match result {
                     Ok(c) => changed |= c,
                     Err(why) => pending.push((e, why)),
                 }
