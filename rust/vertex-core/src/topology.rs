@@ -373,9 +373,10 @@ pub(crate) fn t1_in_copy(mesh: &Mesh, a: u32, b: u32, cells: &[u32], new_length:
     let local = |v: u32| verts.binary_search(&v).expect("a vertex of the neighbourhood") as u32;
     let mut copy = Mesh {
         pos: verts.iter().map(|&v| mesh.pos[v as usize]).collect(),
-        vertex_ids: verts.iter().map(|&v| mesh.vertex_ids[v as usize]).collect(),
+        // (A T1 reads no ids.)
+        vertex_ids: Vec::new(),
         cells: cells.iter().map(|&c| mesh.cells[c as usize].iter().map(|&v| local(v)).collect()).collect(),
-        cell_ids: cells.iter().map(|&c| mesh.cell_ids[c as usize]).collect(),
+        cell_ids: Vec::new(),
         vcells: Vec::new(),
         space: mesh.space,
         next_vertex_id: mesh.next_vertex_id,

@@ -7,6 +7,8 @@ use std::collections::HashMap;
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 
+use smallvec::SmallVec;
+
 use crate::geometry::Vec2;
 use crate::motility::{Field, Frame};
 
@@ -134,10 +136,14 @@ impl Simulation {
             if ring.len() > k.cell_off[c + 1] - start {
                 return false;
             }
+            // The corners the ring had, with their local indices (a T1 adds or drops one), so
+            // that only a new corner searches a halo (none on one part).
+            let old_len = if k.parts.len() > 1 { k.cell_len[c] as usize } else { 0 };
+            let old: SmallVec<[(u32, u32); 16]> = (start..start + old_len).map(|i| (k.cell_vtx[i], k.cell_loc[i])).collect();
             k.cell_vtx[start..start + ring.len()].copy_from_slice(ring);
             k.cell_len[c] = ring.len() as u32;
             k.cell_bnd[c] = m.free_edges_of(c);
-            locate_ring(k, c);
+            locate_ring_reusing(k, c, &old);
         }
         let mut verts: Vec<u32> = cells.iter().flat_map(|&c| m.cells()[c as usize].iter().copied()).collect();
         verts.sort_unstable();
@@ -310,12 +316,23 @@ pub(super) fn chunk_start(c: usize, nc: usize) -> usize {
 /// Local indices of cell `c`'s ring corners in its part's positions; vertices new to the part
 /// join its halo and the seam (both only grow until the next full rebuild).
 pub(super) fn locate_ring(k: &mut Kernel, c: usize) {
+    locate_ring_reusing(k, c, &[]);
+}
+
+/// [`locate_ring`], taking the local index of a corner vertex found in `known` (vertex, local
+/// index pairs of the same cell, located since the last rebuild of the parts) instead of
+/// searching the halo: the same indices (a located vertex is in the halo once), found faster.
+pub(super) fn locate_ring_reusing(k: &mut Kernel, c: usize, known: &[(u32, u32)]) {
     let Some(p) = k.parts.iter().position(|part| c >= part.cells.0 && c < part.cells.1) else { return };
     let part = &mut k.parts[p];
     let (vs, ve) = part.verts;
     let (s, n) = (k.cell_off[c], k.cell_len[c] as usize);
     for i in s..s + n {
         let v = k.cell_vtx[i] as usize;
+        if let Some(&(_, loc)) = known.iter().find(|&&(x, loc)| x as usize == v && loc != u32::MAX) {
+            k.cell_loc[i] = loc;
+            continue;
+        }
         k.cell_loc[i] = if v >= vs && v < ve {
             (v - vs) as u32
         } else {
