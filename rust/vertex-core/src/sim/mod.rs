@@ -18,6 +18,8 @@
 //! | `stability` | the stiffness `λ_max` and the explicit step limit `2η/λ_max` | nothing |
 
 mod apart;
+#[cfg(test)]
+mod apart_tests;
 mod config;
 mod crossing;
 mod driving;

@@ -194,6 +194,33 @@ impl Simulation {
         Ok(())
     }
 
+    /// One pass of T1s over the candidate `edges` (stable ids, sorted) with why each is one, in
+    /// id order: those whose neighbourhoods are disjoint from every other candidate's are
+    /// computed side by side (on two or more threads), the rest as they come. Whether the mesh
+    /// changed, and the folds refused (to retry).
+    pub(super) fn t1_pass(&mut self, edges: Vec<(u64, u64)>, whys: Vec<Candidate>) -> (bool, Vec<((u64, u64), Rejected)>) {
+        let mut changed = false;
+        let mut apart = self.t1s_apart(&edges, &whys);
+        let (nv, nc) = (self.mesh.n_vertices(), self.mesh.n_cells());
+        let mut pending = Vec::new();
+        for (i, (e, why)) in edges.into_iter().zip(whys).enumerate() {
+            // (Slots computed before a change that shifted them are stale.)
+            let done = apart.get_mut(i).and_then(Option::take).filter(|_| (nv, nc) == (self.mesh.n_vertices(), self.mesh.n_cells()));
+            if let Some(t) = self.timers.as_mut() {
+                *(if done.is_some() { &mut t.t1_apart } else { &mut t.t1_serial }) += 1;
+            }
+            let result = match done {
+                Some(t1) => Ok(self.commit_apart(e, t1)),
+                None => self.t1_on(e, why),
+            };
+            match result {
+                Ok(c) => changed |= c,
+                Err(why) => pending.push((e, why)),
+            }
+        }
+        (changed, pending)
+    }
+
     /// T1 and T2 on the flagged candidates, in sorted stable-id order. Returns whether the mesh
     /// changed.
     pub(super) fn topology(&mut self, scan: &CellScan) -> Result<bool> {
@@ -244,26 +271,8 @@ impl Simulation {
                     }
                 })
                 .collect();
-            // The T1s whose neighbourhoods are disjoint from every other candidate's, computed
-            // side by side (on two or more threads); the rest as they come, in id order.
-            let mut apart = self.t1s_apart(&edges, &whys);
-            let (nv, nc) = (self.mesh.n_vertices(), self.mesh.n_cells());
-            let mut pending = Vec::new();
-            for (i, (e, why)) in edges.into_iter().zip(whys).enumerate() {
-                // (Slots computed before a change that shifted them are stale.)
-                let done = apart.get_mut(i).and_then(Option::take).filter(|_| (nv, nc) == (self.mesh.n_vertices(), self.mesh.n_cells()));
-                if let Some(t) = self.timers.as_mut() {
-                    *(if done.is_some() { &mut t.t1_apart } else { &mut t.t1_serial }) += 1;
-                }
-                let result = match done {
-                    Some(t1) => Ok(self.commit_apart(e, t1)),
-                    None => self.t1_on(e, why),
-                };
-                match result {
-                    Ok(c) => changed |= c,
-                    Err(why) => pending.push((e, why)),
-                }
-            }
+            let (c, mut pending) = self.t1_pass(edges, whys);
+            changed |= c;
             // A fold can block another (they share a cell): retry until no progress.
             while !pending.is_empty() {
                 let before = pending.len();
