@@ -26,8 +26,8 @@ pub(super) enum Apart {
     Nothing,
     /// The T1 is refused (counted), at vertex slots `a`, `b`.
     Refused(u32, u32),
-    /// The T1's change.
-    Changed(T1Change),
+    /// The T1's change (boxed: the other outcomes are small).
+    Changed(Box<T1Change>),
 }
 
 /// Fewest candidates in a round for which they are computed side by side.
@@ -92,7 +92,7 @@ impl Simulation {
                 return (i, Some(Apart::Nothing));
             }
             let done = match t1_in_copy(m, a, b, cells, new_length) {
-                Ok(change) => Some(Apart::Changed(change)),
+                Ok(change) => Some(Apart::Changed(Box::new(change))),
                 // On a free boundary the serial path may detach a cell instead.
                 Err(Rejected::Degenerate) if free => None,
                 Err(_) => Some(Apart::Refused(a, b)),

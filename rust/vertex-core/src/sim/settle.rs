@@ -16,6 +16,9 @@ use super::flip_flops;
 use super::scan::CellScan;
 use crate::error::Divergence;
 
+/// A fold whose T1 was refused (stable ids of its edge), and why: retried after the pass.
+pub(super) type RefusedFold = ((u64, u64), Rejected);
+
 /// Why an edge is a T1 candidate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Candidate {
@@ -198,7 +201,7 @@ impl Simulation {
     /// id order: those whose neighbourhoods are disjoint from every other candidate's are
     /// computed side by side (on two or more threads), the rest as they come. Whether the mesh
     /// changed, and the folds refused (to retry).
-    pub(super) fn t1_pass(&mut self, edges: Vec<(u64, u64)>, whys: Vec<Candidate>) -> (bool, Vec<((u64, u64), Rejected)>) {
+    pub(super) fn t1_pass(&mut self, edges: Vec<(u64, u64)>, whys: Vec<Candidate>) -> (bool, Vec<RefusedFold>) {
         let mut changed = false;
         let mut apart = self.t1s_apart(&edges, &whys);
         let (nv, nc) = (self.mesh.n_vertices(), self.mesh.n_cells());
