@@ -50,8 +50,15 @@ impl CellScan {
 }
 
 impl Simulation {
-    /// [`Self::scan`] restricted to `cells` (the others' corner forces are still current).
+    /// [`Self::scan`] restricted to `cells` (sorted, distinct; the others' corner forces are
+    /// still current). Many cells on two or more threads: in parallel, in groups of
+    /// [`RESCAN_GROUP`] cells whose scans are merged in cell order (the same flags, in the same
+    /// order, as one pass; only the area sum, which a rescan does not use, groups otherwise).
     pub(super) fn scan_cells<S: Space>(&mut self, space: S, cells: &[u32]) -> Result<CellScan> {
+        if self.kernel.parts.len() > 1 && cells.len() >= MIN_PARALLEL_RESCAN {
+            let scan = self.scan_cells_parallel(space, cells);
+            return self.finish_scan(scan);
+        }
         let (model, k, pos) = (&self.model, &mut self.kernel, self.mesh.positions());
         let mut scan = CellScan::default();
         let mut ring = Vec::with_capacity(16);
@@ -76,6 +83,48 @@ impl Simulation {
         self.finish_scan(scan)
     }
 
+    /// The rescan of `cells` (sorted, distinct) on the pool's threads (see [`Self::scan_cells`]).
+    fn scan_cells_parallel<S: Space>(&mut self, space: S, cells: &[u32]) -> CellScan {
+        let (model, k, pos) = (&self.model, &mut self.kernel, self.mesh.positions());
+        let (t1, t2) = (self.t1_flag, self.cfg.t2_area);
+        // Each cell's corner forces, as disjoint slices of the kernel's.
+        let mut outs: Vec<&mut [Vec2]> = Vec::with_capacity(cells.len());
+        let (mut rest, mut at) = (k.corner.as_mut_slice(), 0);
+        for &c in cells {
+            let (s, n) = (k.cell_off[c as usize], k.cell_len[c as usize] as usize);
+            let (_, tail) = std::mem::take(&mut rest).split_at_mut(s - at);
+            let (mine, tail) = tail.split_at_mut(n);
+            outs.push(mine);
+            rest = tail;
+            at = s + n;
+        }
+        let (cell_off, cell_len, cell_vtx, cell_bnd) = (&k.cell_off, &k.cell_len, &k.cell_vtx, &k.cell_bnd);
+        if let Some(flag) = k.warm.take() {
+            flag.store(true, std::sync::atomic::Ordering::Release); // the kept-awake workers take the groups
+        }
+        let t0 = k.region_seconds.is_some().then(std::time::Instant::now);
+        let scans: Vec<CellScan> = cells
+            .par_chunks(RESCAN_GROUP)
+            .zip(outs.par_chunks_mut(RESCAN_GROUP))
+            .map(|(group, outs)| {
+                let (mut scan, mut ring) = (CellScan::default(), Vec::with_capacity(16));
+                for (&c, out) in group.iter().zip(outs.iter_mut()) {
+                    let c = c as usize;
+                    let vs = &cell_vtx[cell_off[c]..cell_off[c] + cell_len[c] as usize];
+                    scan_cell(cell_bnd[c], space, model, vs, pos, &mut ring, out, c, t1, t2, &mut scan);
+                }
+                scan
+            })
+            .collect();
+        if let (Some(acc), Some(t0)) = (k.region_seconds.as_mut(), t0) {
+            *acc += t0.elapsed().as_secs_f64();
+        }
+        if k.warm_jobs > 0 {
+            k.warm = Some(super::parallel::keep_warm(k.warm_jobs));
+        }
+        merge_scans(&scans)
+    }
+
     /// Cell pass at the current positions into the kernel; a divergence if a cell is inverted.
     pub(super) fn scan<S: Space>(&mut self, space: S) -> Result<CellScan> {
         let t0 = self.kernel.region_seconds.is_some().then(std::time::Instant::now);
@@ -86,6 +135,10 @@ impl Simulation {
         self.finish_scan(scan)
     }
 }
+
+/// Fewest touched cells rescanned in parallel, and the cells per group of such a rescan.
+pub(super) const MIN_PARALLEL_RESCAN: usize = 48;
+pub(super) const RESCAN_GROUP: usize = 16;
 
 /// Cell pass: corner forces at `pos`, plus the scan for inverted cells and candidates.
 pub(super) fn cell_pass<S: Space>(space: S, model: &Model, k: &mut Kernel, pos: &[Vec2], t1: f64, t2: f64) -> CellScan {
