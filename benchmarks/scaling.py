@@ -15,7 +15,9 @@ falls on both alike; the medians and the ratio of the medians are reported, besi
 per CPU-second (the steadier measure of one thread's work). Each round also runs two
 one-thread processes at once: their summed rate over one process alone is what this host gives
 two independent copies of the work, the ceiling of any two-thread speed-up here (a shared VM's
-two vCPUs need not be two idle cores).
+two vCPUs need not be two idle cores). The step timers are on (``TIMERS=1``): each run also
+reports its serial fraction, the wall time outside the parallel regions over the step time
+(``StepTimes`` in the core), whose medians are printed per thread count.
 
     python benchmarks/scaling.py --rounds 8
 """
@@ -33,13 +35,16 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 RATE = re.compile(r"([0-9.e+]+) vertex-steps/s wall, ([0-9.e+]+) per CPU-second")
 T1 = re.compile(r"Counters \{ t1: ([0-9]+)")
+SERIAL = re.compile(r"serial fraction ([0-9.]+)")
 WARMUP = {"steady": 2000, "fluid": 4000}
 
 
 def run(binary: Path, threads: int, warmup: int, steps: int, copies: int = 1,
-        scene: str = "steady") -> list[tuple[float, float, float]]:
-    """(wall rate, rate per CPU-second) in vertex-steps/s and T1 per step of each of `copies` runs at once."""
-    env = dict(os.environ, WARMUP=str(warmup), STEPS=str(steps), NOISE_ONLY="1", THREADS=str(threads), SCENE=scene)
+        scene: str = "steady") -> list[tuple[float, float, float, float]]:
+    """Of each of `copies` runs at once: (wall rate, rate per CPU-second) in vertex-steps/s, T1 per
+    step and serial fraction."""
+    env = dict(os.environ, WARMUP=str(warmup), STEPS=str(steps), NOISE_ONLY="1", THREADS=str(threads), SCENE=scene,
+               TIMERS="1")
     procs = [subprocess.Popen([str(binary)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
              for _ in range(copies)]
     rates = []
@@ -49,7 +54,9 @@ def run(binary: Path, threads: int, warmup: int, steps: int, copies: int = 1,
         if proc.returncode != 0 or m is None:
             raise RuntimeError(f"profile_step failed (exit {proc.returncode}):\n{err}")
         t1 = T1.search(err)
-        rates.append((float(m.group(1)), float(m.group(2)), int(t1.group(1)) / steps if t1 else float("nan")))
+        serial = SERIAL.search(err)
+        rates.append((float(m.group(1)), float(m.group(2)), int(t1.group(1)) / steps if t1 else float("nan"),
+                      float(serial.group(1)) if serial else float("nan")))
     return rates
 
 
@@ -65,7 +72,7 @@ def main() -> None:
     subprocess.run(["cargo", "build", "--release", "-q", "-p", "vertex-core", "--example", "profile_step"],
                    cwd=ROOT, check=True)
     binary = ROOT / "target" / "release" / "examples" / "profile_step"
-    rates: dict[int, list[tuple[float, float, float]]] = {1: [], 2: []}
+    rates: dict[int, list[tuple[float, float, float, float]]] = {1: [], 2: []}
     pairs: list[float] = []
     for i in range(a.rounds):
         for threads in (1, 2):
@@ -79,8 +86,10 @@ def main() -> None:
     # Every run of a scene makes the same steps (its results do not depend on the thread count).
     t1_per_step = rates[1][0][2]
     print(f"scene {a.scene}: {warmup} warm-up steps, {a.steps} timed; T1 per timed step {t1_per_step:.2f}")
+    serial = {t: statistics.median(r[3] for r in rs) for t, rs in rates.items()}
     for t, (wall, cpu) in medians.items():
-        print(f"{t} thread(s): median {wall:.3e} vertex-steps/s (wall), {cpu:.3e} per CPU-second")
+        print(f"{t} thread(s): median {wall:.3e} vertex-steps/s (wall), {cpu:.3e} per CPU-second, "
+              f"serial fraction {serial[t]:.4f}")
     print(f"two threads / one thread (medians): {ratio:.2f}; "
           f"two one-thread processes at once / one alone: {ceiling:.2f} (this host's ceiling)")
     result = {
@@ -92,6 +101,8 @@ def main() -> None:
         "cpu_median": {str(t): m[1] for t, m in medians.items()},
         "wall": {str(t): [r[0] for r in rs] for t, rs in rates.items()},
         "cpu": {str(t): [r[1] for r in rs] for t, rs in rates.items()},
+        "serial_fraction_median": {str(t): v for t, v in serial.items()},
+        "serial_fraction": {str(t): [r[3] for r in rs] for t, rs in rates.items()},
         "two_processes_summed": pairs,
         "speed_up_2_threads": ratio,
         "ceiling_2_processes": ceiling,
