@@ -361,12 +361,20 @@ pub(crate) fn t1_neighbourhood(mesh: &Mesh, a: u32, b: u32, out: &mut Vec<u32>) 
     out.dedup();
 }
 
-/// [`apply_t1_at`] of edge `a`–`b` (centred on the edge), made on a copy of its neighbourhood
+/// [`apply_t1_at`] of edge `a`–`b`, tried as `attempts` (centred on the neighbours or not,
+/// and a factor of `new_length`) until one is accepted, made on a copy of its neighbourhood
 /// `cells` ([`t1_neighbourhood`]) and not on the mesh: the change it would make, bit for bit,
-/// or its refusal. The copy keeps the mesh's order of slots (its slots are the ranks of the
-/// mesh's), so every loop, minimum and sort of the change runs as on the mesh. Read-only on
-/// the mesh: changes of disjoint neighbourhoods are computed side by side.
-pub(crate) fn t1_in_copy(mesh: &Mesh, a: u32, b: u32, cells: &[u32], new_length: f64) -> Result<T1Change, Rejected> {
+/// or the last attempt's refusal. The copy keeps the mesh's order of slots (its slots are the
+/// ranks of the mesh's), so every loop, minimum and sort of the change runs as on the mesh.
+/// Read-only on the mesh: changes of disjoint neighbourhoods are computed side by side.
+pub(crate) fn t1_in_copy(
+    mesh: &Mesh,
+    a: u32,
+    b: u32,
+    cells: &[u32],
+    new_length: f64,
+    attempts: &[(bool, f64)],
+) -> Result<T1Change, Rejected> {
     let mut verts: Vec<u32> = cells.iter().flat_map(|&c| mesh.cells[c as usize].iter().copied()).collect();
     verts.sort_unstable();
     verts.dedup();
@@ -384,7 +392,14 @@ pub(crate) fn t1_in_copy(mesh: &Mesh, a: u32, b: u32, cells: &[u32], new_length:
     };
     copy.rebuild_adjacency();
     let (la, lb) = (local(a), local(b));
-    apply_t1_at(&mut copy, la, lb, new_length, false)?;
+    let mut result = Err(Rejected::Geometry);
+    for &(centred, scale) in attempts {
+        result = apply_t1_at(&mut copy, la, lb, new_length * scale, centred);
+        if result.is_ok() {
+            break;
+        }
+    }
+    result?;
     let mut at: SmallVec<[u32; 8]> = copy.vcells[la as usize].iter().chain(&copy.vcells[lb as usize]).copied().collect();
     at.sort_unstable();
     at.dedup();

@@ -4,8 +4,8 @@
 //! committed in id order among the others. A T1's outcome depends only on its neighbourhood,
 //! which no other candidate writes, so the mesh, undo log, counters and events are bitwise
 //! those of applying every candidate in id order on one thread, for any number of threads.
-//! The rest (folds, changes that touch the free boundary or shift slots, candidates whose
-//! neighbourhoods meet) stay on the serial path. Reads the mesh; the commit writes it.
+//! The rest (changes that touch the free boundary or shift slots, a fold's fallbacks when
+//! none of its T1s is accepted, candidates whose neighbourhoods meet) stay on the serial path. Reads the mesh; the commit writes it.
 
 use std::sync::atomic::Ordering;
 
@@ -17,7 +17,7 @@ use super::Simulation;
 use super::config::Event;
 use super::flip_flops;
 use super::parallel::keep_warm;
-use super::settle::Candidate;
+use super::settle::{Candidate, FOLD_ATTEMPTS, PLAIN_ATTEMPT};
 
 /// What a candidate computed side by side comes to.
 #[derive(Debug)]
@@ -64,16 +64,15 @@ impl Simulation {
                 shared[w[1].1 as usize] = true;
             }
         }
-        // Side by side: alone in its neighbourhood, not a fold, and away from the free
-        // boundary (whose T1s need a test of the whole boundary, and whose corner merges and
-        // detachments shift slots).
+        // Side by side: alone in its neighbourhood and away from the free boundary (whose T1s
+        // need a test of the whole boundary, and whose corner merges and detachments shift
+        // slots).
         let work: Vec<(usize, u32, u32, Vec<u32>)> = hoods
             .into_iter()
             .enumerate()
             .filter_map(|(i, h)| {
                 let (a, b, cells) = h?;
                 let ok = !shared[i]
-                    && whys[i] != Candidate::Fold
                     && !(free && [a, b].iter().any(|&v| m.vertex_cells(v as usize).iter().any(|&c| m.free_edges_of(c as usize) != 0)));
                 ok.then_some((i, a, b, cells))
             })
@@ -83,16 +82,20 @@ impl Simulation {
         }
         let (clamped, t1_length, new_length) = (&self.clamped, self.cfg.t1_length, self.cfg.t1_length * self.cfg.t1_reset_factor);
         let ids = m.vertex_ids();
-        // As `t1_on` for a candidate that is not a fold, on a copy of its neighbourhood.
+        // As `t1_on`, on a copy of the candidate's neighbourhood; `None` where `t1_on` goes on
+        // to what a copy does not cover (a fold's fallbacks and retries, a detachment).
         let outcome = |&(i, a, b, ref cells): &(usize, u32, u32, Vec<u32>)| -> (usize, Option<Apart>) {
+            let fold = whys[i] == Candidate::Fold;
             if clamped.contains(&ids[a as usize]) || clamped.contains(&ids[b as usize]) {
-                return (i, Some(Apart::Nothing));
+                return (i, (!fold).then_some(Apart::Nothing));
             }
             if !m.neighbours(a).contains(&b) || (whys[i] == Candidate::Short && m.delta(a as usize, b as usize).norm() >= t1_length) {
                 return (i, Some(Apart::Nothing));
             }
-            let done = match t1_in_copy(m, a, b, cells, new_length) {
+            let attempts = if fold { FOLD_ATTEMPTS } else { PLAIN_ATTEMPT };
+            let done = match t1_in_copy(m, a, b, cells, new_length, attempts) {
                 Ok(change) => Some(Apart::Changed(Box::new(change))),
+                Err(_) if fold => None,
                 // On a free boundary the serial path may detach a cell instead.
                 Err(Rejected::Degenerate) if free => None,
                 Err(_) => Some(Apart::Refused(a, b)),

@@ -34,7 +34,7 @@ fn refresh(sim: &mut Simulation) {
 }
 
 /// `rounds` rounds of random T1 candidates (any edge: as the crossing detector's, with no
-/// length test) and a T2 of a random triangle, on one and on two threads, inside one move's
+/// length test, or as a fold's, with its fallbacks) and a T2 of a random triangle, on one and on two threads, inside one move's
 /// undo; every round compared bit for bit and validated; then the move undone.
 fn random_rounds(periodic: bool, seed: u64, rounds: usize) -> (u64, u64, u64) {
     // 1296 cells: two parts on two threads (at least 512 cells each) while T2s and
@@ -70,7 +70,14 @@ fn random_rounds(periodic: bool, seed: u64, rounds: usize) -> (u64, u64, u64) {
         }
         edges.sort_unstable();
         edges.dedup();
-        let whys: Vec<Candidate> = edges.iter().map(|_| if rng.random_bool(0.1) { Candidate::Short } else { Candidate::Crossed }).collect();
+        let whys: Vec<Candidate> = edges
+            .iter()
+            .map(|_| match rng.random_range(0..10) {
+                0 => Candidate::Short,
+                1 | 2 => Candidate::Fold,
+                _ => Candidate::Crossed,
+            })
+            .collect();
         let t2 = (0..m.n_cells()).filter(|&c| m.cells()[c].len() == 3).nth(rng.random_range(0..8));
         let t2 = t2.map(|c| m.cell_ids()[c]);
         for sim in [&mut one, &mut two] {

@@ -16,6 +16,12 @@ use super::flip_flops;
 use super::scan::CellScan;
 use crate::error::Divergence;
 
+/// The T1 of an edge that is not a fold: centred on the edge, at the reset length.
+pub(super) const PLAIN_ATTEMPT: &[(bool, f64)] = &[(false, 1.0)];
+/// The T1s tried in turn on a folded edge (whose end points are out of place): centred on the
+/// edge, then on its four neighbours at the reset length, a half and a quarter of it.
+pub(super) const FOLD_ATTEMPTS: &[(bool, f64)] = &[(false, 1.0), (true, 1.0), (true, 0.5), (true, 0.25)];
+
 /// A fold whose T1 was refused (stable ids of its edge), and why: retried after the pass.
 pub(super) type RefusedFold = ((u64, u64), Rejected);
 
@@ -111,7 +117,7 @@ impl Simulation {
             self.log_topology_at(a, b);
             let lost = flip_flops::sides(&self.mesh, a, b);
             let new_length = self.cfg.t1_length * self.cfg.t1_reset_factor;
-            let attempts: &[(bool, f64)] = if is_fold { &[(false, 1.0), (true, 1.0), (true, 0.5), (true, 0.25)] } else { &[(false, 1.0)] };
+            let attempts = if is_fold { FOLD_ATTEMPTS } else { PLAIN_ATTEMPT };
             let mut r = Err(Rejected::Geometry);
             for &(centred, scale) in attempts {
                 r = apply_t1_at(&mut self.mesh, a, b, new_length * scale, centred);
