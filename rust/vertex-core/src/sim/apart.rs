@@ -72,8 +72,9 @@ impl Simulation {
             .enumerate()
             .filter_map(|(i, h)| {
                 let (a, b, cells) = h?;
-                let ok = !shared[i]
-                    && !(free && [a, b].iter().any(|&v| m.vertex_cells(v as usize).iter().any(|&c| m.free_edges_of(c as usize) != 0)));
+                let at_boundary =
+                    free && [a, b].iter().any(|&v| m.vertex_cells(v as usize).iter().any(|&c| m.free_edges_of(c as usize) != 0));
+                let ok = !shared[i] && !at_boundary;
                 ok.then_some((i, a, b, cells))
             })
             .collect();
