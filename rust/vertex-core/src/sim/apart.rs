@@ -5,7 +5,8 @@
 //! which no other candidate writes, so the mesh, undo log, counters and events are bitwise
 //! those of applying every candidate in id order on one thread, for any number of threads.
 //! The rest (changes that touch the free boundary or shift slots, a fold's fallbacks when
-//! none of its T1s is accepted, candidates whose neighbourhoods meet) stay on the serial path. Reads the mesh; the commit writes it.
+//! none of its T1s is accepted, candidates whose neighbourhoods meet) stay on the serial
+//! path. Reads the mesh; the commit writes it.
 
 use std::sync::atomic::Ordering;
 
