@@ -13,9 +13,13 @@
 //! | `step` | the recovery ladder of a step (sub-steps, rejected moves) | the whole state |
 //! | `undo` | what returns a failed move or step to its start | the mesh, counters, events |
 //! | `flip_flops` | the net T1 count: T1s undone within a window, paired | its record, counters |
+//! | `apart` | T1s with disjoint neighbourhoods computed side by side, committed in id order | the mesh (commit) |
 //! | `settle` | the topology policy: T1, corner merges, detachment, T2, in id order | the mesh |
 //! | `stability` | the stiffness `λ_max` and the explicit step limit `2η/λ_max` | nothing |
 
+mod apart;
+#[cfg(test)]
+mod apart_tests;
 mod config;
 mod crossing;
 mod driving;
@@ -32,7 +36,7 @@ mod step;
 mod tests;
 mod undo;
 
-pub use config::{Counters, Event, Integrator, SimConfig};
+pub use config::{Counters, Event, Integrator, SimConfig, StepTimes};
 pub use driving::{PulsedShearForce, ShearMode, ShearProtocol};
 pub use flip_flops::NO_CELL;
 
@@ -89,6 +93,8 @@ pub struct Simulation {
     crossing: Option<crossing::CrossingMove>,
     /// The T1s of the last `t1_flip_flop_window` not yet undone (the net count's record).
     recent_t1: flip_flops::RecentT1,
+    /// The step timers, if on ([`Self::set_timers`]).
+    timers: Option<StepTimes>,
 }
 
 impl Simulation {
@@ -134,6 +140,7 @@ impl Simulation {
             near_cells: Vec::new(),
             crossing: None,
             recent_t1: flip_flops::RecentT1::new(),
+            timers: None,
         };
         sim.compile();
         Ok(sim)
@@ -168,6 +175,16 @@ impl Simulation {
     #[must_use]
     pub fn counters(&self) -> Counters {
         self.counters
+    }
+    /// Turn the step timers on (from zero) or off ([`StepTimes`] says what they measure).
+    pub fn set_timers(&mut self, on: bool) {
+        self.timers = on.then(StepTimes::default);
+        self.kernel.region_seconds = on.then_some(0.0);
+    }
+    /// The step timers since they were turned on (`None` if off).
+    #[must_use]
+    pub fn timers(&self) -> Option<StepTimes> {
+        self.timers.map(|t| StepTimes { parallel: self.kernel.region_seconds.unwrap_or(0.0), ..t })
     }
     /// Events since the last call (and forget them).
     pub fn take_events(&mut self) -> Vec<Event> {

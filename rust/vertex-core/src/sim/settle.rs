@@ -16,6 +16,15 @@ use super::flip_flops;
 use super::scan::CellScan;
 use crate::error::Divergence;
 
+/// The T1 of an edge that is not a fold: centred on the edge, at the reset length.
+pub(super) const PLAIN_ATTEMPT: &[(bool, f64)] = &[(false, 1.0)];
+/// The T1s tried in turn on a folded edge (whose end points are out of place): centred on the
+/// edge, then on its four neighbours at the reset length, a half and a quarter of it.
+pub(super) const FOLD_ATTEMPTS: &[(bool, f64)] = &[(false, 1.0), (true, 1.0), (true, 0.5), (true, 0.25)];
+
+/// A fold whose T1 was refused (stable ids of its edge), and why: retried after the pass.
+pub(super) type RefusedFold = ((u64, u64), Rejected);
+
 /// Why an edge is a T1 candidate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Candidate {
@@ -108,7 +117,7 @@ impl Simulation {
             self.log_topology_at(a, b);
             let lost = flip_flops::sides(&self.mesh, a, b);
             let new_length = self.cfg.t1_length * self.cfg.t1_reset_factor;
-            let attempts: &[(bool, f64)] = if is_fold { &[(false, 1.0), (true, 1.0), (true, 0.5), (true, 0.25)] } else { &[(false, 1.0)] };
+            let attempts = if is_fold { FOLD_ATTEMPTS } else { PLAIN_ATTEMPT };
             let mut r = Err(Rejected::Geometry);
             for &(centred, scale) in attempts {
                 r = apply_t1_at(&mut self.mesh, a, b, new_length * scale, centred);
@@ -194,6 +203,33 @@ impl Simulation {
         Ok(())
     }
 
+    /// One pass of T1s over the candidate `edges` (stable ids, sorted) with why each is one, in
+    /// id order: those whose neighbourhoods are disjoint from every other candidate's are
+    /// computed side by side (on two or more threads), the rest as they come. Whether the mesh
+    /// changed, and the folds refused (to retry).
+    pub(super) fn t1_pass(&mut self, edges: Vec<(u64, u64)>, whys: Vec<Candidate>) -> (bool, Vec<RefusedFold>) {
+        let mut changed = false;
+        let mut apart = self.t1s_apart(&edges, &whys);
+        let (nv, nc) = (self.mesh.n_vertices(), self.mesh.n_cells());
+        let mut pending = Vec::new();
+        for (i, (e, why)) in edges.into_iter().zip(whys).enumerate() {
+            // (Slots computed before a change that shifted them are stale.)
+            let done = apart.get_mut(i).and_then(Option::take).filter(|_| (nv, nc) == (self.mesh.n_vertices(), self.mesh.n_cells()));
+            if let Some(t) = self.timers.as_mut() {
+                *(if done.is_some() { &mut t.t1_apart } else { &mut t.t1_serial }) += 1;
+            }
+            let result = match done {
+                Some(t1) => Ok(self.commit_apart(e, t1)),
+                None => self.t1_on(e, why),
+            };
+            match result {
+                Ok(c) => changed |= c,
+                Err(why) => pending.push((e, why)),
+            }
+        }
+        (changed, pending)
+    }
+
     /// T1 and T2 on the flagged candidates, in sorted stable-id order. Returns whether the mesh
     /// changed.
     pub(super) fn topology(&mut self, scan: &CellScan) -> Result<bool> {
@@ -232,20 +268,20 @@ impl Simulation {
             edges.extend_from_slice(&crossed);
             edges.sort_unstable();
             edges.dedup();
-            let mut pending = Vec::new();
-            for e in edges {
-                let why = if folded.binary_search(&e).is_ok() {
-                    Candidate::Fold
-                } else if crossed.binary_search(&e).is_ok() {
-                    Candidate::Crossed
-                } else {
-                    Candidate::Short
-                };
-                match self.t1_on(e, why) {
-                    Ok(c) => changed |= c,
-                    Err(why) => pending.push((e, why)),
-                }
-            }
+            let whys: Vec<Candidate> = edges
+                .iter()
+                .map(|e| {
+                    if folded.binary_search(e).is_ok() {
+                        Candidate::Fold
+                    } else if crossed.binary_search(e).is_ok() {
+                        Candidate::Crossed
+                    } else {
+                        Candidate::Short
+                    }
+                })
+                .collect();
+            let (c, mut pending) = self.t1_pass(edges, whys);
+            changed |= c;
             // A fold can block another (they share a cell): retry until no progress.
             while !pending.is_empty() {
                 let before = pending.len();
