@@ -98,6 +98,26 @@ def test_frames_append_to_a_file_with_a_retired_counter(tmp_path):
     assert traj.counters[1] == sim.counters and "steps_retaken" not in traj.counters[1]
 
 
+def test_frames_append_to_a_file_without_the_newer_counters(tmp_path):
+    # Files of earlier versions lack `t1_flip_flops` and `t1_net`: they gain the columns, unknown
+    # in the earlier frames.
+    sim = explant_sim()
+    sim.run_steps(20)
+    path = tmp_path / "old.h5"
+    older = {k: v for k, v in sim.counters.items() if k not in ("t1_flip_flops", "t1_net")}
+    with avio.TrajectoryWriter(path, sim) as w:
+        w.append(sim, counters=older)
+    sim.run_steps(10)
+    with avio.TrajectoryWriter(path, mode="a") as w:
+        w.append(sim)
+        w.append(sim)
+    traj = avio.read_trajectory(path)
+    assert traj.counters[0] == older
+    assert traj.counters[1] == traj.counters[2] == sim.counters and "t1_net" in sim.counters
+    with h5py.File(path, "r") as f:
+        assert json.loads(f.attrs["counter_names"]) == sorted(older) + ["t1_flip_flops", "t1_net"]
+
+
 def test_schema_attributes(tmp_path):
     sim = explant_sim()
     path = tmp_path / "run.h5"

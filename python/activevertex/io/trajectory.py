@@ -186,11 +186,13 @@ class TrajectoryWriter:
             if self.n_frames > 0:
                 raise ValueError("counters must be given from the first frame on (or never)")
             names = sorted(counters)
-        row = np.full(len(names or []), _UNKNOWN, dtype=np.uint64)
+        # Counters the engine has and an earlier version's file lacks get their own columns
+        # (unknown in the earlier frames).
+        added = sorted((set(counters) - set(names)) & set(_core.COUNTER_NAMES)) \
+            if counters is not None and names is not None and "frames/counters" in f else []
         if counters is not None:
-            if set(counters) - set(names) or set(names) - set(counters) - _RETIRED_COUNTERS:
+            if set(counters) - set(names) - set(added) or set(names) - set(counters) - _RETIRED_COUNTERS:
                 raise ValueError(f"counters must have the keys {names}, got {sorted(counters)}")
-            row[:] = [int(counters[k]) if k in counters else _UNKNOWN for k in names]
         off, idx = tissue.cells_csr
         box = np.full(3, np.nan) if tissue.box is None else np.asarray(tissue.box, dtype=np.float64)
         values = {
@@ -201,11 +203,16 @@ class TrajectoryWriter:
             "cells/indices": idx.astype(np.int32),
         }
         try:
+            if added:
+                names = _widen_counters(f, names, added)
             if names is not None and "frames/counters" not in f:
                 f.attrs["counter_names"] = json.dumps(names)
                 f.create_dataset("frames/counters", shape=(0, len(names)), maxshape=(None, len(names)),
                                  dtype=np.uint64, chunks=(256, len(names)), **_COMPRESSION)
             if names is not None:
+                row = np.full(len(names), _UNKNOWN, dtype=np.uint64)
+                if counters is not None:
+                    row[:] = [int(counters[k]) if k in counters else _UNKNOWN for k in names]
                 values["frames/counters"] = row[None, :]
             for k, v in data.items():
                 if f"cells/data/{k}" not in f:
@@ -296,6 +303,20 @@ class TrajectoryWriter:
         with contextlib.suppress(Exception):
             if not self._broken:
                 self.abort()
+
+
+def _widen_counters(f: Any, names: list[str], added: list[str]) -> list[str]:
+    """Give ``frames/counters`` a column for each of ``added`` (unknown in the frames so far);
+    returns the new column names."""
+    old = f["frames/counters"][()]
+    del f["frames/counters"]
+    wide = names + added
+    ds = f.create_dataset("frames/counters", shape=(len(old), len(wide)), maxshape=(None, len(wide)),
+                          dtype=np.uint64, chunks=(256, len(wide)), fillvalue=_UNKNOWN, **_COMPRESSION)
+    if len(old):
+        ds[:, :len(names)] = old
+    f.attrs["counter_names"] = json.dumps(wide)
+    return wide
 
 
 def _extend(ds: Any, v: np.ndarray) -> None:

@@ -444,5 +444,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SimulationDivergedError", m.py().get_type::<SimulationDivergedError>())?;
     m.add("InvalidMeshError", m.py().get_type::<InvalidMeshError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    let mut names: Vec<&str> = counters_dict(Counters::default()).into_keys().collect();
+    names.sort_unstable();
+    m.add("COUNTER_NAMES", names)?;
     Ok(())
 }
