@@ -307,3 +307,24 @@ def test_t1_crossing_finds_the_t1s_within_steps_and_resumes_bitwise():
     with pytest.raises(ValueError, match="t1_crossing"):
         av.Simulation(t, model, t1_crossing=True, frame="lab",
                       motility=av.motility.ExponentialGradient(m0=0.02, length=3.0))
+
+
+def test_step_timers_split_the_step_and_leave_the_run_unchanged():
+    def fluid(timed):
+        t = av.Tissue.voronoi(300, periodic=True, seed=4)
+        sim = av.Simulation(t, av.Model(beta=0.04, gamma=-0.30), motility=0.01, seed=4, t1_length=0.02, threads=2)
+        assert sim.step_times is None
+        if timed:
+            sim.set_timers()
+        sim.run_steps(400)
+        return sim
+
+    timed, plain = fluid(True), fluid(False)
+    np.testing.assert_array_equal(timed.tissue.vertices, plain.tissue.vertices)
+    st = timed.step_times
+    assert st["steps"] == 400 and 0 < st["parallel"] <= st["step"]
+    assert st["serial"] == pytest.approx(st["step"] - st["parallel"]) and 0 <= st["settle"] <= st["serial"]
+    assert 0 <= st["serial_fraction"] <= 1
+    assert st["t1_apart"] + st["t1_serial"] >= timed.t1_count > 0
+    timed.set_timers(False)
+    assert timed.step_times is None

@@ -293,6 +293,27 @@ class Simulation:
         integrator's ``newton_iterations`` and ``linear_iterations``."""
         return dict(self._sim.counters)
 
+    def set_timers(self, on: bool = True) -> None:
+        """Turn the step timers on (from zero) or off; :attr:`step_times` reads them. They cost
+        two clock reads per parallel region and are not part of the state (checkpoints, pickles)."""
+        self._sim.set_timers(bool(on))
+
+    @property
+    def step_times(self) -> dict[str, float] | None:
+        """Where the wall time of the steps went since :meth:`set_timers` (None if off), in
+        seconds: ``step`` (the steps), ``parallel`` (inside the parallel regions, waits for other
+        threads included), ``serial = step − parallel`` and its ``serial_fraction``, ``settle``
+        (the serial settling of topology changes); ``steps`` timed, and the T1 candidates
+        computed side by side (``t1_apart``) or on the serial path (``t1_serial``). The method is
+        in the performance guide."""
+        t = self._sim.timers()
+        if t is None:
+            return None
+        steps, step, parallel, settle, apart, serial_t1 = t
+        return {"steps": int(steps), "step": step, "parallel": parallel, "serial": step - parallel,
+                "serial_fraction": (step - parallel) / step if step > 0 else 0.0, "settle": settle,
+                "t1_apart": int(apart), "t1_serial": int(serial_t1)}
+
     @property
     def t1_count(self) -> int:
         """T1 transitions so far."""

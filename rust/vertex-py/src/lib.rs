@@ -343,6 +343,13 @@ impl PySim {
     fn counters(&self) -> HashMap<&'static str, u64> {
         counters_dict(self.0.counters())
     }
+    fn set_timers(&mut self, on: bool) {
+        self.0.set_timers(on);
+    }
+    /// The step timers as (steps, step, parallel, settle, t1_apart, t1_serial), None if off.
+    fn timers(&self) -> Option<(u64, f64, f64, f64, u64, u64)> {
+        self.0.timers().map(|t| (t.steps, t.step, t.parallel, t.settle, t.t1_apart, t.t1_serial))
+    }
     /// Events since the last call: (kind, step, id_a, id_b, boundary) with kind 1 = T1
     /// (ids: the edge's vertices), 2 = T2 (ids: removed cell, merged vertex), 3 = corner
     /// merge (ids: removed vertex, the vertex it merged into), 4 = detachment of a cell
