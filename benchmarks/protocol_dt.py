@@ -29,8 +29,10 @@ Writes ``OUT/protocol_dt.json`` (``benchmarks/tables.py`` renders its table) and
     python benchmarks/protocol_dt.py --cases oscillatory --factors 1 2 --seed 100 \
         --with out/protocol_dt/protocol_dt.json --out out/protocol_dt_more   # more members, pooled
 
-``--seed`` gives every case other members; ``--with`` adds an earlier run's rows, and rows of
-the same protocol and step from several seeds are pooled (their means averaged).
+``--seed`` gives every case other members (several seeds: one run of each case and step per
+seed); ``--with`` adds an earlier run's rows, and rows of the same protocol and step from
+several seeds are pooled (their means averaged; with three or more seeds the error is at least
+the standard error of the seeds' means).
 """
 
 from __future__ import annotations
@@ -136,14 +138,20 @@ def slope_test(dts: np.ndarray, y: np.ndarray, e: np.ndarray) -> dict[str, float
 
 
 def pooled(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One row per (case, dt): the runs of several base seeds (equal ensembles) averaged, their
-    standard errors combined."""
+    """One row per (case, dt): the runs of several base seeds (equal ensembles) averaged. The
+    error is their standard errors combined, or with three or more seeds the standard error of
+    their means if that is larger (a few members' standard error is itself uncertain: the
+    seeds' scatter is the check)."""
     out = []
     for key in dict.fromkeys((r["case"], r["dt"]) for r in rows):
         same = [r for r in rows if (r["case"], r["dt"]) == key]
-        obs = {k: [float(np.mean([r["observables"][k][0] for r in same])),
-                   float(np.sqrt(sum(r["observables"][k][1] ** 2 for r in same)) / len(same))]
-               for k in same[0]["observables"]}
+        obs = {}
+        for k in same[0]["observables"]:
+            means = np.array([r["observables"][k][0] for r in same])
+            err = float(np.sqrt(sum(r["observables"][k][1] ** 2 for r in same)) / len(same))
+            if len(same) >= 3:
+                err = max(err, float(np.std(means, ddof=1) / np.sqrt(len(same))))
+            obs[k] = [float(np.mean(means)), err]
         out.append({"case": key[0], "dt": key[1], "seeds": [r.get("seed", 0) for r in same], "observables": obs})
     return out
 
@@ -216,7 +224,8 @@ def main() -> None:
     p.add_argument("--factors", type=float, nargs="+", default=[1, 2, 4, 8, 16],
                    help="steps as multiples of the study's dt = 2.5e-3")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    p.add_argument("--seed", type=int, default=0, help="base seed of every case's members")
+    p.add_argument("--seed", type=int, nargs="+", default=[0],
+                   help="base seeds of every case's members (each seed one run of every case and step)")
     p.add_argument("--out", default="out/protocol_dt")
     p.add_argument("--with", dest="earlier", default=None,
                    help="add the rows of an earlier run's JSON (those of another base seed are pooled)")
@@ -233,7 +242,7 @@ def main() -> None:
             json.dump(result, f, indent=1, allow_nan=True)
         plot(result, os.path.join(a.out, "protocol_dt.png"))
         return
-    jobs = [(c, STUDY_DT * f, a.seed) for c in a.cases for f in sorted(a.factors)]
+    jobs = [(c, STUDY_DT * f, seed) for seed in a.seed for c in a.cases for f in sorted(a.factors)]
     t0 = time.perf_counter()
     rows = []
     with ProcessPoolExecutor(a.workers) as pool:
