@@ -275,7 +275,7 @@ class Snapshot:
 STEP: dict[str, float] = {
     "explant": 2e-2,   # bulging, rounding: 8× the study's step
     "bulk": 1e-2,      # the periodic box of the overlap and Green–Kubo viscosity: 4×
-    "shear": 2.5e-3,   # step-strain relaxation, oscillatory shear: the study's (G″ jumps at 2×)
+    "shear": 1e-2,     # step-strain relaxation, oscillatory shear: 4× (at 8×, one seed, G′ at ω = 0.01 is 2σ high)
     "pulsed": 2e-2,    # pulsed patterned forcing: 8×
     "rotation": 2.5e-3,  # bulk rotation of a free tissue: not in the study (no ensemble), the study's step
     "limb": 1e-2,      # limb bud: 4×

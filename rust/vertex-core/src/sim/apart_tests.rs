@@ -81,8 +81,7 @@ fn random_rounds(periodic: bool, seed: u64, rounds: usize) -> (u64, u64, u64) {
         let t2 = (0..m.n_cells()).filter(|&c| m.cells()[c].len() == 3).nth(rng.random_range(0..8));
         let t2 = t2.map(|c| m.cell_ids()[c]);
         for sim in [&mut one, &mut two] {
-            let pool = Arc::clone(&sim.pool);
-            pool.install(|| {
+            sim.on_threads(|sim| {
                 sim.t1_pass(edges.clone(), whys.clone());
                 // (A T1 at the free boundary may have detached the triangle.)
                 if let Some(c) = t2.and_then(|id| sim.mesh.cell_ids().iter().position(|&x| x == id)) {

@@ -268,7 +268,8 @@ impl Simulation {
             };
             self.t1_flag += crossing::DELTA_SIGMAS * (4.0 * m_max * self.cfg.dt / self.cfg.eta).sqrt();
         }
-        let n_parts = self.pool.current_num_threads().clamp(1, (m.n_cells() / MIN_PART_CELLS).max(1));
+        let threads = self.pool.as_ref().map_or(1, |p| p.current_num_threads());
+        let n_parts = threads.clamp(1, (m.n_cells() / MIN_PART_CELLS).max(1));
         build_parts(k, m.n_cells(), nv, n_parts);
     }
 

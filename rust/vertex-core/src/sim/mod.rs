@@ -68,7 +68,9 @@ pub struct Simulation {
     shear: Option<ShearState>,
     cell_motility: HashMap<u64, f64>,
     kernel: Kernel,
-    pool: Arc<rayon::ThreadPool>,
+    /// The simulation's own worker pool; `None` for one thread: it runs on the calling thread
+    /// ([`parallel::on_calling_thread`]).
+    pool: Option<Arc<rayon::ThreadPool>>,
     /// Cells whose rings or vertices a topology change touched since the last scan.
     touched: Vec<u32>,
     /// Whether slots shifted (T2, corner merge), so the kernel must be rebuilt whole.
@@ -101,11 +103,13 @@ impl Simulation {
     /// Set up a run; checks every setting.
     pub fn new(mesh: Mesh, model: Model, cfg: SimConfig) -> Result<Self> {
         cfg.check(&mesh, &model)?;
-        let mut builder = rayon::ThreadPoolBuilder::new();
-        if let Some(n) = cfg.threads {
-            builder = builder.num_threads(n);
-        }
-        let pool = Arc::new(builder.build().map_err(|e| invalid("threads", e.to_string()))?);
+        let pool = match cfg.threads {
+            Some(1) => None,
+            n => {
+                let builder = rayon::ThreadPoolBuilder::new().num_threads(n.unwrap_or(0));
+                Some(Arc::new(builder.build().map_err(|e| invalid("threads", e.to_string()))?))
+            }
+        };
         let cell_motility = match &cfg.motility {
             Field::PerCell(values) => {
                 if let Some(id) = mesh.cell_ids().iter().find(|id| !values.contains_key(id)) {

@@ -152,6 +152,25 @@ pub(super) fn wait_awake(done: impl Fn() -> bool) {
     }
 }
 
+thread_local! {
+    /// A one-thread pool whose only worker is this thread itself (None if the thread already
+    /// works for another pool).
+    static CALLING_THREAD: Option<rayon::ThreadPool> =
+        rayon::ThreadPoolBuilder::new().num_threads(1).use_current_thread().build().ok();
+}
+
+/// Run `f` on the calling thread as the only worker of its own one-thread pool, so that the
+/// parallel iterators inside run inline. `ThreadPool::install` instead hands `f` to a pool's
+/// sleeping worker and sleeps until it is done: 200–450 µs per call on a virtual machine,
+/// the time of ten steps of a 100-cell tissue, paid by every short `run_steps` of a protocol
+/// that samples between them. Where the thread works for another pool, `f` runs in that one.
+pub(super) fn on_calling_thread<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    CALLING_THREAD.with(|pool| match pool {
+        Some(p) => p.install(f),
+        None => f(),
+    })
+}
+
 /// `jobs` jobs that keep workers of the current pool awake ([`wait_awake`]) until the returned
 /// flag is set: rayon puts an idle worker to sleep after about 30 µs, and waking
 /// it for the next move costs tens of µs on a virtual machine, longer than the serial part

@@ -34,6 +34,7 @@ use super::Simulation;
 use super::crossing::CrossingMove;
 use super::driving::Drive;
 use super::integrate::{self, Interval, MoveFailure, VertexCtx};
+use super::parallel;
 use super::undo::MoveUndo;
 use crate::error::Divergence;
 use crate::rng::{StepKey, Stream};
@@ -48,14 +49,21 @@ impl Simulation {
     /// Advance `n` steps. On a divergence the state is that of the last valid step, even when
     /// the failed step had already made some of its half-moves.
     pub fn run_steps(&mut self, n: u64) -> Result<()> {
-        let pool = Arc::clone(&self.pool);
         let t0 = self.timers.is_some().then(std::time::Instant::now);
-        let result = pool.install(|| (0..n).try_for_each(|_| self.one_step()));
+        let result = self.on_threads(|sim| (0..n).try_for_each(|_| sim.one_step()));
         if let (Some(t), Some(t0)) = (self.timers.as_mut(), t0) {
             t.step += t0.elapsed().as_secs_f64();
             t.steps += n;
         }
         result
+    }
+
+    /// Run `f` on this simulation's threads: in its pool, or (one thread) on the calling thread.
+    pub(super) fn on_threads<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
+        match self.pool.as_ref().map(Arc::clone) {
+            Some(pool) => pool.install(|| f(self)),
+            None => parallel::on_calling_thread(|| f(self)),
+        }
     }
 
     fn one_step(&mut self) -> Result<()> {
