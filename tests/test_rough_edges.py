@@ -154,6 +154,20 @@ def test_small_dt_does_not_warn():
         sim.run_steps(10)
 
 
+def test_the_share_of_retaken_steps_is_judged_over_at_least_400_steps():
+    # One sub-step in a 25-step call (a protocol sampling between calls) is 4 % of that call,
+    # but not a rate: it is judged over the last 400 steps or more, across calls.
+    sim = av.Simulation(av.Tissue.hexagonal(4, 4), av.Model(), motility=0.01)
+    counts = iter([(25, 1, 0), (50, 1, 0), (400, 4, 0), (425, 4, 0), (500, 9, 0)])
+    sim._retakes = lambda: next(counts)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for _ in range(4):
+            sim._check_step_size()        # 1, then 4 of 400 (the window restarts), then 0 of 25
+    with pytest.warns(StepSizeWarning, match=r"in 100 steps, 5 moves were retaken"):
+        sim._check_step_size()            # 5 of the 100 since the restart: above 1 % of 400
+
+
 def test_large_dt_warns_in_run_steps():
     sim = av.Simulation(av.Tissue.hexagonal(4, 4), av.Model(), dt=0.01, motility=0.5, seed=1, t1_length=0.04)
     with pytest.warns(StepSizeWarning):

@@ -24,6 +24,7 @@ from activevertex.tissue import Tissue
 
 INTEGRATORS = ("euler", "heun", "leimkuhler_matthews", "implicit")
 FRAMES = ("material", "lab")
+_RETAKE_WINDOW = 400  # steps over which the share of retaken moves is judged (at least)
 
 
 class Simulation:
@@ -170,6 +171,7 @@ class Simulation:
         self._body: dict[str, float] | None = None
         self._shear: dict[str, Any] | None = None
         self._warned_dt = False
+        self._retake_window = self._retakes()
 
     # ---- running --------------------------------------------------------------------------
     def steps_for(self, duration: float) -> int:
@@ -190,7 +192,8 @@ class Simulation:
         given) runs after each chunk; ``progress=True`` shows a progress bar (tqdm). A divergence
         raises ``SimulationDivergedError`` and the state stays at the last valid step.
 
-        If more than 1 % of a chunk's steps needed a sub-step or a rejected move
+        If more than 1 % of the steps (counted over at least the last 400, across calls) needed
+        a sub-step or a rejected move
         (``counters["substeps"]``, ``counters["moves_rejected"]``), ``dt`` is too large for the
         tissue: with an explicit integrator whose ``dt`` exceeds :meth:`explicit_step_limit`, the
         step is unstable and the run stops with ``SimulationDivergedError`` (naming a stable
@@ -200,9 +203,8 @@ class Simulation:
         with _progress.bar(n * self.dt, "run", unit="t", enable=progress) as bar:
             while n > 0:
                 k = min(n, chunk)
-                before = self._retakes()
                 self._sim.run_steps(k, chunk=k)
-                self._check_step_size(before)
+                self._check_step_size()
                 n -= k
                 bar.update(k * self.dt)
                 if callback is not None:
@@ -212,9 +214,8 @@ class Simulation:
         """Advance by a whole number of steps (warns as :meth:`run` does)."""
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
             raise ValueError(f"steps must be a non-negative integer, got {steps!r}")
-        before = self._retakes()
         self._sim.run_steps(int(steps))
-        self._check_step_size(before)
+        self._check_step_size()
 
     def _retakes(self) -> tuple[int, int, int]:
         c = self._sim.counters
@@ -239,14 +240,22 @@ class Simulation:
         """``2η / top`` (``inf`` unless ``top > 0``)."""
         return 2.0 * self.model.eta / top if top > 0 else math.inf
 
-    def _check_step_size(self, before: tuple[int, int, int]) -> None:
-        """After a stretch of steps since ``before`` in which more than 1 % needed a sub-step or
-        a rejected move: raise ``SimulationDivergedError`` if the step is explicit and above its
-        stability limit, else issue a :class:`StepSizeWarning` (once per Simulation)."""
-        (s0, sub0, rej0), (s1, sub1, rej1) = before, self._retakes()
+    def _check_step_size(self) -> None:
+        """After the steps since the window started, of which more than 1 % (counted over at
+        least ``_RETAKE_WINDOW`` steps, so that one sub-step in a short call is not a rate)
+        needed a sub-step or a rejected move: raise ``SimulationDivergedError`` if the step is
+        explicit and above its stability limit, else issue a :class:`StepSizeWarning` (once
+        per Simulation). The window restarts once judged."""
+        (s0, sub0, rej0), (s1, sub1, rej1) = self._retake_window, self._retakes()
         steps, sub, rej = s1 - s0, sub1 - sub0, rej1 - rej0
-        if steps <= 0 or sub + rej <= 0.01 * steps:
+        if steps <= 0 or sub < 0 or rej < 0:        # restored from a state: a new window
+            self._retake_window = (s1, sub1, rej1)
             return
+        if sub + rej <= 0.01 * max(steps, _RETAKE_WINDOW):
+            if steps >= _RETAKE_WINDOW:
+                self._retake_window = (s1, sub1, rej1)
+            return
+        self._retake_window = (s1, sub1, rej1)
         if self.integrator != "implicit":
             top, vertex = self._sim.stiffest_mode()
             limit = self._step_limit(top)
