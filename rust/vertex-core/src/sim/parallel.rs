@@ -161,9 +161,9 @@ thread_local! {
 
 /// Run `f` on the calling thread as the only worker of its own one-thread pool, so that the
 /// parallel iterators inside run inline. `ThreadPool::install` instead hands `f` to a pool's
-/// sleeping worker and sleeps until it is done: 200–450 µs per call on a virtual machine,
-/// the time of ten steps of a 100-cell tissue, paid by every short `run_steps` of a protocol
-/// that samples between them. Where the thread works for another pool, `f` runs in that one.
+/// sleeping worker and sleeps until it is done: about 260 µs per call on a virtual machine
+/// (`benchmarks/call_overhead.py`), the time of ten steps of a 100-cell tissue, paid by every
+/// short `run_steps` of a protocol that samples between them. Where the thread works for another pool, `f` runs in that one.
 pub(super) fn on_calling_thread<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     CALLING_THREAD.with(|pool| match pool {
         Some(p) => p.install(f),
