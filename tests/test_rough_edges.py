@@ -168,6 +168,15 @@ def test_the_share_of_retaken_steps_is_judged_over_at_least_400_steps():
         sim._check_step_size()            # 5 of the 100 since the restart: above 1 % of 400
 
 
+def test_a_resumed_run_judges_only_its_own_retakes():
+    sim = av.Simulation(av.Tissue.hexagonal(4, 4), av.Model(), dt=0.01, motility=0.5, seed=1, t1_length=0.04)
+    with pytest.warns(StepSizeWarning):
+        sim.run_steps(300)
+    resumed = av.Simulation.from_state(sim.state())
+    assert resumed.counters["substeps"] > 10
+    assert resumed._retake_window == resumed._retakes()   # the saved sub-steps are not in its window
+
+
 def test_large_dt_warns_in_run_steps():
     sim = av.Simulation(av.Tissue.hexagonal(4, 4), av.Model(), dt=0.01, motility=0.5, seed=1, t1_length=0.04)
     with pytest.warns(StepSizeWarning):

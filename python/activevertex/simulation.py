@@ -248,7 +248,7 @@ class Simulation:
         per Simulation). The window restarts once judged."""
         (s0, sub0, rej0), (s1, sub1, rej1) = self._retake_window, self._retakes()
         steps, sub, rej = s1 - s0, sub1 - sub0, rej1 - rej0
-        if steps <= 0 or sub < 0 or rej < 0:        # restored from a state: a new window
+        if steps <= 0 or sub < 0 or rej < 0:        # counters moved back: a new window
             self._retake_window = (s1, sub1, rej1)
             return
         if sub + rej <= 0.01 * max(steps, _RETAKE_WINDOW):
@@ -484,6 +484,7 @@ class Simulation:
             mesh = mesh.with_ids([int(i) for i in vids], [int(i) for i in cids], int(state["next_vertex_id"]))
         sim._sim.restore(mesh, int(state["step"]), {k: int(v) for k, v in state["counters"].items()})
         sim._sim.set_recent_t1([[int(x) for x in r] for r in state.get("recent_t1", [])])
+        sim._retake_window = sim._retakes()     # the restored counters are not this run's retakes
         present = {int(i) for i in vids}
         if state.get("clamped"):
             sim.clamp([i for i in state["clamped"] if int(i) in present])
